@@ -1,0 +1,22 @@
+"""Typed bus: one interface, two implementations (Zenoh, in-process)."""
+
+from runtime.bus.base import Bus, BusClosed, Publisher, QueryError, QueryTimeout, Role, Subscription
+from runtime.bus.inproc import Hub, InProcBus
+from runtime.keys import Qos, RegistryError
+
+__all__ = [
+    "Bus", "BusClosed", "Publisher", "QueryError", "QueryTimeout", "Role", "Subscription", "Hub", "InProcBus",
+    "Qos", "RegistryError", "open_bus",
+]
+
+_PROCESS_HUB = Hub()
+
+
+def open_bus(service: str, settings, role: Role = Role.SERVICE, log=None) -> Bus:
+    """Open the bus the settings name (`settings` is a runtime.settings.BusSettings)."""
+    if settings.mode == "inproc":
+        return InProcBus(service, _PROCESS_HUB, role, log)
+    from runtime.bus.zenoh_bus import ZenohBus, zenoh_config
+
+    conf = zenoh_config(settings.mode, settings.listen, settings.connect, settings.multicast_scouting)
+    return ZenohBus(service, conf, role, log)

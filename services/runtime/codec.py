@@ -1,0 +1,98 @@
+"""Encoding of typed messages for the bus: protobuf bytes plus a type name, and raw arrays.
+
+A payload that does not decode raises `DecodeError` with the reason; nothing else escapes,
+so a receiver can log, count and drop it.
+"""
+
+from __future__ import annotations
+
+from typing import TypeVar
+
+import numpy as np
+from google.protobuf import message as _pb_message
+from google.protobuf.message import Message
+
+from robot.common.v1 import common_pb2
+
+M = TypeVar("M", bound=Message)
+
+ENCODING_PREFIX = "application/protobuf;"
+
+# dtypes allowed on the wire (numpy dtype.str); anything else is refused on decode.
+ALLOWED_DTYPES = frozenset(
+    {"|u1", "|i1", "|b1", "<u2", "<i2", "<u4", "<i4", "<u8", "<i8", "<f4", "<f8", ">u2", ">f4"}
+)
+
+
+class DecodeError(ValueError):
+    """A payload could not be decoded into the expected message type."""
+
+
+def type_name(msg_type: type[Message] | Message) -> str:
+    """Full protobuf name, e.g. 'robot.sensors.v1.RgbdFrame'."""
+    return msg_type.DESCRIPTOR.full_name
+
+
+def encoding_for(msg_type: type[Message] | Message) -> str:
+    return ENCODING_PREFIX + type_name(msg_type)
+
+
+def schema_of(encoding: str) -> str | None:
+    """Type name carried by a bus encoding string, or None if it is not ours."""
+    if encoding.startswith(ENCODING_PREFIX):
+        return encoding[len(ENCODING_PREFIX) :]
+    return None
+
+
+def encode(msg: Message) -> bytes:
+    return msg.SerializeToString()
+
+
+def decode(data: bytes, msg_type: type[M], encoding: str | None = None) -> M:
+    """Decode `data` as `msg_type`; if `encoding` names another type, that is an error too."""
+    if encoding is not None:
+        schema = schema_of(encoding)
+        if schema is not None and schema != type_name(msg_type):
+            raise DecodeError(f"type mismatch: payload is {schema}, expected {type_name(msg_type)}")
+    msg = msg_type()
+    try:
+        msg.ParseFromString(data)
+    except _pb_message.DecodeError as e:
+        raise DecodeError(f"not a valid {type_name(msg_type)}: {e}") from None
+    except Exception as e:  # the C decoder may raise other errors on hostile input
+        raise DecodeError(f"not a valid {type_name(msg_type)}: {type(e).__name__}: {e}") from None
+    return msg
+
+
+def to_ndarray(arr: np.ndarray, out: common_pb2.NdArray | None = None) -> common_pb2.NdArray:
+    """Pack a numpy array as raw bytes with dtype and shape (C order)."""
+    arr = np.asarray(arr)
+    if arr.dtype.str not in ALLOWED_DTYPES:
+        raise ValueError(f"dtype {arr.dtype.str} is not allowed on the bus")
+    nd = out if out is not None else common_pb2.NdArray()
+    nd.dtype = arr.dtype.str
+    del nd.shape[:]
+    nd.shape.extend(arr.shape)
+    nd.data = np.ascontiguousarray(arr).tobytes()
+    return nd
+
+
+def from_ndarray(nd: common_pb2.NdArray) -> np.ndarray:
+    """Unpack an NdArray (read-only view on the message bytes); DecodeError if inconsistent."""
+    if nd.dtype not in ALLOWED_DTYPES:
+        raise DecodeError(f"array dtype {nd.dtype!r} is not allowed")
+    dt = np.dtype(nd.dtype)
+    shape = tuple(int(s) for s in nd.shape)
+    n = 1
+    for s in shape:
+        n *= s
+    if n * dt.itemsize != len(nd.data):
+        raise DecodeError(f"array of shape {shape} and dtype {nd.dtype} needs {n * dt.itemsize} bytes, got {len(nd.data)}")
+    return np.frombuffer(nd.data, dtype=dt).reshape(shape)
+
+
+def message_types() -> dict[str, type[Message]]:
+    """Every message type of the stack by full name (imports all generated modules)."""
+    from runtime import msgs
+
+    return msgs.all_types()
