@@ -1,0 +1,271 @@
+"""Plain value types of the Map-points Association Model: config, camera, map points, grid.
+
+Units are SI (metres, radians). Frames: `map` (x forward, y left, z up at the first VSLAM frame),
+`base_link` (robot centre on the floor), `camera` (optical frame: z forward, x right, y down).
+Every array is stored as a read-only float64 / int64 copy, so a value cannot change under a model
+built from it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+#: Fixed-point unit of the association-ratio weights: a weight of 1.0 is RATIO_ONE.
+RATIO_SHIFT = 32
+RATIO_ONE = 1 << RATIO_SHIFT
+
+
+@dataclass(frozen=True)
+class MamConfig:
+    """What the model checks, and how strictly.
+
+    alpha_max: viewing-angle limit [rad] between the current viewing ray and the point's mean
+        viewing direction (condition 3); 30 deg as in the paper. Must be in (0, pi).
+    scale_near, scale_far: slack on the scale-invariance region; a point counts when
+        scale_near * d_min <= d <= scale_far * d_max (ORB-SLAM2's isInFrustum uses 0.8 and 1.2 and
+        closed bounds; the paper writes the open interval (d_min, d_max): scale_near=1, scale_far=1).
+    occlusion_margin: [m] an occupied cell hides a point only if the ray, in the floor plane, meets
+        it more than this distance before the point (see `OccupancyGrid`); so a point on or just
+        inside a wall surface still counts.
+    fov, scale, angle, ratio, occlusion: switch each term on or off (ablation). With ratio off
+        every counted point weighs 1. occlusion needs a grid given to the model.
+    """
+
+    alpha_max: float = math.radians(30.0)
+    scale_near: float = 0.8
+    scale_far: float = 1.2
+    occlusion_margin: float = 0.08
+    fov: bool = True
+    scale: bool = True
+    angle: bool = True
+    ratio: bool = True
+    occlusion: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.alpha_max) and 0.0 < self.alpha_max < math.pi):
+            raise ValueError(f"MamConfig.alpha_max must be in (0, pi) rad, got {self.alpha_max!r}")
+        if not (math.isfinite(self.scale_near) and self.scale_near > 0.0):
+            raise ValueError(f"MamConfig.scale_near must be finite and > 0, got {self.scale_near!r}")
+        if not (math.isfinite(self.scale_far) and self.scale_far > 0.0):
+            raise ValueError(f"MamConfig.scale_far must be finite and > 0, got {self.scale_far!r}")
+        if not (math.isfinite(self.occlusion_margin) and self.occlusion_margin >= 0.0):
+            raise ValueError(f"MamConfig.occlusion_margin must be finite and >= 0 m, got {self.occlusion_margin!r}")
+        for name in ("fov", "scale", "angle", "ratio", "occlusion"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"MamConfig.{name} must be a bool, got {getattr(self, name)!r}")
+
+    @property
+    def cos_alpha_max(self) -> float:
+        """cos(alpha_max): condition 3 compares cosines, never angles."""
+        return math.cos(self.alpha_max)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, copy=True, order="C")
+    a.setflags(write=False)
+    return a
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) [rad], REP 103 (positive pitch turns x toward -z: looking down)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx
+
+
+#: Optical axes in a body frame (x forward, y left, z up): optical x = -y, y = -z, z = +x.
+R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """Pinhole camera (no distortion) and its optical frame's pose on the base.
+
+    fx, fy, cx, cy [px]; width, height [px]: a point projects into the image when
+    0 <= u < width and 0 <= v < height. T_base_camera: 4x4 transform taking camera (optical)
+    coordinates to base_link coordinates.
+    """
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+    T_base_camera: np.ndarray = field(repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("fx", "fy", "cx", "cy"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v)):
+                raise ValueError(f"CameraModel.{name} must be a finite number, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        if self.fx <= 0 or self.fy <= 0:
+            raise ValueError(f"CameraModel focal lengths must be > 0, got fx={self.fx}, fy={self.fy}")
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v <= 0:
+                raise ValueError(f"CameraModel.{name} must be a positive integer, got {v!r}")
+            object.__setattr__(self, name, int(v))
+        T = np.asarray(self.T_base_camera, dtype=np.float64)
+        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            raise ValueError(f"CameraModel.T_base_camera must be a finite 4x4 matrix, got shape {T.shape}")
+        R = T[:3, :3]
+        if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or not np.allclose(T[3], [0, 0, 0, 1]):
+            raise ValueError("CameraModel.T_base_camera must be a rigid transform (orthonormal rotation)")
+        if np.linalg.det(R) < 0:
+            raise ValueError("CameraModel.T_base_camera rotation must be proper (det = +1)")
+        object.__setattr__(self, "T_base_camera", _frozen(T))
+
+    @classmethod
+    def from_robot_camera(cls, camera: Mapping[str, Any]) -> CameraModel:
+        """Build from the `camera` section of deploy/robot.yaml (a plain dict).
+
+        pose_base: x, y, z [m] and roll, pitch, yaw [rad] of the camera body (x forward, y left,
+        z up) on base_link; the optical frame is that body turned to z forward, x right, y down.
+        """
+        try:
+            pose = camera["pose_base"]
+            R_base_body = rotation_rpy(float(pose.get("roll", 0.0)), float(pose.get("pitch", 0.0)), float(pose.get("yaw", 0.0)))
+            T = np.eye(4)
+            T[:3, :3] = R_base_body @ R_BODY_OPTICAL
+            T[:3, 3] = [float(pose.get("x", 0.0)), float(pose.get("y", 0.0)), float(pose.get("z", 0.0))]
+            return cls(
+                fx=float(camera["fx"]),
+                fy=float(camera["fy"]),
+                cx=float(camera["cx"]),
+                cy=float(camera["cy"]),
+                width=int(camera["width"]),
+                height=int(camera["height"]),
+                T_base_camera=T,
+            )
+        except KeyError as e:
+            raise ValueError(f"robot description camera section lacks {e.args[0]!r}") from None
+
+
+@dataclass(frozen=True)
+class MapPointSet:
+    """Map points as a struct of arrays (the MapPoints message), validated.
+
+    ids (N,) uint64; positions (N, 3) [m] in map; normals (N, 3): the mean viewing direction,
+    ORB-SLAM's convention: the mean over observing keyframes of the unit vector from the camera
+    centre TO the point (so on a wall it points into the wall); stored normalised to unit length.
+    d_min, d_max (N,) [m]: scale-invariance region, 0 <= d_min <= d_max. n_visible, n_found (N,)
+    int64 >= 0: times the point was predicted visible and times it was associated.
+    """
+
+    ids: np.ndarray
+    positions: np.ndarray
+    normals: np.ndarray
+    d_min: np.ndarray
+    d_max: np.ndarray
+    n_visible: np.ndarray
+    n_found: np.ndarray
+
+    def __post_init__(self) -> None:
+        ids = np.asarray(self.ids)
+        n = ids.shape[0] if ids.ndim == 1 else -1
+        if ids.ndim != 1:
+            raise ValueError(f"MapPointSet.ids must be 1-D, got shape {ids.shape}")
+        if ids.size and (not np.issubdtype(ids.dtype, np.integer) or (ids.dtype.kind == "i" and ids.min() < 0)):
+            raise ValueError("MapPointSet.ids must be non-negative integers")
+        object.__setattr__(self, "ids", _frozen(ids.astype(np.uint64)))
+        for name in ("positions", "normals"):
+            a = np.asarray(getattr(self, name), dtype=np.float64)
+            if a.shape != (n, 3):
+                raise ValueError(f"MapPointSet.{name} must have shape ({n}, 3), got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"MapPointSet.{name} must be finite (first bad index {int(np.argmin(np.isfinite(a).all(axis=1)))})")
+            if name == "normals":
+                norm = np.sqrt(np.einsum("ij,ij->i", a, a))
+                bad = np.flatnonzero(~(norm > 1e-9))
+                if bad.size:
+                    raise ValueError(f"MapPointSet.normals must be non-zero (index {int(bad[0])})")
+                a = a / norm[:, None]
+            object.__setattr__(self, name, _frozen(a))
+        for name in ("d_min", "d_max"):
+            a = np.asarray(getattr(self, name), dtype=np.float64)
+            if a.shape != (n,):
+                raise ValueError(f"MapPointSet.{name} must have shape ({n},), got {a.shape}")
+            if not np.all(np.isfinite(a)) or np.any(a < 0):
+                raise ValueError(f"MapPointSet.{name} must be finite and >= 0")
+            object.__setattr__(self, name, _frozen(a))
+        if np.any(self.d_min > self.d_max):
+            raise ValueError(f"MapPointSet.d_min must be <= d_max (index {int(np.flatnonzero(self.d_min > self.d_max)[0])})")
+        for name in ("n_visible", "n_found"):
+            a = np.asarray(getattr(self, name))
+            if a.shape != (n,):
+                raise ValueError(f"MapPointSet.{name} must have shape ({n},), got {a.shape}")
+            if a.size and (not np.issubdtype(a.dtype, np.integer) or a.min() < 0 or a.max() > 0xFFFFFFFF):
+                raise ValueError(f"MapPointSet.{name} must be integers in [0, 2**32)")
+            object.__setattr__(self, name, _frozen(a.astype(np.int64)))
+
+    def __len__(self) -> int:
+        return int(self.ids.shape[0])
+
+    @classmethod
+    def empty(cls) -> MapPointSet:
+        z = np.zeros(0)
+        return cls(np.zeros(0, np.uint64), np.zeros((0, 3)), np.zeros((0, 3)), z, z, np.zeros(0, np.int64), np.zeros(0, np.int64))
+
+    def ratio(self) -> np.ndarray:
+        """Association ratio v = n_found / n_visible clipped to [0, 1], 0 where n_visible = 0 (float64)."""
+        nv = self.n_visible.astype(np.float64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.where(self.n_visible > 0, self.n_found / np.where(nv > 0, nv, 1.0), 0.0)
+        return np.clip(v, 0.0, 1.0)
+
+    def ratio_weights(self) -> np.ndarray:
+        """Ratios as exact fixed-point integers: ceil(v * 2**32), so that sums are exact (int64).
+
+        The count of eq. (3) is sum(weights) >> 32. Rounding each ratio up to the 2**-32 grid makes
+        the sum exact and independent of order; the count equals floor(sum of the exact rational
+        ratios) except when that sum lies less than N * 2**-32 below an integer, where it is one more.
+        """
+        nv = self.n_visible.astype(np.uint64)
+        nf = np.minimum(self.n_found, self.n_visible).astype(np.uint64)
+        safe = np.where(nv > 0, nv, np.uint64(1))
+        # nf < nv < 2**32, so nf * 2**32 + nv - 1 < 2**64: no overflow in uint64.
+        w = ((nf << np.uint64(RATIO_SHIFT)) + safe - np.uint64(1)) // safe
+        w = np.where(nv > 0, w, np.uint64(0))
+        return w.astype(np.int64)
+
+
+@dataclass(frozen=True)
+class OccupancyGrid:
+    """A 2D occupancy grid in map for the occlusion term.
+
+    occupied (rows, cols): bool or uint8, non-zero = occupied (the caller decides what counts, e.g.
+    grid == OCCUPIED). Cell (row j, col i) covers x in [origin_x + i*resolution, origin_x + (i+1)*resolution)
+    and y likewise with j; origin = (x, y) [m] of the lower-left corner of cell (0, 0), no rotation
+    (map_server's convention). resolution [m]. Outside the grid is free.
+    """
+
+    occupied: np.ndarray
+    resolution: float
+    origin: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        occ = np.asarray(self.occupied)
+        if occ.ndim != 2:
+            raise ValueError(f"OccupancyGrid.occupied must be 2-D (rows, cols), got shape {occ.shape}")
+        if not (occ.dtype == np.bool_ or np.issubdtype(occ.dtype, np.integer)):
+            raise ValueError(f"OccupancyGrid.occupied must be bool or integer, got {occ.dtype}")
+        object.__setattr__(self, "occupied", _frozen(occ != 0))
+        r = float(self.resolution)
+        if not (math.isfinite(r) and r > 0.0):
+            raise ValueError(f"OccupancyGrid.resolution must be finite and > 0 m, got {self.resolution!r}")
+        object.__setattr__(self, "resolution", r)
+        ox, oy = (float(v) for v in self.origin)
+        if not (math.isfinite(ox) and math.isfinite(oy)):
+            raise ValueError(f"OccupancyGrid.origin must be finite, got {self.origin!r}")
+        object.__setattr__(self, "origin", (ox, oy))
