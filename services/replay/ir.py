@@ -1,0 +1,218 @@
+"""Sharp IR range sensors for the simulator: calibration tables, beam ray casting, voltage noise, ADC.
+
+Tables come from `deploy/ir/<model>.csv` (header `distance_cm,voltage_v`; see deploy/ir/README.md).
+Each sensor's beam is a single ray in the floor plane at the sensor's height, from its pose in
+base_link (x forward, y left, yaw counter-clockwise); walls are infinitely high, objects are seen
+only where they reach the beam's height (a ball's cross-section there). The output is the table's
+voltage at the first hit, linearly interpolated, or the table's far value when nothing is hit
+within the table's last distance; then Gaussian noise, relative plus absolute.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from replay.geometry import Obstacles
+from runtime.robot import REPO_ROOT, IrSensor
+
+IR_TABLE_DIR = REPO_ROOT / "deploy" / "ir"
+CSV_HEADER = "distance_cm,voltage_v"
+ADC_MAX = 1023  # 10-bit converter
+ADC_VREF = 5.0  # [V]
+
+
+class IrTableError(ValueError):
+    """A calibration table file is missing or malformed; the message names the file and row."""
+
+
+@dataclass(frozen=True)
+class IrTable:
+    """Typical output voltage [V] vs distance [m] of one sensor model, distances strictly increasing."""
+
+    model: str
+    distance: np.ndarray  # (K,) [m]
+    voltage: np.ndarray  # (K,) [V]
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], model: str | None = None) -> IrTable:
+        """Read a `distance_cm,voltage_v` CSV (header row required, no comments)."""
+        path = Path(path)
+        try:
+            lines = path.read_text().splitlines()
+        except FileNotFoundError:
+            raise IrTableError(f"IR table not found: {path}") from None
+        if not lines or lines[0].strip() != CSV_HEADER:
+            raise IrTableError(f"{path}:1: header must be {CSV_HEADER!r}")
+        d_cm, v = [], []
+        for i, line in enumerate(lines[1:], start=2):
+            if not line.strip():
+                continue
+            parts = line.split(",")
+            try:
+                if len(parts) != 2:
+                    raise ValueError
+                d_cm.append(float(parts[0]))
+                v.append(float(parts[1]))
+            except ValueError:
+                raise IrTableError(f"{path}:{i}: expected 'distance_cm,voltage_v' numbers, got {line!r}") from None
+        d = np.asarray(d_cm) / 100.0
+        vv = np.asarray(v)
+        if len(d) < 2:
+            raise IrTableError(f"{path}: need at least 2 rows")
+        if np.any(np.diff(d) <= 0):
+            raise IrTableError(f"{path}: distances must be strictly increasing")
+        if np.any(vv < 0) or np.any(vv > ADC_VREF):
+            raise IrTableError(f"{path}: voltages must lie in [0, {ADC_VREF}] V")
+        k = int(np.argmax(vv))
+        if np.any(np.diff(vv[k:]) >= 0):
+            raise IrTableError(f"{path}: voltage must fall strictly from the peak ({d_cm[k]} cm) to the last row")
+        return cls(model or path.stem, d, vv)
+
+    @classmethod
+    def for_model(cls, model: str, folder: str | os.PathLike[str] = IR_TABLE_DIR) -> IrTable:
+        """The shipped table of `model` (e.g. "GP2D120")."""
+        return cls.load(Path(folder) / f"{model}.csv", model)
+
+    @property
+    def peak_distance(self) -> float:
+        """Distance [m] of the largest output: below it the curve rises and a reading is ambiguous."""
+        return float(self.distance[int(np.argmax(self.voltage))])
+
+    @property
+    def far_distance(self) -> float:
+        """Last distance in the table [m]; beyond it the sensor outputs `far_voltage`."""
+        return float(self.distance[-1])
+
+    @property
+    def far_voltage(self) -> float:
+        return float(self.voltage[-1])
+
+    def voltage_at(self, distance: float | np.ndarray) -> np.ndarray:
+        """Typical voltage [V] at distance [m] (linear interpolation; inf or beyond the table: far value)."""
+        d = np.asarray(distance, dtype=float)
+        return np.interp(d, self.distance, self.voltage, left=self.voltage[0], right=self.far_voltage)
+
+    def distance_at(self, voltage: float | np.ndarray) -> np.ndarray:
+        """Distance [m] for a voltage [V] on the falling branch (peak onward), clamped to its ends."""
+        k = int(np.argmax(self.voltage))
+        v = self.voltage[k:][::-1]  # increasing
+        d = self.distance[k:][::-1]
+        return np.interp(np.asarray(voltage, dtype=float), v, d)
+
+
+@dataclass(frozen=True)
+class IrNoise:
+    """Output noise: sigma = relative * V + absolute [V], drawn independently per reading."""
+
+    relative: float = 0.015
+    absolute: float = 0.004  # [V]
+
+
+def adc_from_voltage(voltage: np.ndarray, vref: float = ADC_VREF, adc_max: int = ADC_MAX) -> np.ndarray:
+    """10-bit ADC codes: round(V / vref * 1023), clipped to 0..1023 (int64 array)."""
+    code = np.rint(np.asarray(voltage, dtype=float) / vref * adc_max)
+    return np.clip(code, 0, adc_max).astype(np.int64)
+
+
+def voltage_from_adc(code: np.ndarray, vref: float = ADC_VREF, adc_max: int = ADC_MAX) -> np.ndarray:
+    """Inverse of `adc_from_voltage` [V]."""
+    return np.asarray(code, dtype=float) * vref / adc_max
+
+
+def beam_obstacles(walls: Sequence[np.ndarray], objects: Sequence, beam_height: float | None,
+                   include_hollow: bool = True) -> Obstacles:
+    """Obstacles a beam (or, with beam_height None, the robot's footprint) meets in the floor plane.
+
+    walls: closed polygons (K, 2) [m], labelled "wall:<i>", infinitely high for the beam.
+    objects: replay.world.WorldObject-like (id, kind, size, x, y, theta, hollow), labelled
+    "object:<id>"; at beam height h [m] an object lower than h is skipped and a ball (diameter
+    `size`, resting on the floor) is cut to its circular section at h.
+    """
+    from replay.world import object_outline
+
+    polys: list[np.ndarray] = [np.asarray(w, dtype=float) for w in walls]
+    labels = [f"wall:{i}" for i in range(len(polys))]
+    for o in objects:
+        if o.hollow and not include_hollow:
+            continue
+        size = float(o.size)
+        if beam_height is not None:
+            if size <= beam_height:
+                continue
+            if o.kind == "ball":
+                r = 0.5 * size
+                size = 2.0 * math.sqrt(max(r * r - (beam_height - r) ** 2, 0.0))
+        polys.append(object_outline(o.kind, size, o.x, o.y, o.theta, 32))
+        labels.append(f"object:{o.id}")
+    return Obstacles(polys, labels)
+
+
+class IrArray:
+    """The robot's IR sensors, in the order of the robot description.
+
+    sensors: runtime.robot.IrSensor list (pose in base_link [m, rad], model); walls/objects as in
+    `beam_obstacles`; tables by model name (default: the shipped CSVs).
+    """
+
+    def __init__(self, sensors: Sequence[IrSensor], walls: Sequence[np.ndarray], objects: Sequence = (),
+                 tables: dict[str, IrTable] | None = None, noise: IrNoise = IrNoise(), include_hollow: bool = True):
+        tables = dict(tables or {})
+        for s in sensors:
+            if s.model not in tables:
+                tables[s.model] = IrTable.for_model(s.model)
+        self.sensors = list(sensors)
+        self.tables = tables
+        self.noise = noise
+        self.names = [s.name for s in self.sensors]
+        self._offset = np.array([[s.x, s.y] for s in self.sensors], dtype=float).reshape(-1, 2)
+        self._yaw = np.array([s.yaw for s in self.sensors], dtype=float)
+        self._far = np.array([tables[s.model].far_distance for s in self.sensors])
+        # one edge set per beam height, one table lookup per model
+        self._groups: list[tuple[np.ndarray, Obstacles]] = []
+        for h in sorted({s.z for s in self.sensors}):
+            idx = np.array([i for i, s in enumerate(self.sensors) if s.z == h])
+            self._groups.append((idx, beam_obstacles(walls, objects, h, include_hollow)))
+        self._models: list[tuple[np.ndarray, IrTable]] = []
+        for m in sorted({s.model for s in self.sensors}):
+            idx = np.array([i for i, s in enumerate(self.sensors) if s.model == m])
+            self._models.append((idx, tables[m]))
+
+    def __len__(self) -> int:
+        return len(self.sensors)
+
+    def ranges(self, x: float, y: float, theta: float) -> np.ndarray:
+        """True distance [m] along each beam to the first surface; inf beyond the table's far end.
+
+        (x, y, theta): pose of base_link in the world [m, m, rad].
+        """
+        c, s = math.cos(theta), math.sin(theta)
+        ox = x + c * self._offset[:, 0] - s * self._offset[:, 1]
+        oy = y + s * self._offset[:, 0] + c * self._offset[:, 1]
+        origins = np.stack([ox, oy], axis=1)
+        angles = theta + self._yaw
+        out = np.full(len(self.sensors), np.inf)
+        for idx, obs in self._groups:
+            d, _ = obs.cast(origins[idx], angles[idx], self._far[idx])
+            out[idx] = d
+        return out
+
+    def typical_voltages(self, ranges: np.ndarray) -> np.ndarray:
+        """Noise-free table voltages [V] for true ranges [m] (inf: far value)."""
+        v = np.empty(len(self.sensors))
+        for idx, table in self._models:
+            v[idx] = table.voltage_at(ranges[idx])
+        return v
+
+    def voltages(self, ranges: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Measured voltages [V]: table value plus N(0, (relative * V + absolute)^2), clipped to [0, 5] V."""
+        v = self.typical_voltages(ranges)
+        n = self.noise
+        if n.relative > 0 or n.absolute > 0:
+            v = v + (n.relative * v + n.absolute) * rng.standard_normal(len(v))
+        return np.clip(v, 0.0, ADC_VREF)
