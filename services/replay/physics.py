@@ -32,11 +32,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from runtime.robot import RobotDescription
 
 from replay.geometry import FootprintChecker
 from replay.imu import BodyMotion, ImuModel, ImuParams, ImuReading
 from replay.ir import IrArray, IrNoise, IrTable, adc_from_voltage, beam_obstacles
-from runtime.robot import RobotDescription
 
 TWO_PI = 2.0 * math.pi
 
@@ -135,11 +135,14 @@ class Physics:
         *,
         rng: np.random.Generator,
         start: tuple[float, float, float] = (0.0, 0.0, 0.0),
-        params: PhysicsParams = PhysicsParams(),
-        ir_noise: IrNoise = IrNoise(),
-        imu_params: ImuParams = ImuParams(),
+        params: PhysicsParams | None = None,
+        ir_noise: IrNoise | None = None,
+        imu_params: ImuParams | None = None,
         ir_tables: dict[str, IrTable] | None = None,
     ):
+        params = params or PhysicsParams()
+        ir_noise = ir_noise or IrNoise()
+        imu_params = imu_params or ImuParams()
         self.robot = robot
         self.params = params
         d = robot.drive

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 from replay.imu import ImuParams
 from replay.ir import IR_TABLE_DIR, IrArray, IrNoise, IrTable, IrTableError, adc_from_voltage, voltage_from_adc
 from replay.physics import Physics, PhysicsParams
@@ -26,9 +25,9 @@ def wall_x(x: float) -> np.ndarray:
     return np.array([[x, -2.0], [x + 0.1, -2.0], [x + 0.1, 2.0], [x, 2.0]])
 
 
-def physics(walls, objects=(), noise=IrNoise(0.0, 0.0), seed=0, start=(0.0, 0.0, 0.0)) -> Physics:
+def physics(walls, objects=(), noise=None, seed=0, start=(0.0, 0.0, 0.0)) -> Physics:
     return Physics(ROBOT, walls, objects, rng=np.random.default_rng(seed), start=start,
-                   params=PhysicsParams.ideal(), ir_noise=noise, imu_params=ImuParams.ideal())
+                   params=PhysicsParams.ideal(), ir_noise=noise or IrNoise(0.0, 0.0), imu_params=ImuParams.ideal())
 
 
 # ---------------------------------------------------------------------------------- tables

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
 from replay.geometry import Obstacles, footprint_corners, footprint_overlap, points_in_polygons
 from replay.imu import ImuParams
 from replay.ir import IrNoise
