@@ -69,6 +69,11 @@ def occluded(cx: float, cy: float, px: float, py: float, cells, margin: float) -
     x0, x1, y0, y1 = cells
     if x0.size == 0:
         return False
+    with np.errstate(over="ignore"):  # a tiny dx gives t = +-inf, as in the fast path
+        return _overlaps_any(cx, cy, dx, dy, t_end, x0, x1, y0, y1)
+
+
+def _overlaps_any(cx, cy, dx, dy, t_end, x0, x1, y0, y1) -> bool:
     tlo = np.zeros_like(x0)
     thi = np.full_like(x0, t_end)
     inside = np.ones(x0.shape, dtype=bool)

@@ -86,7 +86,7 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class CameraModel:
     """Pinhole camera (no distortion) and its optical frame's pose on the base.
 
@@ -126,6 +126,15 @@ class CameraModel:
             raise ValueError("CameraModel.T_base_camera rotation must be proper (det = +1)")
         object.__setattr__(self, "T_base_camera", _frozen(T))
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, CameraModel):
+            return NotImplemented
+        same = (self.fx, self.fy, self.cx, self.cy, self.width, self.height) == (other.fx, other.fy, other.cx, other.cy, other.width, other.height)
+        return same and bool(np.array_equal(self.T_base_camera, other.T_base_camera))
+
+    def __hash__(self) -> int:
+        return hash((self.fx, self.fy, self.cx, self.cy, self.width, self.height, self.T_base_camera.tobytes()))
+
     @classmethod
     def from_robot_camera(cls, camera: Mapping[str, Any]) -> CameraModel:
         """Build from the `camera` section of deploy/robot.yaml (a plain dict).
@@ -152,7 +161,7 @@ class CameraModel:
             raise ValueError(f"robot description camera section lacks {e.args[0]!r}") from None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MapPointSet:
     """Map points as a struct of arrays (the MapPoints message), validated.
 
@@ -240,7 +249,7 @@ class MapPointSet:
         return w.astype(np.int64)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class OccupancyGrid:
     """A 2D occupancy grid in map for the occlusion term.
 

@@ -1,0 +1,113 @@
+"""Validation of the value types and the camera built from the robot description."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from conftest import ROBOT_YAML
+
+import mam
+
+
+def _arrays(n=3):
+    return dict(
+        ids=np.arange(n),
+        positions=np.zeros((n, 3)),
+        normals=np.tile([0.0, 0.0, 2.0], (n, 1)),
+        d_min=np.full(n, 0.5),
+        d_max=np.full(n, 2.0),
+        n_visible=np.full(n, 3),
+        n_found=np.full(n, 2),
+    )
+
+
+def test_map_point_set_normalises_and_freezes():
+    pts = mam.MapPointSet(**_arrays())
+    assert np.allclose(pts.normals, [0, 0, 1])
+    assert pts.positions.dtype == np.float64 and pts.n_visible.dtype == np.int64 and pts.ids.dtype == np.uint64
+    with pytest.raises(ValueError):
+        pts.positions[0, 0] = 1.0
+    assert np.allclose(pts.ratio(), 2 / 3)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("positions", np.zeros((3, 2)), "positions"),
+        ("positions", np.array([[0, 0, 0], [0, np.inf, 0], [0, 0, 0]], float), "finite"),
+        ("normals", np.zeros((3, 3)), "non-zero"),
+        ("normals", np.full((3, 3), np.nan), "finite"),
+        ("d_min", np.full(3, 3.0), "d_min must be <= d_max"),
+        ("d_max", np.full(2, 3.0), "d_max"),
+        ("d_min", np.full(3, -1.0), ">= 0"),
+        ("n_visible", np.full(3, -1), "n_visible"),
+        ("n_found", np.full(3, 0.5), "n_found"),
+        ("ids", np.zeros((3, 1)), "1-D"),
+    ],
+)
+def test_map_point_set_rejects(field, value, match):
+    kw = _arrays()
+    kw[field] = value
+    with pytest.raises(ValueError, match=match):
+        mam.MapPointSet(**kw)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [dict(alpha_max=0.0), dict(alpha_max=math.pi), dict(alpha_max=float("nan")), dict(scale_near=0.0), dict(scale_far=-1.0), dict(occlusion_margin=-0.1), dict(fov=1)],
+)
+def test_config_rejects(kw):
+    with pytest.raises(ValueError, match="MamConfig"):
+        mam.MamConfig(**kw)
+
+
+def test_config_defaults_are_the_papers_code():
+    cfg = mam.MamConfig()
+    assert cfg.alpha_max == pytest.approx(math.radians(30)) and (cfg.scale_near, cfg.scale_far) == (0.8, 1.2)
+    assert cfg.fov and cfg.scale and cfg.angle and cfg.ratio and not cfg.occlusion
+
+
+def test_camera_from_robot_description(camera):
+    with ROBOT_YAML.open() as f:
+        desc = yaml.safe_load(f)
+    for source in (desc, desc["camera"], str(ROBOT_YAML)):
+        other = mam.camera_from_robot_yaml(source)
+        assert other == camera
+    T = camera.T_base_camera
+    assert (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height) == (525, 525, 319.5, 239.5, 640, 480)
+    np.testing.assert_allclose(T[:3, 3], [0.08, 0.0, 0.29])
+    pitch = 0.263
+    np.testing.assert_allclose(T[:3, 2], [math.cos(pitch), 0.0, -math.sin(pitch)], atol=1e-12)  # optical z: forward, down
+    np.testing.assert_allclose(T[:3, 0], [0.0, -1.0, 0.0], atol=1e-12)  # optical x: right
+    assert T[2, 1] < -0.9  # optical y: mostly down
+
+
+def test_the_bottom_row_meets_the_floor_035_m_ahead(camera):
+    """robot.yaml: the pitch is chosen so that the bottom image row sees the floor 0.35 m ahead of the lens."""
+    T_camera_base = np.linalg.inv(camera.T_base_camera)
+    X, Y, Z, _ = T_camera_base @ np.array([0.08 + 0.35, 0.0, 0.0, 1.0])
+    v = camera.fy * Y / Z + camera.cy
+    assert abs(v - 480.0) < 1.0
+
+
+def test_camera_rejects():
+    with pytest.raises(ValueError, match="fx"):
+        mam.camera_from_robot_yaml({"width": 640, "height": 480, "fy": 1, "cx": 1, "cy": 1, "pose_base": {}})
+    T = np.eye(4)
+    with pytest.raises(ValueError, match="width"):
+        mam.CameraModel(1.0, 1.0, 0.0, 0.0, 0, 480, T)
+    T[0, 0] = 2.0
+    with pytest.raises(ValueError, match="rigid"):
+        mam.CameraModel(1.0, 1.0, 0.0, 0.0, 640, 480, T)
+
+
+def test_grid_validation():
+    g = mam.OccupancyGrid(np.array([[0, 3], [1, 0]], dtype=np.uint8), 0.05, (1.0, 2.0))
+    assert g.occupied.dtype == bool and g.occupied.tolist() == [[False, True], [True, False]]
+    with pytest.raises(ValueError, match="resolution"):
+        mam.OccupancyGrid(np.zeros((2, 2), bool), 0.0)
+    with pytest.raises(ValueError, match="2-D"):
+        mam.OccupancyGrid(np.zeros(4, bool), 0.1)
