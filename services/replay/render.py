@@ -10,7 +10,7 @@ coordinates on a plane), z-buffered. Balls are analytic spheres.
 Sensor model (`SensorModel.apply`): depth is valid only in [depth_min, depth_max] (0 = invalid);
 axial noise sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m (Nguyen, Izadi, Lovell 2012, Kinect v1);
 disparity quantised to 1/8 pixel with focal*baseline = 580 px * 0.075 m (Kinect v1), which gives
-z^2/348 m steps; missing returns at grazing angles (cos < 0.3 ramps to always missing at 0.15), at
+z^2/348 m steps; missing returns at grazing angles (cos < 0.15 ramps to always missing at 0.06), at
 depth discontinuities, on hollow objects (the report: invisible to the PrimeSense), and sparse
 speckle dropouts. Colour gets Gaussian noise per channel. All randomness comes from the
 `np.random.Generator` passed in.
@@ -410,8 +410,8 @@ class SensorModel:
     sigma_b: float = 0.0019  # m / m^2 around 0.4 m
     focal_baseline: float = 580.0 * 0.075  # px * m
     subpixel: float = 8.0  # disparity steps per pixel
-    cos_drop_all: float = 0.15  # incidence cosine below which depth is always missing
-    cos_drop_start: float = 0.30
+    cos_drop_all: float = 0.06  # incidence cosine below which depth is always missing
+    cos_drop_start: float = 0.15
     edge_jump: float = 0.04  # relative depth jump in a 3x3 neighbourhood that marks an edge
     edge_drop: float = 0.6
     hollow_drop: float = 0.92

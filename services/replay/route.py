@@ -101,23 +101,24 @@ class _Obstacles:
         d = qs - p  # (M, 2)
         lo = np.minimum(qs, p)
         hi = np.maximum(qs, p)
-        # only polygons whose bounding box overlaps some segment's box
-        cand = np.nonzero(((self.lo[None, :, :] <= hi[:, None, :]) & (self.hi[None, :, :] >= lo[:, None, :])).all(2).any(0))[0]
+        # only (segment, polygon) pairs whose bounding boxes overlap
+        ov = ((self.lo[None, :, :] <= hi[:, None, :]) & (self.hi[None, :, :] >= lo[:, None, :])).all(2)
+        mi, pi = np.nonzero(ov)
         ok = np.ones(len(qs), bool)
-        if len(cand) == 0:
+        if len(mi) == 0:
             return ok
-        N = self.N[cand]  # (P, E, 2)
-        a = self.H[cand] - N @ p  # (P, E)
-        b = np.einsum("pek,mk->mpe", N, d)  # (M, P, E)
+        N = self.N[pi]  # (Q, E, 2)
+        a = self.H[pi] - N @ p  # (Q, E)
+        b = np.einsum("qek,qk->qe", N, d[mi])  # (Q, E)
         with np.errstate(divide="ignore", invalid="ignore"):
-            tt = a[None] / b
-        t_in = np.where(b < 0, tt, -np.inf).max(axis=2)
-        t_out = np.where(b > 0, tt, np.inf).min(axis=2)
-        parallel_out = ((b == 0) & (a[None] <= 0)).any(axis=2)
+            tt = a / b
+        t_in = np.where(b < 0, tt, -np.inf).max(axis=1)
+        t_out = np.where(b > 0, tt, np.inf).min(axis=1)
+        parallel_out = ((b == 0) & (a <= 0)).any(axis=1)
         t_in = np.maximum(t_in, 0.0)
         t_out = np.minimum(t_out, 1.0)
         hit = (t_out > t_in) & ~parallel_out
-        ok &= ~hit.any(axis=1)
+        ok[mi[hit]] = False
         return ok
 
 
