@@ -41,7 +41,7 @@ extern "C" {
 
 /* Defaults (robot.yaml drive.*; gains tuned on the simavr motor model). */
 #define BC_DEFAULT_KP 8.0f
-#define BC_DEFAULT_KI 60.0f
+#define BC_DEFAULT_KI 150.0f
 #define BC_DEFAULT_KD 0.0f
 #define BC_DEFAULT_I_LIMIT 200u
 #define BC_DEFAULT_DEADBAND_LEFT 45u

@@ -32,7 +32,12 @@ static uint8_t twi_start(uint8_t sla, uint8_t want)
     if (!twi_wait() || (TW_STATUS != TW_START && TW_STATUS != TW_REP_START)) return 0;
     TWDR = sla;
     TWCR = _BV(TWINT) | _BV(TWEN);
-    return twi_wait() && TW_STATUS == want;
+    if (!twi_wait()) return 0;
+    uint8_t st = TW_STATUS;
+    /* simavr 1.6 reports an acknowledged SLA+W as 0x28 (data ACK) instead of 0x18.
+     * Hardware never gives 0x28 here, so accepting both is safe; a NACK (0x20,
+     * 0x48) is still a missing IMU. */
+    return st == want || (want == TW_MT_SLA_ACK && st == TW_MT_DATA_ACK);
 }
 
 static uint8_t twi_write(uint8_t b)

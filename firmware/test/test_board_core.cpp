@@ -82,7 +82,8 @@ TEST(BoardCore, PidReachesCommandedSpeedWithDifferentDeadZones)
     }
     EXPECT_NEAR(b.left.omega, 6.0, 0.06);
     EXPECT_NEAR(b.right.omega, 3.0, 0.06);
-    EXPECT_NEAR(b.last().speed_left_mrad_s, 6000, 150);
+    // Telemetry speed is counts over a 40 ms window: one count is 2*pi/360/0.04 = 436 mrad/s.
+    EXPECT_NEAR(b.last().speed_left_mrad_s, 6000, 440);
     EXPECT_TRUE(b.last().status & RP_ST_MOTORS_ENABLED);
 }
 
