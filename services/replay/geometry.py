@@ -121,6 +121,39 @@ def points_in_polygons(pts: np.ndarray, a: np.ndarray, b: np.ndarray, owner: np.
     return (counts % 2) == 1
 
 
+def ray_distances(
+    origins: np.ndarray,
+    angles: np.ndarray,
+    ax: np.ndarray,
+    ay: np.ndarray,
+    ex: np.ndarray,
+    ey: np.ndarray,
+    max_range: float | np.ndarray,
+    visible: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance [m] along each ray to the first segment it crosses (the lean core of `cast_rays`).
+
+    origins (N, 2) [m], angles (N,) [rad]; segments start at (ax, ay) (E,) with extent (ex, ey) (E,);
+    max_range [m] scalar or (N,); visible optional (N, E) bool. Returns (distance (N,), inf where
+    nothing is hit within max_range; t (N, E) hit distances, inf where an edge is missed).
+    """
+    C = np.cos(angles)[:, None]
+    S = np.sin(angles)[:, None]
+    wx = ax - origins[:, 0:1]
+    wy = ay - origins[:, 1:2]
+    denom = C * ey - S * ex
+    denom[np.abs(denom) <= _EPS] = np.nan  # parallel: NaN fails every test below, without a warning
+    t = (wx * ey - wy * ex) / denom
+    u = (wx * S - wy * C) / denom
+    miss = ~((t >= 0.0) & (u >= 0.0) & (u <= 1.0))
+    if visible is not None:
+        miss |= ~visible
+    t[miss] = np.inf
+    d = t.min(axis=1)
+    d[d > max_range] = np.inf
+    return d, t
+
+
 def cast_rays(
     origins: np.ndarray,
     angles: np.ndarray,
@@ -128,10 +161,12 @@ def cast_rays(
     b: np.ndarray,
     owner: np.ndarray,
     max_range: float | np.ndarray,
+    visible: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """First hit of each ray against segments a -> b.
+    """First hit of each ray against segments a -> b (E, 2) owned by polygons `owner` (E,).
 
-    origins (N, 2) [m], angles (N,) [rad] in the world frame; max_range [m], scalar or (N,).
+    origins (N, 2) [m], angles (N,) [rad] in the world frame; max_range [m], scalar or (N,);
+    visible: optional (N, E) bool, which edges each ray can hit (e.g. by beam height).
     Returns (distance (N,) [m], inf where nothing is hit within max_range; owner (N,) polygon
     index of the hit edge, -1 where nothing is hit).
     """
@@ -140,24 +175,10 @@ def cast_rays(
     n = len(origins)
     if len(a) == 0:
         return np.full(n, np.inf), np.full(n, -1)
-    dx = np.cos(angles)[:, None]
-    dy = np.sin(angles)[:, None]
-    ex = (b[:, 0] - a[:, 0])[None, :]
-    ey = (b[:, 1] - a[:, 1])[None, :]
-    wx = a[None, :, 0] - origins[:, 0:1]
-    wy = a[None, :, 1] - origins[:, 1:2]
-    denom = dx * ey - dy * ex
-    ok = np.abs(denom) > _EPS
-    inv = np.where(ok, 1.0 / np.where(ok, denom, 1.0), 0.0)
-    t = (wx * ey - wy * ex) * inv
-    u = (wx * dy - wy * dx) * inv
-    hit = ok & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
-    t = np.where(hit, t, np.inf)
+    e = b - a
+    d, t = ray_distances(origins, angles, a[:, 0], a[:, 1], e[:, 0], e[:, 1], max_range, visible)
     j = np.argmin(t, axis=1)
-    dist = t[np.arange(n), j]
-    mr = np.broadcast_to(np.asarray(max_range, dtype=float), (n,))
-    found = dist <= mr
-    return np.where(found, dist, np.inf), np.where(found, owner[j], -1)
+    return d, np.where(np.isfinite(d), owner[j], -1)
 
 
 def footprint_corners(x: float, y: float, theta: float, half_length: float, half_width: float) -> np.ndarray:

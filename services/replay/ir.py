@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from runtime.robot import REPO_ROOT, IrSensor
 
-from replay.geometry import Obstacles
+from replay.geometry import Obstacles, point_segment_distances, ray_distances
 
 IR_TABLE_DIR = REPO_ROOT / "deploy" / "ir"
 CSV_HEADER = "distance_cm,voltage_v"
@@ -173,15 +173,29 @@ class IrArray:
         self._offset = np.array([[s.x, s.y] for s in self.sensors], dtype=float).reshape(-1, 2)
         self._yaw = np.array([s.yaw for s in self.sensors], dtype=float)
         self._far = np.array([tables[s.model].far_distance for s in self.sensors])
-        # one edge set per beam height, one table lookup per model
-        self._groups: list[tuple[np.ndarray, Obstacles]] = []
+        # one edge set for all beams: the walls, then the objects' sections at each beam height,
+        # with a (sensors, edges) mask of which beam can hit which edge
+        walls_only = beam_obstacles(walls, (), None)
+        parts = [(walls_only, np.ones(len(self.sensors), dtype=bool))]
         for h in sorted({s.z for s in self.sensors}):
-            idx = np.array([i for i, s in enumerate(self.sensors) if s.z == h])
-            self._groups.append((idx, beam_obstacles(walls, objects, h, include_hollow)))
-        self._models: list[tuple[np.ndarray, IrTable]] = []
-        for m in sorted({s.model for s in self.sensors}):
-            idx = np.array([i for i, s in enumerate(self.sensors) if s.model == m])
-            self._models.append((idx, tables[m]))
+            objs = beam_obstacles((), objects, h, include_hollow)
+            parts.append((objs, np.array([s.z == h for s in self.sensors])))
+        self._a = np.concatenate([p.edge_a for p, _ in parts])
+        self._b = np.concatenate([p.edge_b for p, _ in parts])
+        self._visible = np.concatenate([np.repeat(m[:, None], len(p.edge_a), axis=1) for p, m in parts], axis=1)
+        self._all_visible = bool(self._visible.all())
+        # broad phase: the edges within reach of the beams from a reference position, refreshed
+        # when the robot has moved `window` [m] away from it
+        self._reach = float(np.max(np.hypot(self._offset[:, 0], self._offset[:, 1]) + self._far)) if len(self) else 0.0
+        self.window = 0.25
+        self._ref: tuple[float, float] | None = None
+        self._local: tuple = (np.zeros(0),) * 4 + (None,)
+        # all tables on one axis, table k shifted by k * 1000 m, so one np.interp serves every sensor
+        models = sorted({s.model for s in self.sensors})
+        self._xp = np.concatenate([tables[m].distance + 1000.0 * k for k, m in enumerate(models)]) if models else np.zeros(1)
+        self._fp = np.concatenate([tables[m].voltage for m in models]) if models else np.zeros(1)
+        self._shift = np.array([1000.0 * models.index(s.model) for s in self.sensors])
+        self._lo = np.array([tables[s.model].distance[0] for s in self.sensors])
 
     def __len__(self) -> int:
         return len(self.sensors)
@@ -192,22 +206,28 @@ class IrArray:
         (x, y, theta): pose of base_link in the world [m, m, rad].
         """
         c, s = math.cos(theta), math.sin(theta)
-        ox = x + c * self._offset[:, 0] - s * self._offset[:, 1]
-        oy = y + s * self._offset[:, 0] + c * self._offset[:, 1]
-        origins = np.stack([ox, oy], axis=1)
-        angles = theta + self._yaw
-        out = np.full(len(self.sensors), np.inf)
-        for idx, obs in self._groups:
-            d, _ = obs.cast(origins[idx], angles[idx], self._far[idx])
-            out[idx] = d
-        return out
+        origins = self._offset @ np.array([[c, s], [-s, c]]) + (x, y)
+        if self._ref is None or math.hypot(x - self._ref[0], y - self._ref[1]) > self.window:
+            self._select(x, y)
+        ax, ay, ex, ey, visible = self._local
+        if len(ax) == 0:
+            return np.full(len(self.sensors), np.inf)
+        return ray_distances(origins, theta + self._yaw, ax, ay, ex, ey, self._far, visible)[0]
+
+    def _select(self, x: float, y: float) -> None:
+        """Keep the edges closer to (x, y) than the beams' reach plus the window."""
+        self._ref = (x, y)
+        if len(self._a) == 0:
+            return
+        m = point_segment_distances(np.array([x, y]), self._a, self._b) < self._reach + self.window
+        a, e = self._a[m], self._b[m] - self._a[m]
+        vis = self._visible[:, m]
+        self._local = (a[:, 0].copy(), a[:, 1].copy(), e[:, 0].copy(), e[:, 1].copy(), None if vis.all() else vis)
 
     def typical_voltages(self, ranges: np.ndarray) -> np.ndarray:
         """Noise-free table voltages [V] for true ranges [m] (inf: far value)."""
-        v = np.empty(len(self.sensors))
-        for idx, table in self._models:
-            v[idx] = table.voltage_at(ranges[idx])
-        return v
+        d = np.minimum(np.maximum(ranges, self._lo), self._far)  # inf -> the far end
+        return np.interp(d + self._shift, self._xp, self._fp)
 
     def voltages(self, ranges: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Measured voltages [V]: table value plus N(0, (relative * V + absolute)^2), clipped to [0, 5] V."""
