@@ -147,9 +147,28 @@ def occluded(cx, cy, px, py, margin, occ, near, gox, goy, res):
 
 
 @numba.njit(**_JIT)
+def _sphere_rejected(ex, ey, ez, D, r, lo, hi, use_scale, use_fov, m00, m01, m02, m10, m11, m12, m20, m21, m22, planes):
+    """Whether every point within r of the centre (at e = centre - camera centre, |e| = D) surely fails
+    condition 2 (scale range [lo, hi]) or condition 1 (outside a frustum half-space)."""
+    slack = _EPS_LEN + _EPS_REL * D
+    if use_scale:
+        if D - r > hi + slack or D + r < lo - slack:
+            return True
+    if use_fov:
+        X = (m00 * ex + m10 * ey) + m20 * ez
+        Y = (m01 * ex + m11 * ey) + m21 * ez
+        Z = (m02 * ex + m12 * ey) + m22 * ez
+        for q in range(planes.shape[0]):
+            if (planes[q, 0] * X + planes[q, 1] * Y + planes[q, 2] * Z) < -(r + slack):
+                return True
+    return False
+
+
+@numba.njit(**_JIT)
 def predict_pose(
     x, y, c, s, T, fx, fy, ccx, ccy, width, height,
     cos_max, use_fov, use_scale, use_angle, use_occ, margin,
+    g_start, g_center, g_radius, g_lo, g_hi,
     k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
     planes,
     pos, nrm, lo, hi, w,
@@ -171,65 +190,73 @@ def predict_pose(
     m21 = T[2, 1]
     m22 = T[2, 2]
     total = 0
-    n_clusters = k_start.shape[0] - 1
-    for k in range(n_clusters):
-        # Conservative cluster tests: skip only if every point of the cluster surely fails.
-        ex = k_center[k, 0] - ox
-        ey = k_center[k, 1] - oy
-        ez = k_center[k, 2] - oz
+    for g in range(g_start.shape[0] - 1):
+        # Groups (coarse cubes) first, then their clusters: skip only what surely fails everywhere.
+        ex = g_center[g, 0] - ox
+        ey = g_center[g, 1] - oy
+        ez = g_center[g, 2] - oz
         D = math.sqrt(ex * ex + ey * ey + ez * ez)
-        r = k_radius[k]
-        slack = _EPS_LEN + _EPS_REL * D
-        if use_scale:
-            if D - r > k_hi[k] + slack or D + r < k_lo[k] - slack:
+        if _sphere_rejected(ex, ey, ez, D, g_radius[g], g_lo[g], g_hi[g], use_scale, use_fov,
+                            m00, m01, m02, m10, m11, m12, m20, m21, m22, planes):
+            continue
+        for k in range(g_start[g], g_start[g + 1]):
+            ex = k_center[k, 0] - ox
+            ey = k_center[k, 1] - oy
+            ez = k_center[k, 2] - oz
+            D = math.sqrt(ex * ex + ey * ey + ez * ez)
+            r = k_radius[k]
+            if _sphere_rejected(ex, ey, ez, D, r, k_lo[k], k_hi[k], use_scale, use_fov,
+                                m00, m01, m02, m10, m11, m12, m20, m21, m22, planes):
                 continue
+            slack = _EPS_LEN + _EPS_REL * D
+            if use_angle and k_prunable[k] and D > r + slack:
+                sin_g = (r + slack) / D
+                cos_g = math.sqrt(max(0.0, 1.0 - sin_g * sin_g))
+                # angle(ray, n) >= angle(e, cone axis) - gamma - beta, and beyond alpha_max for all points
+                cos_limit = k_cos_a[k] * cos_g - k_sin_a[k] * sin_g
+                cos_am = (ex * k_axis[k, 0] + ey * k_axis[k, 1] + ez * k_axis[k, 2]) / D
+                if cos_am < cos_limit - 1e-9:
+                    continue
+            total += _points_sum(k_start[k], k_start[k + 1], ox, oy, oz, m00, m01, m02, m10, m11, m12, m20, m21, m22,
+                                 fx, fy, ccx, ccy, width, height, cos_max, use_fov, use_scale, use_angle, use_occ, margin,
+                                 pos, nrm, lo, hi, w, occ, near, gox, goy, res)
+    return total
+
+
+@numba.njit(**_JIT)
+def _points_sum(i0, i1, ox, oy, oz, m00, m01, m02, m10, m11, m12, m20, m21, m22,
+                fx, fy, ccx, ccy, width, height, cos_max, use_fov, use_scale, use_angle, use_occ, margin,
+                pos, nrm, lo, hi, w, occ, near, gox, goy, res):
+    """Sum of the weights of points i0..i1-1 that pass every condition: the reference's exact tests."""
+    total = 0
+    for i in range(i0, i1):
+        px = pos[i, 0]
+        py = pos[i, 1]
+        dx = px - ox
+        dy = py - oy
+        dz = pos[i, 2] - oz
         if use_fov:
-            X = (m00 * ex + m10 * ey) + m20 * ez
-            Y = (m01 * ex + m11 * ey) + m21 * ez
-            Z = (m02 * ex + m12 * ey) + m22 * ez
-            outside = False
-            for q in range(planes.shape[0]):
-                if (planes[q, 0] * X + planes[q, 1] * Y + planes[q, 2] * Z) < -(r + slack):
-                    outside = True
-                    break
-            if outside:
+            Z = (m02 * dx + m12 * dy) + m22 * dz
+            if not Z > 0.0:
                 continue
-        if use_angle and k_prunable[k] and D > r + slack:
-            sin_g = (r + slack) / D
-            cos_g = math.sqrt(max(0.0, 1.0 - sin_g * sin_g))
-            # angle(ray, n) >= angle(axis_to_cluster, cone_axis) - gamma - beta > alpha_max
-            cos_limit = k_cos_a[k] * cos_g - k_sin_a[k] * sin_g
-            cos_am = (ex * k_axis[k, 0] + ey * k_axis[k, 1] + ez * k_axis[k, 2]) / D
-            if cos_am < cos_limit - 1e-9:
+            X = (m00 * dx + m10 * dy) + m20 * dz
+            Y = (m01 * dx + m11 * dy) + m21 * dz
+            invz = 1.0 / Z
+            u = (fx * X) * invz + ccx
+            v = (fy * Y) * invz + ccy
+            if not (0.0 <= u and u < width and 0.0 <= v and v < height):
                 continue
-        for i in range(k_start[k], k_start[k + 1]):
-            px = pos[i, 0]
-            py = pos[i, 1]
-            dx = px - ox
-            dy = py - oy
-            dz = pos[i, 2] - oz
-            if use_fov:
-                Z = (m02 * dx + m12 * dy) + m22 * dz
-                if not Z > 0.0:
-                    continue
-                X = (m00 * dx + m10 * dy) + m20 * dz
-                Y = (m01 * dx + m11 * dy) + m21 * dz
-                invz = 1.0 / Z
-                u = (fx * X) * invz + ccx
-                v = (fy * Y) * invz + ccy
-                if not (0.0 <= u and u < width and 0.0 <= v and v < height):
-                    continue
-            dist = math.sqrt((dx * dx + dy * dy) + dz * dz)
-            if use_scale:
-                if not (lo[i] <= dist and dist <= hi[i]):
-                    continue
-            if use_angle:
-                if not ((nrm[i, 0] * dx + nrm[i, 1] * dy) + nrm[i, 2] * dz > cos_max * dist):
-                    continue
-            if use_occ:
-                if occluded(ox, oy, px, py, margin, occ, near, gox, goy, res):
-                    continue
-            total += w[i]
+        dist = math.sqrt((dx * dx + dy * dy) + dz * dz)
+        if use_scale:
+            if not (lo[i] <= dist and dist <= hi[i]):
+                continue
+        if use_angle:
+            if not ((nrm[i, 0] * dx + nrm[i, 1] * dy) + nrm[i, 2] * dz > cos_max * dist):
+                continue
+        if use_occ:
+            if occluded(ox, oy, px, py, margin, occ, near, gox, goy, res):
+                continue
+        total += w[i]
     return total
 
 
@@ -237,6 +264,7 @@ def predict_pose(
 def predict_batch(
     px, py, pc, ps, out, T, fx, fy, ccx, ccy, width, height,
     cos_max, use_fov, use_scale, use_angle, use_occ, margin,
+    g_start, g_center, g_radius, g_lo, g_hi,
     k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
     planes, pos, nrm, lo, hi, w, occ, near, gox, goy, res,
 ):
@@ -245,7 +273,8 @@ def predict_batch(
         tot = predict_pose(
             px[p], py[p], pc[p], ps[p], T, fx, fy, ccx, ccy, width, height,
             cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-            k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
+            g_start, g_center, g_radius, g_lo, g_hi,
+    k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
             planes, pos, nrm, lo, hi, w, occ, near, gox, goy, res,
         )
         out[p] = tot >> 32
@@ -255,6 +284,7 @@ def predict_batch(
 def predict_batch_parallel(
     px, py, pc, ps, out, T, fx, fy, ccx, ccy, width, height,
     cos_max, use_fov, use_scale, use_angle, use_occ, margin,
+    g_start, g_center, g_radius, g_lo, g_hi,
     k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
     planes, pos, nrm, lo, hi, w, occ, near, gox, goy, res,
 ):
@@ -263,7 +293,8 @@ def predict_batch_parallel(
         tot = predict_pose(
             px[p], py[p], pc[p], ps[p], T, fx, fy, ccx, ccy, width, height,
             cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-            k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
+            g_start, g_center, g_radius, g_lo, g_hi,
+    k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
             planes, pos, nrm, lo, hi, w, occ, near, gox, goy, res,
         )
         out[p] = tot >> 32

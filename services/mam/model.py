@@ -42,6 +42,11 @@ class _Clusters:
     prunable: np.ndarray  # (K,) bool: alpha_max + half-angle < pi/2 (the angle bound is valid)
     lo: np.ndarray  # (K,) [m] smallest scale_near * d_min
     hi: np.ndarray  # (K,) [m] largest scale_far * d_max
+    g_start: np.ndarray  # (G + 1,) int64: group g holds clusters g_start[g]:g_start[g+1]
+    g_center: np.ndarray  # (G, 3) [m]
+    g_radius: np.ndarray  # (G,) [m], inflated
+    g_lo: np.ndarray  # (G,) [m]
+    g_hi: np.ndarray  # (G,) [m]
 
 
 def _frustum_planes(camera: CameraModel) -> np.ndarray:
@@ -49,6 +54,14 @@ def _frustum_planes(camera: CameraModel) -> np.ndarray:
     fx, fy, cx, cy, W, H = camera.fx, camera.fy, camera.cx, camera.cy, float(camera.width), float(camera.height)
     n = np.array([[0.0, 0.0, 1.0], [fx, 0.0, cx], [-fx, 0.0, W - cx], [0.0, fy, cy], [0.0, -fy, H - cy]])
     return np.ascontiguousarray(n / np.linalg.norm(n, axis=1)[:, None])
+
+
+def _bounding_spheres(pos: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centre (box middle) and radius, inflated above rounding, of each run pos[start[k]:start[k+1]]."""
+    seg = start[:-1]
+    center = 0.5 * (np.minimum.reduceat(pos, seg, axis=0) + np.maximum.reduceat(pos, seg, axis=0))
+    dist = np.linalg.norm(pos - np.repeat(center, np.diff(start), axis=0), axis=1)
+    return center, np.maximum.reduceat(dist, seg) * (1.0 + 1e-9) + 1e-9
 
 
 def _dilate3(occ: np.ndarray) -> np.ndarray:
@@ -66,8 +79,9 @@ class MapPointAssociationModel:
     """Predicts associated map points for poses of base_link in map (a prepared map; pure, no I/O).
 
     points: the map points; camera: intrinsics and T_base_camera; config: conditions and limits;
-    grid: occupancy grid in map, required when config.occlusion is on; cluster_size [m]: edge of the
-    cubes that group points for pruning (any value gives the same counts; 0.5 m suits rooms).
+    grid: occupancy grid in map, required when config.occlusion is on. cluster_size, group_size [m]:
+    edges of the fine cubes (split further by viewing direction) and of the coarse cubes that group
+    points for pruning; any values give the same counts, only the speed changes.
     """
 
     def __init__(
@@ -77,6 +91,7 @@ class MapPointAssociationModel:
         config: MamConfig = MamConfig(),
         grid: OccupancyGrid | None = None,
         cluster_size: float = 0.5,
+        group_size: float = 2.0,
     ) -> None:
         if config.occlusion and grid is None:
             raise ValueError("MamConfig.occlusion needs an OccupancyGrid")
@@ -86,7 +101,10 @@ class MapPointAssociationModel:
         self.camera = camera
         self.config = config
         self.grid = grid
+        if not (math.isfinite(group_size) and group_size > 0):
+            raise ValueError(f"group_size must be finite and > 0 m, got {group_size!r}")
         self.cluster_size = float(cluster_size)
+        self.group_size = float(group_size)
         self._planes = _frustum_planes(camera)
         self._T = np.ascontiguousarray(camera.T_base_camera, dtype=np.float64)
         self._prepare_points()
@@ -119,23 +137,25 @@ class MapPointAssociationModel:
             self._lo = self._hi = np.zeros(0)
             self._w = np.zeros(0, np.int64)
             z = np.zeros(0)
-            self._clusters = _Clusters(np.zeros(1, np.int64), np.zeros((0, 3)), z, np.zeros((0, 3)), z, z, np.zeros(0, bool), z, z)
+            e = np.zeros(1, np.int64)
+            self._clusters = _Clusters(e, np.zeros((0, 3)), z, np.zeros((0, 3)), z, z, np.zeros(0, bool), z, z, e, np.zeros((0, 3)), z, z, z)
             return
+        group = np.floor(pos / self.group_size).astype(np.int64)
         tile = np.floor(pos / self.cluster_size).astype(np.int64)
         nbin = np.argmax(nrm @ _DIRS.T, axis=1)
-        order = np.lexsort((nbin, tile[:, 2], tile[:, 1], tile[:, 0]))
+        order = np.lexsort((nbin, tile[:, 2], tile[:, 1], tile[:, 0], group[:, 2], group[:, 1], group[:, 0]))
         pos, nrm, lo, hi, w = pos[order], nrm[order], lo[order], hi[order], w[order]
-        tile, nbin = tile[order], nbin[order]
-        change = np.any(tile[1:] != tile[:-1], axis=1) | (nbin[1:] != nbin[:-1])
+        group, tile, nbin = group[order], tile[order], nbin[order]
+        g_change = np.any(group[1:] != group[:-1], axis=1)
+        change = g_change | np.any(tile[1:] != tile[:-1], axis=1) | (nbin[1:] != nbin[:-1])
         start = np.concatenate(([0], np.flatnonzero(change) + 1, [n])).astype(np.int64)
         seg = start[:-1]
-        mn = np.minimum.reduceat(pos, seg, axis=0)
-        mx = np.maximum.reduceat(pos, seg, axis=0)
-        center = 0.5 * (mn + mx)
+        center, radius = _bounding_spheres(pos, start)
         counts = np.diff(start)
-        member_center = np.repeat(center, counts, axis=0)
-        dist = np.linalg.norm(pos - member_center, axis=1)
-        radius = np.maximum.reduceat(dist, seg) * (1.0 + 1e-9) + 1e-9
+        # Groups: runs of clusters in the same coarse cube.
+        p_start = np.concatenate(([0], np.flatnonzero(g_change) + 1, [n])).astype(np.int64)
+        g_start = np.searchsorted(start, p_start).astype(np.int64)
+        g_center, g_radius = _bounding_spheres(pos, p_start)
         axis = np.add.reduceat(nrm, seg, axis=0)
         norm = np.linalg.norm(axis, axis=1)
         fallback = _DIRS[nbin[seg]]
@@ -159,6 +179,11 @@ class MapPointAssociationModel:
             prunable=prunable,
             lo=np.minimum.reduceat(lo, seg),
             hi=np.maximum.reduceat(hi, seg),
+            g_start=g_start,
+            g_center=np.ascontiguousarray(g_center),
+            g_radius=g_radius,
+            g_lo=np.minimum.reduceat(lo, p_start[:-1]),
+            g_hi=np.maximum.reduceat(hi, p_start[:-1]),
         )
 
     @property
@@ -196,6 +221,7 @@ class MapPointAssociationModel:
         kernel(
             px, py, pc, ps, out, self._T, cam.fx, cam.fy, cam.cx, cam.cy, float(cam.width), float(cam.height),
             cfg.cos_alpha_max, cfg.fov, cfg.scale, cfg.angle, cfg.occlusion, cfg.occlusion_margin,
+            k.g_start, k.g_center, k.g_radius, k.g_lo, k.g_hi,
             k.start, k.center, k.radius, k.axis, k.cos_a, k.sin_a, k.prunable, k.lo, k.hi,
             self._planes, self._pos, self._nrm, self._lo, self._hi, self._w,
             self._occ, self._near, self._grid_origin[0], self._grid_origin[1], self._res,
