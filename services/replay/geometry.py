@@ -188,59 +188,65 @@ def footprint_corners(x: float, y: float, theta: float, half_length: float, half
     return np.array([(x + c * lx - s * ly, y + s * lx + c * ly) for lx, ly in local])
 
 
-def footprint_overlap(
-    x: float, y: float, theta: float, half_length: float, half_width: float, edges: EdgeSet
-) -> Contact | None:
-    """Exact overlap test of the footprint rectangle at pose (x, y, theta) against `edges`.
+def box_query(
+    x: float, y: float, theta: float, half_length: float, half_width: float, edges: EdgeSet, clearance: bool = False
+) -> tuple[Contact | None, float]:
+    """Overlap of the footprint rectangle at pose (x, y, theta) with segments, and its clearance.
 
-    Detects crossing edges and obstacle vertices inside the footprint. A footprint lying wholly
-    inside a polygon without touching its edges is not seen here (see `FootprintChecker`).
-    Returns a Contact (mean of the crossing points, else of the vertices inside) or None.
+    Each segment is clipped against the rectangle in the footprint's own frame (Liang-Barsky), which
+    sees crossing segments and segments wholly inside alike; touching is not overlapping. Returns
+    (Contact at the mean of the clipped parts' midpoints, or None; when free and `clearance`, the
+    distance [m] from the rectangle to the nearest segment, else nan). A rectangle wholly inside a
+    polygon, touching none of its edges, is not seen here (see `FootprintChecker`).
     """
-    a, b = edges.a, edges.b
-    if len(a) == 0:
-        return None
-    P = footprint_corners(x, y, theta, half_length, half_width)
-    Q = np.roll(P, -1, axis=0)
-    r = Q - P  # (4, 2)
-    e = b - a  # (E, 2)
-    rx, ry = r[:, 0:1], r[:, 1:2]
-    ex, ey = e[None, :, 0], e[None, :, 1]
-    wx = a[None, :, 0] - P[:, 0:1]
-    wy = a[None, :, 1] - P[:, 1:2]
-    denom = rx * ey - ry * ex
-    ok = np.abs(denom) > _EPS
-    inv = np.where(ok, 1.0 / np.where(ok, denom, 1.0), 0.0)
-    s = (wx * ey - wy * ex) * inv
-    t = (wx * ry - wy * rx) * inv
-    cross = ok & (s >= 0.0) & (s <= 1.0) & (t >= 0.0) & (t <= 1.0)
-    if cross.any():
-        fi, ej = np.nonzero(cross)
-        pts = P[fi] + r[fi] * s[fi, ej][:, None]
-        cx, cy = pts.mean(axis=0)
-        return Contact(float(cx), float(cy), int(edges.owner[ej[0]]))
-    # obstacle vertices strictly inside the rectangle (a small object under the footprint)
-    c, sn = math.cos(theta), math.sin(theta)
-    lx = (a[:, 0] - x) * c + (a[:, 1] - y) * sn
-    ly = -(a[:, 0] - x) * sn + (a[:, 1] - y) * c
-    inside = (np.abs(lx) < half_length) & (np.abs(ly) < half_width)
-    if inside.any():
-        k = np.flatnonzero(inside)
-        return Contact(float(a[k, 0].mean()), float(a[k, 1].mean()), int(edges.owner[k[0]]))
-    return None
+    if len(edges.a) == 0:
+        return None, math.inf
+    c, s = math.cos(theta), math.sin(theta)
+    R = np.array([[c, -s], [s, c]])  # row vector @ R: world offset -> footprint frame
+    xy = np.array([x, y])
+    P = (edges.a - xy) @ R
+    D = (edges.b - xy) @ R - P
+    h = np.array([half_length, half_width])
+    Ds = D + (D == 0.0) * 1e-300  # an axis-parallel segment: its slab test turns into +-huge
+    T1 = (-h - P) / Ds
+    T2 = (h - P) / Ds
+    t_lo = np.maximum(np.minimum(T1, T2).max(axis=1), 0.0)
+    t_hi = np.minimum(np.maximum(T1, T2).min(axis=1), 1.0)
+    hit = t_lo < t_hi
+    if hit.any():
+        k = np.flatnonzero(hit)
+        mid = P[k] + D[k] * (0.5 * (t_lo[k] + t_hi[k]))[:, None]
+        mx, my = mid.mean(axis=0)
+        return Contact(float(x + c * mx - s * my), float(y + s * mx + c * my), int(edges.owner[k[0]])), math.nan
+    if not clearance:
+        return None, math.nan
+    # free: nearest of segment end points to the rectangle and rectangle corners to the segments
+    Q = P + D
+    dp = np.maximum(np.abs(P) - h, 0.0)
+    dq = np.maximum(np.abs(Q) - h, 0.0)
+    d_end = math.sqrt(min(float(np.einsum("ij,ij->i", dp, dp).min()), float(np.einsum("ij,ij->i", dq, dq).min())))
+    K = np.array([[half_length, half_width], [half_length, -half_width], [-half_length, half_width], [-half_length, -half_width]])
+    L2 = np.maximum(np.einsum("ij,ij->i", D, D), _EPS)
+    KPx = K[:, 0:1] - P[:, 0]
+    KPy = K[:, 1:2] - P[:, 1]
+    t = np.clip((KPx * D[:, 0] + KPy * D[:, 1]) / L2, 0.0, 1.0)
+    ex = KPx - t * D[:, 0]
+    ey = KPy - t * D[:, 1]
+    d_corner = math.sqrt(float((ex * ex + ey * ey).min()))
+    return None, min(d_end, d_corner)
 
 
 class FootprintChecker:
     """Collision test of a rotating rectangular footprint against static obstacles, made cheap.
 
-    Keeps a reference pose with (i) the edges within `window` [m] of any footprint point there and
-    (ii) a free margin: the distance from the reference centre to the nearest boundary minus the
-    footprint's circumscribed radius. A pose whose motion bound from the reference (translation +
-    radius * |rotation|) is below the margin is free without any test; below `window` only the
-    local edges are tested; beyond, the reference is moved. Containment of the whole footprint in
-    a polygon is tested (centre in polygon) whenever the reference moves; between references the
-    footprint can only enter an obstacle by crossing an edge, which the exact test sees as long as
-    the caller moves in steps shorter than the thinnest obstacle.
+    Two references. The window reference keeps the edges within `window` [m] of any footprint
+    point there (moved when the centre gets `window` away); only these edges are ever tested. The
+    clearance reference is the last pose tested exactly, with its clearance: a pose whose motion
+    bound from it (translation + circumscribed radius * |rotation|) is below the clearance is free
+    without any test. Containment of the whole footprint in a polygon is tested (centre in polygon)
+    when the window moves; in between, the footprint can only enter an obstacle by crossing an edge,
+    which the exact test sees as long as the caller moves in steps shorter than the thinnest
+    obstacle.
     """
 
     def __init__(self, obstacles: Obstacles, length: float, width: float, window: float = 0.25):
@@ -251,38 +257,50 @@ class FootprintChecker:
         self.half_width = 0.5 * width
         self.radius = math.hypot(self.half_length, self.half_width)
         self.window = window
-        self._ref: tuple[float, float, float] | None = None
+        self._w: tuple[float, float] | None = None
         self._local = EdgeSet(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, dtype=int))
-        self._margin = -1.0
         self._inside: int | None = None
+        self._m_pose: tuple[float, float, float] | None = None
+        self._m = 0.0
         self.full_tests = 0  # counters, for benchmarks
         self.recentres = 0
 
-    def _recentre(self, x: float, y: float, theta: float) -> None:
-        self._ref = (x, y, theta)
+    def _recentre(self, x: float, y: float) -> None:
+        self._w = (x, y)
         self.recentres += 1
         self._local = self.obstacles.near(x, y, self.radius + self.window)
         self._inside = self.obstacles.containing(x, y)
-        d = self.obstacles.distance(x, y)
-        self._margin = -1.0 if self._inside is not None else d - self.radius
+        self._m_pose = None
 
     def check(self, x: float, y: float, theta: float) -> Contact | None:
         """Contact of the footprint at pose (x, y, theta) [m, m, rad] with any obstacle, or None."""
-        ref = self._ref
-        if ref is None:
-            self._recentre(x, y, theta)
-            ref = self._ref
-            assert ref is not None
-        dth = abs(math.remainder(theta - ref[2], 2 * math.pi))
-        bound = math.hypot(x - ref[0], y - ref[1]) + self.radius * dth
-        if bound >= self.window:
-            self._recentre(x, y, theta)
-            bound = 0.0
-        if bound < self._margin:
-            return None
+        w = self._w
+        if w is None or math.hypot(x - w[0], y - w[1]) >= self.window:
+            self._recentre(x, y)
         if self._inside is not None:
-            # the reference centre is inside a polygon: a pose reached from there without a
-            # free step in between (the physics accepts only free poses) still overlaps it
+            # the window's centre is inside a polygon: a pose reached from there without a free
+            # step in between (the physics accepts only free poses) still overlaps it
             return Contact(x, y, self._inside)
+        m = self._m_pose
+        if m is not None:
+            bound = math.hypot(x - m[0], y - m[1]) + self.radius * abs(math.remainder(theta - m[2], 2 * math.pi))
+            if bound < self._m:
+                return None
         self.full_tests += 1
-        return footprint_overlap(x, y, theta, self.half_length, self.half_width, self._local)
+        contact, clear = box_query(x, y, theta, self.half_length, self.half_width, self._local, clearance=True)
+        if contact is not None:
+            return contact
+        self._m_pose = (x, y, theta)
+        self._m = clear
+        return None
+
+    def clearance(self, x: float, y: float, theta: float) -> float:
+        """Distance [m] from the footprint at this pose to the nearest obstacle (0 when overlapping),
+        looking no further than the window."""
+        w = self._w
+        if w is None or math.hypot(x - w[0], y - w[1]) >= self.window:
+            self._recentre(x, y)
+        if self._inside is not None:
+            return 0.0
+        contact, clear = box_query(x, y, theta, self.half_length, self.half_width, self._local, clearance=True)
+        return 0.0 if contact is not None else min(clear, self.window)

@@ -17,8 +17,9 @@ y left):
 - Pose: dtheta = (d_r - d_l) / B, d = (d_l + d_r) / 2, integrated as an exact arc (ARCHITECTURE.md,
   "Known slips": not the report's eq. 9).
 - Collision: the footprint (length x width, rotating with theta) against wall and object polygons.
-  A step that would overlap is cut (bisection along its arc) at the last free pose; the wheels stall
-  (speed 0) and one Collision event is queued when contact begins.
+  A step that would overlap is cut (bisection along its arc, to within contact_tolerance) at the last
+  free pose; the wheels stall (speed 0). One Collision event is queued when a contact begins; the
+  contact ends once a free step leaves more than contact_release of clearance.
 
 The "true" robot is the description passed in: build it with `load_robot(overrides={...})` to make
 it differ from what the stack believes (e.g. wheel radius), and use `PhysicsParams` for what the
@@ -56,19 +57,19 @@ class PhysicsParams:
     tilt_time_constant: float = 0.05  # [s]
     tilt_max: float = 0.05  # [rad]
     max_check_motion: float = 0.01  # [m] largest footprint motion between two collision tests
-    contact_bisection_steps: int = 10  # cut a colliding step to within 2^-n of its length
+    contact_tolerance: float = 1e-4  # [m] a colliding step is cut this close to the contact
+    contact_release: float = 2e-3  # [m] clearance that ends a contact (and allows a new event)
     collide_objects: bool = True
     include_hollow: bool = True  # hollow objects (invisible to depth) still block and reflect IR
 
     def __post_init__(self) -> None:
-        for name in ("motor_time_constant", "slip_correlation", "tilt_time_constant", "max_check_motion"):
+        for name in ("motor_time_constant", "slip_correlation", "tilt_time_constant", "max_check_motion",
+                     "contact_tolerance", "contact_release"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"PhysicsParams.{name} must be > 0, got {getattr(self, name)}")
         for name in ("slip_sigma", "tilt_per_accel", "tilt_max"):
             if getattr(self, name) < 0:
                 raise ValueError(f"PhysicsParams.{name} must be >= 0, got {getattr(self, name)}")
-        if self.contact_bisection_steps < 0:
-            raise ValueError("PhysicsParams.contact_bisection_steps must be >= 0")
 
     @classmethod
     def ideal(cls, **kw) -> PhysicsParams:
@@ -281,9 +282,11 @@ class Physics:
             lo = f
         if hit is None:
             self._x, self._y, self._th = x, y, th
-            self._contact = False
+            if self._contact and chk.clearance(x, y, th) > self.params.contact_release:
+                self._contact = False
             return 1.0
-        for _ in range(self.params.contact_bisection_steps):
+        tol = self.params.contact_tolerance
+        while (hi - lo) * bound > tol:
             mid = 0.5 * (lo + hi)
             x, y, th = arc(x0, y0, th0, mid * ds, mid * dth)
             c = chk.check(x, y, th)

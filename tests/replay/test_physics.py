@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from replay.geometry import Obstacles, footprint_corners, footprint_overlap, points_in_polygons
+from replay.geometry import Obstacles, footprint_corners, points_in_polygons
 from replay.imu import ImuParams
 from replay.ir import IrNoise
 from replay.physics import Physics, PhysicsParams, StartInCollision, steady_wheel_speed
@@ -233,15 +233,39 @@ def test_start_in_collision_raises():
 
 
 def overlaps(x: float, y: float, th: float, obs: Obstacles) -> bool:
-    """Independent overlap test: edge crossings and vertices inside (geometry), plus corners inside polygons."""
-    from replay.geometry import EdgeSet
-
+    """Independent overlap test of the footprint: edge crossings, or a vertex of one inside the other."""
     fp = ROBOT.footprint
-    if footprint_overlap(x, y, th, fp.length / 2, fp.width / 2, EdgeSet(obs.edge_a, obs.edge_b, obs.edge_owner)):
-        return True
-    corners = footprint_corners(x, y, th, fp.length / 2, fp.width / 2)
-    inside = points_in_polygons(np.vstack([corners, [[x, y]]]), obs.edge_a, obs.edge_b, obs.edge_owner, len(obs))
-    return bool(inside.any())
+    P = footprint_corners(x, y, th, fp.length / 2, fp.width / 2)
+    for poly in obs.polygons:
+        Q = np.asarray(poly)
+        for i in range(4):
+            p1, p2 = P[i], P[(i + 1) % 4]
+            for j in range(len(Q)):
+                q1, q2 = Q[j], Q[(j + 1) % len(Q)]
+                r, e, w = p2 - p1, q2 - q1, q1 - p1
+                den = r[0] * e[1] - r[1] * e[0]
+                if abs(den) < 1e-15:
+                    continue
+                s_ = (w[0] * e[1] - w[1] * e[0]) / den
+                t_ = (w[0] * r[1] - w[1] * r[0]) / den
+                if 1e-9 < s_ < 1 - 1e-9 and 1e-9 < t_ < 1 - 1e-9:
+                    return True
+        if points_in_polygons(P.mean(axis=0, keepdims=True), Q, np.roll(Q, -1, axis=0), np.zeros(len(Q), int), 1)[0, 0]:
+            return True
+        c, s = math.cos(th), math.sin(th)
+        lx = (Q[:, 0] - x) * c + (Q[:, 1] - y) * s
+        ly = -(Q[:, 0] - x) * s + (Q[:, 1] - y) * c
+        if np.any((np.abs(lx) < fp.length / 2 - 1e-9) & (np.abs(ly) < fp.width / 2 - 1e-9)):
+            return True
+    return False
+
+
+def test_independent_overlap_check_sees_overlaps():
+    obs = Obstacles(room(1.0))
+    assert not overlaps(0.0, 0.0, 0.3, obs)
+    assert overlaps(0.9, 0.0, 0.0, obs)  # front crosses the right wall
+    assert overlaps(1.05, 0.3, 0.0, Obstacles([rect(0.9, 0.0, 1.2, 0.6)]))  # footprint inside a big block
+    assert overlaps(0.0, 0.0, 1.0, Obstacles([rect(0.0, 0.0, 0.02, 0.02)]))  # small object under it
 
 
 CLUTTER = room(1.0) + [rect(0.2, 0.2, 0.45, 0.3), np.array([[-0.6, -0.2], [-0.3, -0.5], [-0.25, -0.45], [-0.55, -0.15]]),
