@@ -1,0 +1,141 @@
+"""Run the real firmware ELF in the simavr harness and talk to it over its pty."""
+
+from __future__ import annotations
+
+import subprocess
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import boardproto as bp
+import pytest
+import serial
+from conftest import ELF, HARNESS
+
+
+def require_harness() -> None:
+    if not HARNESS.exists() or not ELF.exists():
+        pytest.skip(f"simavr harness or ELF missing ({HARNESS}, {ELF}): run `make -C firmware all harness`")
+
+
+@dataclass
+class TraceEvents:
+    """Sim-time events the harness logged: PWM changes and host bytes entering the UART."""
+
+    pwm: list[tuple[float, int, int]]  # (t_s, left, right)
+    rx: list[tuple[float, int]]  # (t_s, bytes)
+
+
+class SimBoard:
+    """Context manager: harness process + pyserial on its pty + a frame-collecting thread."""
+
+    def __init__(self, tmp_path: Path, *args: str, speed: float = 1.0) -> None:
+        require_harness()
+        self.trace_path = tmp_path / "trace.csv"
+        self._cmd = [str(HARNESS), "--trace", str(self.trace_path), "--speed", str(speed), *args, str(ELF)]
+        self._frames: list[bp.Frame] = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.reader = bp.FrameReader()
+        self.seq = 0
+
+    def __enter__(self) -> SimBoard:
+        self.proc = subprocess.Popen(self._cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline().strip()
+        assert line.startswith("PTY /dev/"), f"harness said {line!r}; stderr: {self.proc.stderr.read()}"
+        self.port = serial.Serial(line.split()[1], 115200, timeout=0.01)
+        self._thread = threading.Thread(target=self._pump, daemon=True)
+        self._thread.start()
+        # Like a host after opening the port: wait until the board is up and talking, since
+        # bytes sent while the AVR is still in reset are lost (as they would be on hardware).
+        self.wait_for(lambda f: isinstance(f, bp.Telemetry), timeout=5.0)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(2)
+        self.port.close()
+        self.proc.terminate()
+        try:
+            self.proc.wait(5)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        self.harness_log = self.proc.stderr.read()
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+
+    def _pump(self) -> None:
+        while not self._stop.is_set():
+            try:
+                data = self.port.read(4096)
+            except (serial.SerialException, OSError):
+                return
+            if data:
+                frames = self.reader.feed_all(data)
+                with self._lock:
+                    self._frames.extend(frames)
+
+    # ------------------------------------------------------------ host side
+
+    def send(self, wire: bytes) -> None:
+        self.port.write(wire)
+        self.port.flush()
+
+    def next_seq(self) -> int:
+        self.seq = (self.seq + 1) & 0xFFFF
+        return self.seq
+
+    def command(self, left_rad_s: float, right_rad_s: float) -> int:
+        seq = self.next_seq()
+        self.send(bp.encode_wheel_command(seq, left_rad_s, right_rad_s))
+        return seq
+
+    def drive(self, left_rad_s: float, right_rad_s: float, seconds: float, rate_hz: float = 20.0) -> None:
+        """Send wheel commands at rate_hz for seconds (wall time, the harness runs real time)."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.command(left_rad_s, right_rad_s)
+            time.sleep(1.0 / rate_hz)
+
+    def frames(self) -> list[bp.Frame]:
+        with self._lock:
+            return list(self._frames)
+
+    def telemetry(self) -> list[bp.Telemetry]:
+        return [f for f in self.frames() if isinstance(f, bp.Telemetry)]
+
+    def wait_for(self, pred, timeout: float = 3.0) -> bp.Frame:
+        """First frame (already received or arriving within timeout) satisfying pred."""
+        end = time.monotonic() + timeout
+        seen = 0
+        while True:
+            frames = self.frames()
+            for f in frames[seen:]:
+                if pred(f):
+                    return f
+            seen = len(frames)
+            if time.monotonic() > end:
+                raise AssertionError(f"no matching frame within {timeout} s ({seen} frames seen)")
+            time.sleep(0.01)
+
+    def wait_telemetry(self, n: int = 1, timeout: float = 3.0) -> bp.Telemetry:
+        """Telemetry generated after now (skips n-1 more frames)."""
+        start = len(self.telemetry())
+        end = time.monotonic() + timeout
+        while len(self.telemetry()) < start + n:
+            if time.monotonic() > end:
+                raise AssertionError("telemetry stopped arriving")
+            time.sleep(0.01)
+        return self.telemetry()[-1]
+
+    def trace(self) -> TraceEvents:
+        pwm, rx = [], []
+        for line in self.trace_path.read_text().splitlines():
+            kind, *vals = line.split(",")
+            if kind == "pwm":
+                pwm.append((float(vals[0]) / 1e6, int(vals[1]), int(vals[2])))
+            elif kind == "rx":
+                rx.append((float(vals[0]) / 1e6, int(vals[1])))
+        return TraceEvents(pwm, rx)
