@@ -146,18 +146,49 @@ def occluded(cx, cy, px, py, margin, occ, near, gox, goy, res):
     return False
 
 
+# Argument bundles (tuples, so that numba types them once):
+#   cam      = (fx, fy, cx, cy, width, height)                      [px], floats
+#   cond     = (cos_alpha_max, occlusion_margin)                     [-], [m]
+#   flags    = (fov, scale, angle, occlusion)                        bools
+#   groups   = (start, center, radius, lo, hi)                       coarse cubes of clusters
+#   clusters = (start, center, radius, axis, cos_a, sin_a, prunable, lo, hi)
+#   pts      = (positions, normals, lo, hi, weights)                 sorted by cluster
+#   grid     = (occupied u8, near u8, origin_x, origin_y, resolution)
+#   M        = R_map_camera as 9 floats, row-major (m00, m01, ..., m22); o = camera centre in map
+
+
 @numba.njit(**_JIT)
-def _sphere_rejected(ex, ey, ez, D, r, lo, hi, use_scale, use_fov, m00, m01, m02, m10, m11, m12, m20, m21, m22, planes):
-    """Whether every point within r of the centre (at e = centre - camera centre, |e| = D) surely fails
-    condition 2 (scale range [lo, hi]) or condition 1 (outside a frustum half-space)."""
+def camera_pose(x, y, c, s, T):
+    """Camera centre o and R_map_camera M for base pose (x, y, theta) with c, s = cos, sin(theta)."""
+    t0 = T[0, 3]
+    t1 = T[1, 3]
+    o = (x + (c * t0 - s * t1), y + (s * t0 + c * t1), T[2, 3])
+    M = (
+        c * T[0, 0] - s * T[1, 0],
+        c * T[0, 1] - s * T[1, 1],
+        c * T[0, 2] - s * T[1, 2],
+        s * T[0, 0] + c * T[1, 0],
+        s * T[0, 1] + c * T[1, 1],
+        s * T[0, 2] + c * T[1, 2],
+        T[2, 0],
+        T[2, 1],
+        T[2, 2],
+    )
+    return o, M
+
+
+@numba.njit(**_JIT)
+def _sphere_rejected(ex, ey, ez, D, r, lo, hi, flags, M, planes):
+    """Whether every point within r of a centre at e = centre - o (|e| = D) surely fails condition 2
+    (scale range [lo, hi]) or condition 1 (entirely outside one frustum half-space)."""
     slack = _EPS_LEN + _EPS_REL * D
-    if use_scale:
+    if flags[1]:
         if D - r > hi + slack or D + r < lo - slack:
             return True
-    if use_fov:
-        X = (m00 * ex + m10 * ey) + m20 * ez
-        Y = (m01 * ex + m11 * ey) + m21 * ez
-        Z = (m02 * ex + m12 * ey) + m22 * ez
+    if flags[0]:
+        X = (M[0] * ex + M[3] * ey) + M[6] * ez
+        Y = (M[1] * ex + M[4] * ey) + M[7] * ez
+        Z = (M[2] * ex + M[5] * ey) + M[8] * ez
         for q in range(planes.shape[0]):
             if (planes[q, 0] * X + planes[q, 1] * Y + planes[q, 2] * Z) < -(r + slack):
                 return True
@@ -165,69 +196,14 @@ def _sphere_rejected(ex, ey, ez, D, r, lo, hi, use_scale, use_fov, m00, m01, m02
 
 
 @numba.njit(**_JIT)
-def predict_pose(
-    x, y, c, s, T, fx, fy, ccx, ccy, width, height,
-    cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-    g_start, g_center, g_radius, g_lo, g_hi,
-    k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
-    planes,
-    pos, nrm, lo, hi, w,
-    occ, near, gox, goy, res,
-):
-    """Sum of the weights of the points counted at one pose (int64, units of 2**-32)."""
-    t0 = T[0, 3]
-    t1 = T[1, 3]
-    ox = x + (c * t0 - s * t1)
-    oy = y + (s * t0 + c * t1)
-    oz = T[2, 3]
-    m00 = c * T[0, 0] - s * T[1, 0]
-    m01 = c * T[0, 1] - s * T[1, 1]
-    m02 = c * T[0, 2] - s * T[1, 2]
-    m10 = s * T[0, 0] + c * T[1, 0]
-    m11 = s * T[0, 1] + c * T[1, 1]
-    m12 = s * T[0, 2] + c * T[1, 2]
-    m20 = T[2, 0]
-    m21 = T[2, 1]
-    m22 = T[2, 2]
-    total = 0
-    for g in range(g_start.shape[0] - 1):
-        # Groups (coarse cubes) first, then their clusters: skip only what surely fails everywhere.
-        ex = g_center[g, 0] - ox
-        ey = g_center[g, 1] - oy
-        ez = g_center[g, 2] - oz
-        D = math.sqrt(ex * ex + ey * ey + ez * ez)
-        if _sphere_rejected(ex, ey, ez, D, g_radius[g], g_lo[g], g_hi[g], use_scale, use_fov,
-                            m00, m01, m02, m10, m11, m12, m20, m21, m22, planes):
-            continue
-        for k in range(g_start[g], g_start[g + 1]):
-            ex = k_center[k, 0] - ox
-            ey = k_center[k, 1] - oy
-            ez = k_center[k, 2] - oz
-            D = math.sqrt(ex * ex + ey * ey + ez * ez)
-            r = k_radius[k]
-            if _sphere_rejected(ex, ey, ez, D, r, k_lo[k], k_hi[k], use_scale, use_fov,
-                                m00, m01, m02, m10, m11, m12, m20, m21, m22, planes):
-                continue
-            slack = _EPS_LEN + _EPS_REL * D
-            if use_angle and k_prunable[k] and D > r + slack:
-                sin_g = (r + slack) / D
-                cos_g = math.sqrt(max(0.0, 1.0 - sin_g * sin_g))
-                # angle(ray, n) >= angle(e, cone axis) - gamma - beta, and beyond alpha_max for all points
-                cos_limit = k_cos_a[k] * cos_g - k_sin_a[k] * sin_g
-                cos_am = (ex * k_axis[k, 0] + ey * k_axis[k, 1] + ez * k_axis[k, 2]) / D
-                if cos_am < cos_limit - 1e-9:
-                    continue
-            total += _points_sum(k_start[k], k_start[k + 1], ox, oy, oz, m00, m01, m02, m10, m11, m12, m20, m21, m22,
-                                 fx, fy, ccx, ccy, width, height, cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-                                 pos, nrm, lo, hi, w, occ, near, gox, goy, res)
-    return total
-
-
-@numba.njit(**_JIT)
-def _points_sum(i0, i1, ox, oy, oz, m00, m01, m02, m10, m11, m12, m20, m21, m22,
-                fx, fy, ccx, ccy, width, height, cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-                pos, nrm, lo, hi, w, occ, near, gox, goy, res):
+def _points_sum(i0, i1, o, M, cam, cond, flags, pts, grid):
     """Sum of the weights of points i0..i1-1 that pass every condition: the reference's exact tests."""
+    fx, fy, ccx, ccy, width, height = cam
+    cos_max, margin = cond
+    use_fov, use_scale, use_angle, use_occ = flags
+    pos, nrm, lo, hi, w = pts
+    occ, near, gox, goy, res = grid
+    ox, oy, oz = o
     total = 0
     for i in range(i0, i1):
         px = pos[i, 0]
@@ -236,11 +212,11 @@ def _points_sum(i0, i1, ox, oy, oz, m00, m01, m02, m10, m11, m12, m20, m21, m22,
         dy = py - oy
         dz = pos[i, 2] - oz
         if use_fov:
-            Z = (m02 * dx + m12 * dy) + m22 * dz
+            Z = (M[2] * dx + M[5] * dy) + M[8] * dz
             if not Z > 0.0:
                 continue
-            X = (m00 * dx + m10 * dy) + m20 * dz
-            Y = (m01 * dx + m11 * dy) + m21 * dz
+            X = (M[0] * dx + M[3] * dy) + M[6] * dz
+            Y = (M[1] * dx + M[4] * dy) + M[7] * dz
             invz = 1.0 / Z
             u = (fx * X) * invz + ccx
             v = (fy * Y) * invz + ccy
@@ -261,40 +237,58 @@ def _points_sum(i0, i1, ox, oy, oz, m00, m01, m02, m10, m11, m12, m20, m21, m22,
 
 
 @numba.njit(**_JIT)
-def predict_batch(
-    px, py, pc, ps, out, T, fx, fy, ccx, ccy, width, height,
-    cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-    g_start, g_center, g_radius, g_lo, g_hi,
-    k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
-    planes, pos, nrm, lo, hi, w, occ, near, gox, goy, res,
-):
+def predict_pose(x, y, c, s, T, planes, cam, cond, flags, groups, clusters, pts, grid):
+    """Sum of the weights of the points counted at one pose (int64, units of 2**-32)."""
+    o, M = camera_pose(x, y, c, s, T)
+    ox, oy, oz = o
+    g_start, g_center, g_radius, g_lo, g_hi = groups
+    k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi = clusters
+    use_angle = flags[2]
+    total = 0
+    for g in range(g_start.shape[0] - 1):
+        # Coarse cubes first, then their clusters: skip only what surely fails at every point.
+        ex = g_center[g, 0] - ox
+        ey = g_center[g, 1] - oy
+        ez = g_center[g, 2] - oz
+        D = math.sqrt(ex * ex + ey * ey + ez * ez)
+        if _sphere_rejected(ex, ey, ez, D, g_radius[g], g_lo[g], g_hi[g], flags, M, planes):
+            continue
+        for k in range(g_start[g], g_start[g + 1]):
+            ex = k_center[k, 0] - ox
+            ey = k_center[k, 1] - oy
+            ez = k_center[k, 2] - oz
+            D = math.sqrt(ex * ex + ey * ey + ez * ez)
+            r = k_radius[k]
+            if _sphere_rejected(ex, ey, ez, D, r, k_lo[k], k_hi[k], flags, M, planes):
+                continue
+            slack = _EPS_LEN + _EPS_REL * D
+            if use_angle and k_prunable[k] and D > r + slack:
+                # Rays to the sphere lie within gamma = asin(r / D) of e, normals within beta of the
+                # cone axis: angle(ray, n) >= angle(e, axis) - gamma - beta; skip if that exceeds
+                # alpha_max everywhere (cos_a, sin_a hold alpha_max + beta + margin < pi/2).
+                sin_g = (r + slack) / D
+                cos_g = math.sqrt(max(0.0, 1.0 - sin_g * sin_g))
+                cos_limit = k_cos_a[k] * cos_g - k_sin_a[k] * sin_g
+                cos_am = (ex * k_axis[k, 0] + ey * k_axis[k, 1] + ez * k_axis[k, 2]) / D
+                if cos_am < cos_limit - 1e-9:
+                    continue
+            total += _points_sum(k_start[k], k_start[k + 1], o, M, cam, cond, flags, pts, grid)
+    return total
+
+
+@numba.njit(**_JIT)
+def predict_batch(px, py, pc, ps, out, T, planes, cam, cond, flags, groups, clusters, pts, grid):
     """Counts (sum of weights >> 32) for a batch of poses, written to out (int64, P)."""
     for p in range(px.shape[0]):
-        tot = predict_pose(
-            px[p], py[p], pc[p], ps[p], T, fx, fy, ccx, ccy, width, height,
-            cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-            g_start, g_center, g_radius, g_lo, g_hi,
-    k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
-            planes, pos, nrm, lo, hi, w, occ, near, gox, goy, res,
+        out[p] = (
+            predict_pose(px[p], py[p], pc[p], ps[p], T, planes, cam, cond, flags, groups, clusters, pts, grid) >> 32
         )
-        out[p] = tot >> 32
 
 
 @numba.njit(parallel=True, cache=True, nogil=True, error_model="numpy")
-def predict_batch_parallel(
-    px, py, pc, ps, out, T, fx, fy, ccx, ccy, width, height,
-    cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-    g_start, g_center, g_radius, g_lo, g_hi,
-    k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
-    planes, pos, nrm, lo, hi, w, occ, near, gox, goy, res,
-):
-    """predict_batch with poses spread over numba's threads (same result)."""
+def predict_batch_parallel(px, py, pc, ps, out, T, planes, cam, cond, flags, groups, clusters, pts, grid):
+    """predict_batch with the poses spread over numba's threads (same result)."""
     for p in numba.prange(px.shape[0]):
-        tot = predict_pose(
-            px[p], py[p], pc[p], ps[p], T, fx, fy, ccx, ccy, width, height,
-            cos_max, use_fov, use_scale, use_angle, use_occ, margin,
-            g_start, g_center, g_radius, g_lo, g_hi,
-    k_start, k_center, k_radius, k_axis, k_cos_a, k_sin_a, k_prunable, k_lo, k_hi,
-            planes, pos, nrm, lo, hi, w, occ, near, gox, goy, res,
+        out[p] = (
+            predict_pose(px[p], py[p], pc[p], ps[p], T, planes, cam, cond, flags, groups, clusters, pts, grid) >> 32
         )
-        out[p] = tot >> 32

@@ -50,7 +50,13 @@ def cold_compile_seconds(robot: Path) -> float:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
         src = Path(__file__).resolve().parents[1]
         env["PYTHONPATH"] = os.pathsep.join([str(src), str(src.parent / "proto" / "python"), env.get("PYTHONPATH", "")])
-        out = subprocess.run([sys.executable, "-c", _COLD_COMPILE.format(robot=str(robot))], env=env, capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            [sys.executable, "-c", _COLD_COMPILE.format(robot=str(robot))],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -69,7 +75,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sizes", default="1000,10000,50000", help="map sizes (points), comma separated")
     ap.add_argument("--resolution", type=float, default=0.05, help="grid resolution [m]")
     ap.add_argument("--repeats", type=int, default=7, help="timed batches per case (median reported)")
-    ap.add_argument("--check-poses", type=int, default=20, help="poses checked against the brute-force reference per case")
+    ap.add_argument(
+        "--check-poses", type=int, default=20, help="poses checked against the brute-force reference per case"
+    )
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--robot", type=Path, default=ROBOT_YAML, help="robot description YAML")
     ap.add_argument("--parallel", action="store_true", help="also time the multi-threaded kernel (reported apart)")
@@ -131,33 +139,45 @@ def main(argv: list[str] | None = None) -> int:
             if n == 10000 and not occ:
                 # The paper's code loops over every point for every state: the same kernel without
                 # pruning (one cluster per viewing-direction bin) shows what the clusters buy.
-                brute = mam.MapPointAssociationModel(points, camera, config, grid, cluster_size=1e6)
+                brute = mam.MapPointAssociationModel(points, camera, config, grid, cluster_size=1e6, group_size=1e6)
                 assert np.array_equal(brute.predict(poses), counts)
                 row["bruteforce_poses_per_s"] = len(poses) / statistics.median(time_predict(brute, poses, 3))
             if args.parallel and n == 10000:
                 model.predict(poses[:2], parallel=True)
-                row["parallel_poses_per_s"] = len(poses) / statistics.median(time_predict(model, poses, args.repeats, True))
+                row["parallel_poses_per_s"] = len(poses) / statistics.median(
+                    time_predict(model, poses, args.repeats, True)
+                )
             rows.append(row)
 
-    print(f"MAM benchmark: {len(poses)} random free poses per batch, grid {args.resolution} m, alpha_max 30 deg, "
-          f"scale [{cfg.scale_near} d_min, {cfg.scale_far} d_max], occlusion margin {cfg.occlusion_margin} m, one core")
-    print(f"numba {numba.__version__}: cold compile {compile_s if compile_s is None else round(compile_s, 2)} s "
-          f"(not in any figure), first calls this process {first_call_s:.2f} s (cache load or compile)")
+    print(
+        f"MAM benchmark: {len(poses)} random free poses per batch, grid {args.resolution} m, alpha_max 30 deg, "
+        f"scale [{cfg.scale_near} d_min, {cfg.scale_far} d_max], occlusion margin {cfg.occlusion_margin} m, one core"
+    )
+    print(
+        f"numba {numba.__version__}: cold compile {compile_s if compile_s is None else round(compile_s, 2)} s "
+        f"(not in any figure), first calls this process {first_call_s:.2f} s (cache load or compile)"
+    )
     hdr = f"{'points':>7} {'occl':>5} {'poses/s':>10} {'best':>10} {'prep ms':>8} {'clusters':>8} {'count p50':>9} {'p95':>6} {'>=60':>6} {'ref poses/s':>11} {'equal':>5}"
     print(hdr)
     print("-" * len(hdr))
     for r in rows:
-        print(f"{r['points']:>7} {'yes' if r['occlusion'] else 'no':>5} {r['poses_per_s']:>10.0f} {r['poses_per_s_best']:>10.0f} "
-              f"{1e3 * r['prep_s']:>8.1f} {r['clusters']:>8} {r['count_median']:>9.0f} {r['count_p95']:>6.0f} "
-              f"{r['fraction_ge_60']:>6.2f} {r['reference_poses_per_s']:>11.1f} {str(r['reference_equal']):>5}")
+        print(
+            f"{r['points']:>7} {'yes' if r['occlusion'] else 'no':>5} {r['poses_per_s']:>10.0f} {r['poses_per_s_best']:>10.0f} "
+            f"{1e3 * r['prep_s']:>8.1f} {r['clusters']:>8} {r['count_median']:>9.0f} {r['count_p95']:>6.0f} "
+            f"{r['fraction_ge_60']:>6.2f} {r['reference_poses_per_s']:>11.1f} {str(r['reference_equal']):>5}"
+        )
     head = {(r["points"], r["occlusion"]): r for r in rows}
     extra = head.get((10000, False), {})
     if "bruteforce_poses_per_s" in extra:
-        print(f"same kernel without cluster pruning (every point at every pose), 10000 points: {extra['bruteforce_poses_per_s']:.0f} poses/s")
+        print(
+            f"same kernel without cluster pruning (every point at every pose), 10000 points: {extra['bruteforce_poses_per_s']:.0f} poses/s"
+        )
     for occ in (False, True):
         r = head.get((10000, occ), {})
         if "parallel_poses_per_s" in r:
-            print(f"parallel kernel ({numba.get_num_threads()} threads), 10000 points, occlusion {occ}: {r['parallel_poses_per_s']:.0f} poses/s")
+            print(
+                f"parallel kernel ({numba.get_num_threads()} threads), 10000 points, occlusion {occ}: {r['parallel_poses_per_s']:.0f} poses/s"
+            )
 
     def fig(n, occ, key="poses_per_s"):
         r = head.get((n, occ))
@@ -167,7 +187,9 @@ def main(argv: list[str] | None = None) -> int:
         "mam_poses_per_s": fig(10000, False),
         "mam_poses_per_s_occlusion": fig(10000, True),
         "mam_poses_per_s_bruteforce": fig(10000, False, "bruteforce_poses_per_s"),
-        "by_points": {str(r["points"]) + ("_occlusion" if r["occlusion"] else ""): round(r["poses_per_s"], 1) for r in rows},
+        "by_points": {
+            str(r["points"]) + ("_occlusion" if r["occlusion"] else ""): round(r["poses_per_s"], 1) for r in rows
+        },
         "prep_s_median": round(statistics.median(r["prep_s"] for r in rows), 4),
         "count_median": head.get((10000, False), {}).get("count_median"),
         "count_p95": head.get((10000, False), {}).get("count_p95"),

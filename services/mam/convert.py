@@ -21,7 +21,9 @@ def ndarray_to_numpy(arr) -> np.ndarray:
     shape = tuple(int(s) for s in arr.shape)
     count = int(np.prod(shape, dtype=np.int64)) if shape else 1
     if len(arr.data) != count * dtype.itemsize:
-        raise ValueError(f"NdArray holds {len(arr.data)} bytes, shape {shape} of {dtype.str} needs {count * dtype.itemsize}")
+        raise ValueError(
+            f"NdArray holds {len(arr.data)} bytes, shape {shape} of {dtype.str} needs {count * dtype.itemsize}"
+        )
     return np.frombuffer(arr.data, dtype=dtype, count=count).reshape(shape).copy()
 
 

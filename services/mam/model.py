@@ -24,10 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from mam import _kernels
-from mam.types import CameraModel, MamConfig, MapPointSet, OccupancyGrid
+from mam.types import DEFAULT_CONFIG, CameraModel, MamConfig, MapPointSet, OccupancyGrid
 
 #: 26 unit directions (the non-zero vectors of {-1, 0, 1}^3) that bin the mean viewing directions.
-_DIRS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)], dtype=np.float64)
+_DIRS = np.array(
+    [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)], dtype=np.float64
+)
 _DIRS /= np.linalg.norm(_DIRS, axis=1)[:, None]
 
 
@@ -88,10 +90,10 @@ class MapPointAssociationModel:
         self,
         points: MapPointSet,
         camera: CameraModel,
-        config: MamConfig = MamConfig(),
+        config: MamConfig = DEFAULT_CONFIG,
         grid: OccupancyGrid | None = None,
         cluster_size: float = 0.5,
-        group_size: float = 2.0,
+        group_size: float = 1.0,
     ) -> None:
         if config.occlusion and grid is None:
             raise ValueError("MamConfig.occlusion needs an OccupancyGrid")
@@ -138,7 +140,9 @@ class MapPointAssociationModel:
             self._w = np.zeros(0, np.int64)
             z = np.zeros(0)
             e = np.zeros(1, np.int64)
-            self._clusters = _Clusters(e, np.zeros((0, 3)), z, np.zeros((0, 3)), z, z, np.zeros(0, bool), z, z, e, np.zeros((0, 3)), z, z, z)
+            self._clusters = _Clusters(
+                e, np.zeros((0, 3)), z, np.zeros((0, 3)), z, z, np.zeros(0, bool), z, z, e, np.zeros((0, 3)), z, z, z
+            )
             return
         group = np.floor(pos / self.group_size).astype(np.int64)
         tile = np.floor(pos / self.cluster_size).astype(np.int64)
@@ -219,13 +223,21 @@ class MapPointAssociationModel:
         cam, cfg, k = self.camera, self.config, self._clusters
         kernel = _kernels.predict_batch_parallel if parallel else _kernels.predict_batch
         kernel(
-            px, py, pc, ps, out, self._T, cam.fx, cam.fy, cam.cx, cam.cy, float(cam.width), float(cam.height),
-            cfg.cos_alpha_max, cfg.fov, cfg.scale, cfg.angle, cfg.occlusion, cfg.occlusion_margin,
-            k.g_start, k.g_center, k.g_radius, k.g_lo, k.g_hi,
-            k.start, k.center, k.radius, k.axis, k.cos_a, k.sin_a, k.prunable, k.lo, k.hi,
-            self._planes, self._pos, self._nrm, self._lo, self._hi, self._w,
-            self._occ, self._near, self._grid_origin[0], self._grid_origin[1], self._res,
-        )  # fmt: skip
+            px,
+            py,
+            pc,
+            ps,
+            out,
+            self._T,
+            self._planes,
+            (cam.fx, cam.fy, cam.cx, cam.cy, float(cam.width), float(cam.height)),
+            (cfg.cos_alpha_max, cfg.occlusion_margin),
+            (cfg.fov, cfg.scale, cfg.angle, cfg.occlusion),
+            (k.g_start, k.g_center, k.g_radius, k.g_lo, k.g_hi),
+            (k.start, k.center, k.radius, k.axis, k.cos_a, k.sin_a, k.prunable, k.lo, k.hi),
+            (self._pos, self._nrm, self._lo, self._hi, self._w),
+            (self._occ, self._near, self._grid_origin[0], self._grid_origin[1], self._res),
+        )
         return out
 
     def predict_one(self, x: float, y: float, theta: float) -> int:
@@ -237,7 +249,7 @@ def predict(
     points: MapPointSet,
     camera: CameraModel,
     poses_map_base,
-    config: MamConfig = MamConfig(),
+    config: MamConfig = DEFAULT_CONFIG,
     grid: OccupancyGrid | None = None,
 ) -> np.ndarray:
     """One-shot: prepare the map and predict for poses (P, 3); int64 (P,). Keep a model to reuse the preparation."""

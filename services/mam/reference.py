@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from mam.types import RATIO_ONE, RATIO_SHIFT, CameraModel, MamConfig, MapPointSet, OccupancyGrid
+from mam.types import DEFAULT_CONFIG, RATIO_ONE, RATIO_SHIFT, CameraModel, MamConfig, MapPointSet, OccupancyGrid
 
 
 def ratio_weight(n_found: int, n_visible: int) -> int:
@@ -98,7 +98,7 @@ def predict_reference(
     points: MapPointSet,
     camera: CameraModel,
     poses_map_base,
-    config: MamConfig = MamConfig(),
+    config: MamConfig = DEFAULT_CONFIG,
     grid: OccupancyGrid | None = None,
 ) -> np.ndarray:
     """Predicted associated map points for each pose (x, y, theta) of base_link in map: int64 (P,)."""

@@ -70,7 +70,9 @@ def _line_of_sight(grid: OccupancyGrid, a: np.ndarray, b: np.ndarray, stop_short
     return ok
 
 
-def free_poses(grid: OccupancyGrid, n: int, rng: np.random.Generator, clearance: float = 0.2, bounds=(0.0, 0.0, 14.0, 5.0)) -> np.ndarray:
+def free_poses(
+    grid: OccupancyGrid, n: int, rng: np.random.Generator, clearance: float = 0.2, bounds=(0.0, 0.0, 14.0, 5.0)
+) -> np.ndarray:
     """n poses (x, y, theta) [m, m, rad] uniformly at random in free space at >= clearance from occupied cells."""
     r = int(np.ceil(clearance / grid.resolution))
     occ = grid.occupied
@@ -91,7 +93,9 @@ def free_poses(grid: OccupancyGrid, n: int, rng: np.random.Generator, clearance:
     return out[:n]
 
 
-def room_map(n_points: int, rng: np.random.Generator, grid: OccupancyGrid | None = None, walls: np.ndarray = WALLS) -> MapPointSet:
+def room_map(
+    n_points: int, rng: np.random.Generator, grid: OccupancyGrid | None = None, walls: np.ndarray = WALLS
+) -> MapPointSet:
     """n_points ORB-SLAM-like map points on the faces of the walls (see the module docstring)."""
     grid = grid if grid is not None else wall_grid()
     faces = []  # (ax, ay, bx, by, nx, ny): segment and outward normal in the floor plane

@@ -65,6 +65,10 @@ class MamConfig:
         return math.cos(self.alpha_max)
 
 
+#: The paper's code's model: alpha_max 30 deg, [0.8 d_min, 1.2 d_max], ratio on, no occlusion.
+DEFAULT_CONFIG = MamConfig()
+
+
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, copy=True, order="C")
     a.setflags(write=False)
@@ -129,7 +133,14 @@ class CameraModel:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, CameraModel):
             return NotImplemented
-        same = (self.fx, self.fy, self.cx, self.cy, self.width, self.height) == (other.fx, other.fy, other.cx, other.cy, other.width, other.height)
+        same = (self.fx, self.fy, self.cx, self.cy, self.width, self.height) == (
+            other.fx,
+            other.fy,
+            other.cx,
+            other.cy,
+            other.width,
+            other.height,
+        )
         return same and bool(np.array_equal(self.T_base_camera, other.T_base_camera))
 
     def __hash__(self) -> int:
@@ -144,7 +155,9 @@ class CameraModel:
         """
         try:
             pose = camera["pose_base"]
-            R_base_body = rotation_rpy(float(pose.get("roll", 0.0)), float(pose.get("pitch", 0.0)), float(pose.get("yaw", 0.0)))
+            R_base_body = rotation_rpy(
+                float(pose.get("roll", 0.0)), float(pose.get("pitch", 0.0)), float(pose.get("yaw", 0.0))
+            )
             T = np.eye(4)
             T[:3, :3] = R_base_body @ R_BODY_OPTICAL
             T[:3, 3] = [float(pose.get("x", 0.0)), float(pose.get("y", 0.0)), float(pose.get("z", 0.0))]
@@ -193,7 +206,9 @@ class MapPointSet:
             if a.shape != (n, 3):
                 raise ValueError(f"MapPointSet.{name} must have shape ({n}, 3), got {a.shape}")
             if not np.all(np.isfinite(a)):
-                raise ValueError(f"MapPointSet.{name} must be finite (first bad index {int(np.argmin(np.isfinite(a).all(axis=1)))})")
+                raise ValueError(
+                    f"MapPointSet.{name} must be finite (first bad index {int(np.argmin(np.isfinite(a).all(axis=1)))})"
+                )
             if name == "normals":
                 norm = np.sqrt(np.einsum("ij,ij->i", a, a))
                 bad = np.flatnonzero(~(norm > 1e-9))
@@ -209,7 +224,9 @@ class MapPointSet:
                 raise ValueError(f"MapPointSet.{name} must be finite and >= 0")
             object.__setattr__(self, name, _frozen(a))
         if np.any(self.d_min > self.d_max):
-            raise ValueError(f"MapPointSet.d_min must be <= d_max (index {int(np.flatnonzero(self.d_min > self.d_max)[0])})")
+            raise ValueError(
+                f"MapPointSet.d_min must be <= d_max (index {int(np.flatnonzero(self.d_min > self.d_max)[0])})"
+            )
         for name in ("n_visible", "n_found"):
             a = np.asarray(getattr(self, name))
             if a.shape != (n,):
@@ -224,7 +241,15 @@ class MapPointSet:
     @classmethod
     def empty(cls) -> MapPointSet:
         z = np.zeros(0)
-        return cls(np.zeros(0, np.uint64), np.zeros((0, 3)), np.zeros((0, 3)), z, z, np.zeros(0, np.int64), np.zeros(0, np.int64))
+        return cls(
+            np.zeros(0, np.uint64),
+            np.zeros((0, 3)),
+            np.zeros((0, 3)),
+            z,
+            z,
+            np.zeros(0, np.int64),
+            np.zeros(0, np.int64),
+        )
 
     def ratio(self) -> np.ndarray:
         """Association ratio v = n_found / n_visible clipped to [0, 1], 0 where n_visible = 0 (float64)."""

@@ -5,10 +5,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import mam
 import numpy as np
 import pytest
-
-import mam
 from mam.reference import predict_reference
 
 ROBOT_YAML = Path(__file__).resolve().parents[2] / "deploy" / "robot.yaml"
@@ -44,7 +43,9 @@ def points(positions, normals=None, d_min=None, d_max=None, n_visible=None, n_fo
     return mam.MapPointSet(
         ids=np.arange(n),
         positions=positions,
-        normals=np.asarray(normals if normals is not None else np.tile([1.0, 0.0, 0.0], (n, 1)), dtype=np.float64).reshape(-1, 3),
+        normals=np.asarray(
+            normals if normals is not None else np.tile([1.0, 0.0, 0.0], (n, 1)), dtype=np.float64
+        ).reshape(-1, 3),
         d_min=np.full(n, 0.5) if d_min is None else np.broadcast_to(np.asarray(d_min, float), (n,)),
         d_max=np.full(n, 5.0) if d_max is None else np.broadcast_to(np.asarray(d_max, float), (n,)),
         n_visible=np.full(n, 10) if n_visible is None else np.broadcast_to(np.asarray(n_visible), (n,)),
@@ -68,7 +69,7 @@ def viewed_point(camera, pose, u=None, v=None, depth=2.0, normal_tilt=0.0, **kw)
     return points([p], [n], **kw)
 
 
-def count(pts, camera, pose, config=mam.MamConfig(), grid=None) -> int:
+def count(pts, camera, pose, config=mam.types.DEFAULT_CONFIG, grid=None) -> int:
     """Count at one pose from the fast path, asserting the reference agrees."""
     fast = mam.MapPointAssociationModel(pts, camera, config, grid).predict(np.array([pose], dtype=np.float64))
     ref = predict_reference(pts, camera, np.array([pose], dtype=np.float64), config, grid)

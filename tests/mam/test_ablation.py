@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 
+import mam
 import numpy as np
 import pytest
-
-import mam
 from mam import synthetic
 from mam.reference import predict_reference
 
@@ -68,7 +67,9 @@ def test_single_condition_models_on_a_line_of_points(camera):
     depths = np.linspace(0.1, 10.0, 100)
     pos = T[:3, 3] + depths[:, None] * T[:3, 2]
     n = len(depths)
-    pts = mam.MapPointSet(np.arange(n), pos, np.tile(T[:3, 2], (n, 1)), np.full(n, 2.0), np.full(n, 4.0), np.ones(n, int), np.ones(n, int))
+    pts = mam.MapPointSet(
+        np.arange(n), pos, np.tile(T[:3, 2], (n, 1)), np.full(n, 2.0), np.full(n, 4.0), np.ones(n, int), np.ones(n, int)
+    )
     for scale_near, scale_far in ((0.8, 1.2), (1.0, 1.0)):
         cfg = mam.MamConfig(fov=False, angle=False, scale_near=scale_near, scale_far=scale_far)
         want = int(np.sum((depths >= 2.0 * scale_near - 1e-9) & (depths <= 4.0 * scale_far + 1e-9)))

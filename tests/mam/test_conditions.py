@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 
+import mam
 import numpy as np
 import pytest
 from conftest import camera_centre, count, point_seen_at, points, viewed_point
-
-import mam
 
 POSE = (1.0, 2.0, 0.7)
 
@@ -72,7 +71,9 @@ def test_too_far(camera, depth_over_dmax, expected):
     assert count(pts, camera, POSE, mam.MamConfig(scale=False)) == 1
 
 
-@pytest.mark.parametrize(("tilt_deg", "expected"), [(0.0, 1), (25.0, 1), (-29.5, 1), (30.5, 0), (-35.0, 0), (120.0, 0), (180.0, 0)])
+@pytest.mark.parametrize(
+    ("tilt_deg", "expected"), [(0.0, 1), (25.0, 1), (-29.5, 1), (30.5, 0), (-35.0, 0), (120.0, 0), (180.0, 0)]
+)
 def test_seen_from_the_side(camera, tilt_deg, expected):
     pts = viewed_point(camera, POSE, normal_tilt=math.radians(tilt_deg))
     assert count(pts, camera, POSE) == expected
@@ -203,5 +204,7 @@ def test_ratio_weighting_and_floor(camera):
 def test_many_points_sum(camera):
     base = viewed_point(camera, POSE)
     n = 1000
-    pts = points(np.repeat(base.positions, n, 0), np.repeat(base.normals, n, 0), n_visible=np.full(n, 10), n_found=np.full(n, 7))
+    pts = points(
+        np.repeat(base.positions, n, 0), np.repeat(base.normals, n, 0), n_visible=np.full(n, 10), n_found=np.full(n, 7)
+    )
     assert count(pts, camera, POSE) == 700

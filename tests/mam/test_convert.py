@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
+import mam
 import numpy as np
 import pytest
+from mam import convert, synthetic
 from robot.common.v1 import common_pb2
 from robot.slam.v1 import slam_pb2
-
-import mam
-from mam import convert, synthetic
 
 
 def _f32_points(n: int, seed: int = 0) -> mam.MapPointSet:
@@ -87,5 +86,7 @@ def test_predictions_survive_the_wire(camera):
     pts = _f32_points(2000, seed=5)
     poses = synthetic.free_poses(synthetic.wall_grid(), 50, rng)
     direct = mam.predict(pts, camera, poses)
-    via_wire = mam.predict(convert.from_msg(slam_pb2.MapPoints.FromString(convert.to_msg(pts).SerializeToString())), camera, poses)
+    via_wire = mam.predict(
+        convert.from_msg(slam_pb2.MapPoints.FromString(convert.to_msg(pts).SerializeToString())), camera, poses
+    )
     assert direct.tolist() == via_wire.tolist()

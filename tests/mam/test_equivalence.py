@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import math
 
+import mam
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import mam
 from mam import synthetic
 from mam.reference import predict_reference
 
@@ -83,8 +82,8 @@ def scenes(draw, occlusion: bool | None = None):
     if snap:
         origin = np.round(origin / res) * res
     grid = mam.OccupancyGrid(occ, res, tuple(origin))
-    cluster_size = draw(st.sampled_from([0.05, 0.5, 2.0, 100.0]))
-    return camera, points, poses, config, grid, cluster_size
+    sizes = (draw(st.sampled_from([0.05, 0.5, 2.0, 100.0])), draw(st.sampled_from([0.1, 1.0, 3.0, 1000.0])))
+    return camera, points, poses, config, grid, sizes
 
 
 CAMERA = {
@@ -98,8 +97,8 @@ CAMERA = {
 }
 
 
-def _check(camera, points, poses, config, grid, cluster_size):
-    model = mam.MapPointAssociationModel(points, camera, config, grid, cluster_size=cluster_size)
+def _check(camera, points, poses, config, grid, sizes):
+    model = mam.MapPointAssociationModel(points, camera, config, grid, cluster_size=sizes[0], group_size=sizes[1])
     fast = model.predict(poses)
     ref = predict_reference(points, camera, poses, config, grid)
     assert fast.dtype == np.int64 and fast.shape == (len(poses),)

@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import math
 
+import mam
 import numpy as np
 from conftest import count, points
-
-import mam
 
 T = np.eye(4)
 T[:3, :3] = mam.types.R_BODY_OPTICAL

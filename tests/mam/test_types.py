@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import math
 
+import mam
 import numpy as np
 import pytest
 import yaml
 from conftest import ROBOT_YAML
-
-import mam
 
 
 def _arrays(n=3):
@@ -57,7 +56,15 @@ def test_map_point_set_rejects(field, value, match):
 
 @pytest.mark.parametrize(
     "kw",
-    [dict(alpha_max=0.0), dict(alpha_max=math.pi), dict(alpha_max=float("nan")), dict(scale_near=0.0), dict(scale_far=-1.0), dict(occlusion_margin=-0.1), dict(fov=1)],
+    [
+        dict(alpha_max=0.0),
+        dict(alpha_max=math.pi),
+        dict(alpha_max=float("nan")),
+        dict(scale_near=0.0),
+        dict(scale_far=-1.0),
+        dict(occlusion_margin=-0.1),
+        dict(fov=1),
+    ],
 )
 def test_config_rejects(kw):
     with pytest.raises(ValueError, match="MamConfig"):
@@ -77,10 +84,19 @@ def test_camera_from_robot_description(camera):
         other = mam.camera_from_robot_yaml(source)
         assert other == camera
     T = camera.T_base_camera
-    assert (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height) == (525, 525, 319.5, 239.5, 640, 480)
+    assert (camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height) == (
+        525,
+        525,
+        319.5,
+        239.5,
+        640,
+        480,
+    )
     np.testing.assert_allclose(T[:3, 3], [0.08, 0.0, 0.29])
     pitch = 0.263
-    np.testing.assert_allclose(T[:3, 2], [math.cos(pitch), 0.0, -math.sin(pitch)], atol=1e-12)  # optical z: forward, down
+    np.testing.assert_allclose(
+        T[:3, 2], [math.cos(pitch), 0.0, -math.sin(pitch)], atol=1e-12
+    )  # optical z: forward, down
     np.testing.assert_allclose(T[:3, 0], [0.0, -1.0, 0.0], atol=1e-12)  # optical x: right
     assert T[2, 1] < -0.9  # optical y: mostly down
 
