@@ -145,4 +145,6 @@ class ImuModel:
             accel = np.rint(accel / a_lsb) * a_lsb
             gyro = np.rint(gyro / g_lsb) * g_lsb
             temp = round(temp * 340.0) / 340.0  # MPU-6050: 340 LSB per degC
+        accel.setflags(write=False)
+        gyro.setflags(write=False)
         return ImuReading(accel, gyro, float(temp))

@@ -51,7 +51,7 @@ class PhysicsParams:
     motor_gain_right: float = 1.0
     slip_left: float = 0.0  # systematic: ground travel = (1 + slip) * R * wheel angle
     slip_right: float = 0.0
-    slip_sigma: float = 0.02  # stationary std of the relative slip noise
+    slip_sigma: float = 0.01  # stationary std of the relative slip noise (~1 deg heading per metre)
     slip_correlation: float = 0.05  # [m] of travel over which the slip noise decorrelates
     tilt_per_accel: float = 0.005  # [rad per m/s^2] nose-down pitch when braking (0: no tilt)
     tilt_time_constant: float = 0.05  # [s]
