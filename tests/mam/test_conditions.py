@@ -7,7 +7,7 @@ import math
 import mam
 import numpy as np
 import pytest
-from conftest import camera_centre, count, point_seen_at, points, viewed_point
+from mam_helpers import camera_centre, count, point_seen_at, points, viewed_point
 
 POSE = (1.0, 2.0, 0.7)
 

@@ -11,7 +11,7 @@ import math
 
 import mam
 import numpy as np
-from conftest import count, points
+from mam_helpers import count, points
 
 T = np.eye(4)
 T[:3, :3] = mam.types.R_BODY_OPTICAL

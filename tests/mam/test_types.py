@@ -8,7 +8,7 @@ import mam
 import numpy as np
 import pytest
 import yaml
-from conftest import ROBOT_YAML
+from mam_helpers import ROBOT_YAML
 
 
 def _arrays(n=3):
