@@ -27,8 +27,9 @@ void motors_set(int16_t left, int16_t right);
 void adc_init(void);
 uint16_t adc_read(uint8_t channel);
 
-/* imu.c: MPU-6050 over TWI with bounded waits */
+/* imu.c: MPU-6050 over interrupt-driven TWI; start on one tick, collect on the next */
 void imu_init(void);
-uint8_t imu_read(int16_t accel[3], int16_t gyro[3]); /* 1 ok, 0 missing/failed */
+void imu_start(void);
+uint8_t imu_collect(int16_t accel[3], int16_t gyro[3]); /* 1 fresh data, 0 missing/failed */
 
 #endif

@@ -25,7 +25,7 @@ static void sample_sensors(bc_inputs_t *in)
     for (uint8_t ch = 0; ch < RP_IR_COUNT; ++ch) {
         in->ir[ch] = adc_read(ch);
     }
-    in->imu_ok = imu_read(in->accel, in->gyro);
+    in->imu_ok = imu_collect(in->accel, in->gyro); /* started one tick ago */
 }
 
 int main(void)
@@ -63,6 +63,8 @@ int main(void)
                             : next_ctrl + BC_CONTROL_PERIOD_MS;
             if ((tick++ & 1u) == 0) {
                 sample_sensors(&in); /* 50 Hz */
+            } else {
+                imu_start(); /* 50 Hz, collected on the next tick */
             }
             encoders_read(&in.enc_left, &in.enc_right);
             bc_step(&g_core, BC_CONTROL_PERIOD_MS, &in);

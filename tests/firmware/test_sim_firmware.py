@@ -53,6 +53,16 @@ def test_ir_values_arrive_in_telemetry(tmp_path):
     assert t.accel == (0, 0, 0) and t.gyro == (0, 0, 0)
 
 
+def test_imu_values_arrive_when_present(tmp_path):
+    with SimBoard(tmp_path, "--imu", "present", "--accel", "120,-340,16000", "--gyro", "-5,7,-900") as board:
+        t = board.wait_for(lambda f: isinstance(f, bp.Telemetry) and not f.flag(bp.ST_IMU_MISSING))
+        later = board.wait_telemetry(5)
+    print(f"\nIMU accel {t.accel} gyro {t.gyro} at board time {t.time_ms} ms")
+    assert t.accel == (120, -340, 16000) and t.gyro == (-5, 7, -900)
+    assert t.time_ms <= 200, "the IMU should be awake and read within a few samples of reset"
+    assert not later.flag(bp.ST_IMU_MISSING), "every 50 Hz read should succeed with the IMU present"
+
+
 def test_pid_reaches_commanded_wheel_speed(tmp_path):
     # The harness's true motor dead zones (40/42) differ from the feed-forward (45/47), as on a robot.
     target_l, target_r = 6.0, 3.0
@@ -166,5 +176,5 @@ def test_ping_and_config_over_the_wire(tmp_path, bad_watchdog):
     off = [t for t, l, r in trace.pwm if t > t_cmd and (l, r) == (0, 0)]
     assert on and off
     latency_ms = 1000 * (off[0] - t_cmd)
-    print(f"\nconfigured 60 ms watchdog stopped after {latency_ms:.1f} ms; first PWM {trace.pwm[-2][1]}")
+    print(f"\nconfigured 60 ms watchdog stopped after {latency_ms:.1f} ms")
     assert 50.0 <= latency_ms <= 75.0
