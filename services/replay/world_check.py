@@ -1,0 +1,114 @@
+"""World check: does a world make the distance-optimal route lose visual tracking, and does a
+feature-aware route keep it? Counts what the rendered camera sees, nothing scripted.
+
+The shortest route (replay.route) is driven forward (turning in place at its vertices); the
+feature-aware route is a scripted drive per world that keeps textured walls in view: the paper's
+manoeuvre of backing into the corner while looking at the feature-rich corridor, then turning
+through the textured side. Both are rendered with the noisy sensor model and checked with ORB
+(1000 features, ratio-test matches between consecutive frames; ORB-SLAM2 loses tracking with fewer
+than 30 inliers).
+
+Run: python -m replay.world_check [paper_env1 paper_env2] [--width 640] [--step 0.1] [--turn-deg 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from replay.features import track_features
+from replay.render import Intrinsics, RgbdCamera
+from replay.route import robot_route_radius, shortest_route
+from replay.trajectory import drive, follow_polyline
+from replay.world import load_world
+
+#: feature-aware drives (legs for replay.trajectory.drive), from each world's start
+DETOURS: dict[str, list[tuple]] = {
+    # back along corridor 1 facing the start wall, turn clockwise in the corner looking at the
+    # textured inner walls, then forward up corridor 2
+    "paper_env1": [("turn", math.pi, "cw"), ("backward", 5.8, 0.8), ("turn", math.pi / 2, "cw"),
+                   ("forward", 5.8, 6.22)],
+    # turn towards the textured north wall, back along the corridor to below the doorway, turn
+    # clockwise looking at the corridor's north wall, go through the doorway looking into room B
+    "paper_env2": [("turn", math.pi, "ccw"), ("backward", 7.75, 0.9), ("turn", math.pi / 2, "cw"),
+                   ("forward", 7.75, 2.8), ("forward", 2.92, 5.45)],
+}
+
+#: the corner the shortest route turns around (world frame, m)
+CORNERS: dict[str, tuple[float, float]] = {"paper_env1": (5.0, 1.6), "paper_env2": (7.3, 1.8)}
+
+
+def check_world(name: str, width: int = 640, step: float = 0.1, turn_step: float = math.radians(5),
+                seed: int = 0, robot=None) -> dict:
+    """Render both routes of a world and summarise ORB counts. Returns a plain dict (see keys)."""
+    if robot is None:
+        from runtime.robot import load_robot
+
+        robot = load_robot()
+    world = load_world(name)
+    T_bc = robot.camera.T_base_camera()
+    cam = RgbdCamera(world, Intrinsics.from_camera(robot.camera, width))
+    length, poly = shortest_route(world, robot_route_radius(robot))
+    goal_theta = world.goal("goal")[2]
+    runs = {
+        "shortest": follow_polyline(poly, world.start[2], step, turn_step),
+        "feature_aware": drive(world.start, DETOURS[name], step, turn_step),
+    }
+    out: dict = {"world": name, "width": width, "step_m": step, "turn_step_deg": math.degrees(turn_step),
+                 "shortest_length_m": round(length, 4), "goal_theta": goal_theta}
+    corner = np.array(CORNERS[name])
+    for key, poses in runs.items():
+        tr = track_features(cam, T_bc, poses, np.random.default_rng(seed))
+        m = tr.matches[1:]
+        i = int(np.argmin(m)) + 1
+        xy = np.array([p[:2] for p in poses])
+        travelled = float(np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1)))
+        out[key] = {
+            "frames": len(poses),
+            "length_m": round(travelled, 3),
+            "min_matches": int(m.min()),
+            "min_matches_pose": [round(v, 3) for v in poses[i]],
+            "min_matches_corner_dist_m": round(float(np.linalg.norm(xy[i] - corner)), 3),
+            "frames_below_30_matches": int((m < 30).sum()),
+            "min_keypoints": int(tr.keypoints.min()),
+            "median_matches": float(np.median(m)),
+            "min_pnp_inliers": int(tr.inliers[1:].min()),
+            "frames_below_30_inliers": int((tr.inliers[1:] < 30).sum()),
+        }
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("worlds", nargs="*", default=sorted(DETOURS))
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--step", type=float, default=0.1)
+    ap.add_argument("--turn-deg", type=float, default=5.0)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args(argv)
+    import cv2
+
+    cv2.setNumThreads(1)
+    results = []
+    for name in a.worlds:
+        t0 = time.perf_counter()
+        r = check_world(name, a.width, a.step, math.radians(a.turn_deg), a.seed)
+        r["seconds"] = round(time.perf_counter() - t0, 1)
+        results.append(r)
+        for key in ("shortest", "feature_aware"):
+            s = r[key]
+            print(f"{name:11s} {key:14s} frames {s['frames']:4d}  length {s['length_m']:6.2f} m  "
+                  f"min matches {s['min_matches']:4d} at {s['min_matches_pose']} "
+                  f"({s['min_matches_corner_dist_m']:.2f} m from corner)  frames<30 {s['frames_below_30_matches']:3d}  "
+                  f"min PnP inliers {s['min_pnp_inliers']:4d}")
+    print(json.dumps(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
