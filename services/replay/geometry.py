@@ -265,6 +265,11 @@ class FootprintChecker:
         self.full_tests = 0  # counters, for benchmarks
         self.recentres = 0
 
+    def reset(self) -> None:
+        """Forget both references (call before testing a pose not reached by continuous motion)."""
+        self._w = None
+        self._m_pose = None
+
     def _recentre(self, x: float, y: float) -> None:
         self._w = (x, y)
         self.recentres += 1
@@ -278,9 +283,10 @@ class FootprintChecker:
         if w is None or math.hypot(x - w[0], y - w[1]) >= self.window:
             self._recentre(x, y)
         if self._inside is not None:
-            # the window's centre is inside a polygon: a pose reached from there without a free
-            # step in between (the physics accepts only free poses) still overlaps it
-            return Contact(x, y, self._inside)
+            # the window's centre was inside a polygon: test this centre against all polygons
+            own = self.obstacles.containing(x, y)
+            if own is not None:
+                return Contact(x, y, own)
         m = self._m_pose
         if m is not None:
             bound = math.hypot(x - m[0], y - m[1]) + self.radius * abs(math.remainder(theta - m[2], 2 * math.pi))
@@ -300,7 +306,7 @@ class FootprintChecker:
         w = self._w
         if w is None or math.hypot(x - w[0], y - w[1]) >= self.window:
             self._recentre(x, y)
-        if self._inside is not None:
+        if self._inside is not None and self.obstacles.containing(x, y) is not None:
             return 0.0
         contact, clear = box_query(x, y, theta, self.half_length, self.half_width, self._local, clearance=True)
         return 0.0 if contact is not None else min(clear, self.window)

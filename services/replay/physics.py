@@ -113,6 +113,13 @@ def arc(x: float, y: float, theta: float, d: float, dtheta: float) -> tuple[floa
     return x + r * (math.sin(t1) - math.sin(theta)), y - r * (math.cos(t1) - math.cos(theta)), t1
 
 
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
 def wrap_angle(a: float) -> float:
     """Angle wrapped to (-pi, pi]."""
     w = math.remainder(a, TWO_PI)
@@ -122,7 +129,9 @@ def wrap_angle(a: float) -> float:
 class Physics:
     """The simulated robot in a static world; see the module docstring for the model.
 
-    robot: the true robot description. walls: closed polygons (K, 2) [m] in the world frame.
+    robot: the robot description; `deviations` (a nested dict like load_robot's overrides, e.g.
+    {"drive": {"wheel_radius": 0.051}}) is merged over it to make the true robot, which is what
+    the physics uses. walls: closed polygons (K, 2) [m] in the world frame.
     objects: replay.world.WorldObject-like items (id, kind, size, x, y, theta, hollow).
     rng: seeded generator; independent child streams drive slip, IR and IMU noise, so how often
     the sensors are read never changes the trajectory. start: (x, y, theta) of base_link.
@@ -140,7 +149,10 @@ class Physics:
         ir_noise: IrNoise | None = None,
         imu_params: ImuParams | None = None,
         ir_tables: dict[str, IrTable] | None = None,
+        deviations: dict | None = None,
     ):
+        if deviations:
+            robot = RobotDescription.model_validate(_merge(robot.model_dump(), deviations))
         params = params or PhysicsParams()
         ir_noise = ir_noise or IrNoise()
         imu_params = imu_params or ImuParams()
@@ -212,6 +224,8 @@ class Physics:
         """Advance by dt [s] with PWM commands (-255..255) held constant over the step."""
         if not dt > 0:
             raise ValueError(f"dt must be > 0, got {dt}")
+        if not (math.isfinite(pwm_left) and math.isfinite(pwm_right)):
+            raise ValueError(f"PWM commands must be finite, got ({pwm_left}, {pwm_right})")
         p = self.params
         if dt != self._dt_cached:
             self._dt_cached = dt
@@ -303,8 +317,10 @@ class Physics:
 
     def teleport(self, x: float, y: float, theta: float) -> None:
         """Put the robot at rest at a new world pose (encoder counts continue); raises if it overlaps."""
+        self._checker.reset()
         c = self._checker.check(x, y, theta)
         if c is not None:
+            self._checker.reset()
             raise StartInCollision(f"pose ({x}, {y}, {theta}) overlaps {self._labels[c.owner]}")
         self._x, self._y, self._th = float(x), float(y), float(theta)
         self._wl = self._wr = self._v = self._wz = self._ax = self._alpha = 0.0

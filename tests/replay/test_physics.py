@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from replay.geometry import Obstacles, footprint_corners, points_in_polygons
+from replay.geometry import FootprintChecker, Obstacles, footprint_corners, points_in_polygons
 from replay.imu import ImuParams
 from replay.ir import IrNoise
 from replay.physics import Physics, PhysicsParams, StartInCollision, steady_wheel_speed
@@ -149,6 +149,11 @@ def test_true_deviations_change_ground_travel_not_ticks():
     run(true, -150, 151, 1.0)
     assert true.encoder_counts() == nominal.encoder_counts()
     assert true.true_pose()[2] == pytest.approx(nominal.true_pose()[2] * (0.051 / 0.05) * (0.20 / 0.21), rel=1e-9)
+    # the same through the constructor's deviations, merged over the nominal description
+    merged = ideal(deviations={"drive": {"wheel_radius": 0.051, "base_width": 0.21}})
+    run(merged, -150, 151, 1.0)
+    assert merged.true_pose() == true.true_pose()
+    assert merged.robot.drive.ticks_per_rev == M and ROBOT.drive.wheel_radius == R
 
 
 def test_systematic_slip_curves_a_straight_command():
@@ -232,10 +237,12 @@ def test_start_in_collision_raises():
         ideal(room(1.0), start=(0.95, 0.0, 0.0))
 
 
-def overlaps(x: float, y: float, th: float, obs: Obstacles) -> bool:
-    """Independent overlap test of the footprint: edge crossings, or a vertex of one inside the other."""
+def overlaps(x: float, y: float, th: float, obs: Obstacles, grow: float = 0.0) -> bool:
+    """Independent overlap test of the footprint (grown by `grow` [m] on each side): edge crossings,
+    or a vertex of one inside the other."""
     fp = ROBOT.footprint
-    P = footprint_corners(x, y, th, fp.length / 2, fp.width / 2)
+    hl, hw = fp.length / 2 + grow, fp.width / 2 + grow
+    P = footprint_corners(x, y, th, hl, hw)
     for poly in obs.polygons:
         Q = np.asarray(poly)
         for i in range(4):
@@ -255,7 +262,7 @@ def overlaps(x: float, y: float, th: float, obs: Obstacles) -> bool:
         c, s = math.cos(th), math.sin(th)
         lx = (Q[:, 0] - x) * c + (Q[:, 1] - y) * s
         ly = -(Q[:, 0] - x) * s + (Q[:, 1] - y) * c
-        if np.any((np.abs(lx) < fp.length / 2 - 1e-9) & (np.abs(ly) < fp.width / 2 - 1e-9)):
+        if np.any((np.abs(lx) < hl - 1e-9) & (np.abs(ly) < hw - 1e-9)):
             return True
     return False
 
@@ -270,6 +277,27 @@ def test_independent_overlap_check_sees_overlaps():
 
 CLUTTER = room(1.0) + [rect(0.2, 0.2, 0.45, 0.3), np.array([[-0.6, -0.2], [-0.3, -0.5], [-0.25, -0.45], [-0.55, -0.15]]),
                        np.array([[0.3, -0.6], [0.6, -0.4], [0.35, -0.3]])]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(-1.2, 1.2), st.floats(-1.2, 1.2), st.floats(-math.pi, math.pi))
+def test_checker_agrees_with_independent_overlap_test(x, y, th):
+    # sandwich: a slightly shrunk footprint overlapping implies a contact, which implies a slightly
+    # grown one overlaps (the two tests may differ only within 1e-7 m of touching)
+    obs = Obstacles(CLUTTER)
+    chk = FootprintChecker(obs, ROBOT.footprint.length, ROBOT.footprint.width)
+    hit = chk.check(x, y, th) is not None
+    if overlaps(x, y, th, obs, grow=-1e-7):
+        assert hit
+    if hit:
+        assert overlaps(x, y, th, obs, grow=1e-7)
+        assert chk.clearance(x, y, th) == 0.0
+    else:
+        # and the clearance is a true free distance: growing each side by c / sqrt(2) keeps every
+        # point of the grown footprint within c of the original, so it must not touch
+        c = chk.clearance(x, y, th)
+        assert c > 0
+        assert not overlaps(x, y, th, obs, grow=min(c, 0.2) * 0.999 / math.sqrt(2) - 1e-7)
 
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -308,3 +336,21 @@ def test_deterministic_for_a_seed_and_independent_of_read_rate():
     assert a.true_pose() == b.true_pose() and a.encoder_counts() == b.encoder_counts()
     assert a.true_pose() == c.true_pose()  # sensor reads do not perturb the trajectory
     assert rd != ra and d.true_pose() != a.true_pose()
+
+
+def test_from_a_shipped_world_and_input_checks():
+    from replay.world import load_world, shipped_worlds
+
+    world = load_world(shipped_worlds()[0])
+    ph = Physics.from_world(world, ROBOT, rng=np.random.default_rng(0))
+    assert ph.true_pose() == pytest.approx(world.start)
+    run(ph, 150, 151, 0.5, dt=0.01)
+    assert ph.true_pose()[0] > world.start[0]
+    with pytest.raises(ValueError):
+        ph.step(0.0, 100, 100)
+    with pytest.raises(ValueError):
+        ph.step(0.01, float("nan"), 100)
+    with pytest.raises(StartInCollision):
+        ph.teleport(*world.wall_polygons()[0].mean(axis=0), 0.0)
+    ph.teleport(world.start[0], world.start[1], 1.0)
+    assert ph.true_pose() == pytest.approx((world.start[0], world.start[1], 1.0)) and ph.wheel_speeds() == (0.0, 0.0)
