@@ -65,7 +65,7 @@ $(HOST_TEST): $(CORE_SRC) $(TEST_SRC) $(HEADERS) test/plant.h Makefile
 	$(HOST_CXX) $(HOST_CXXFLAGS) $(SAN) $(TEST_SRC) $(addprefix $(BUILD)/host/,$(notdir $(CORE_SRC:.c=.o))) \
 	  -o $@ -lgtest -lgtest_main -pthread
 
-host-test: $(HOST_TEST)
+host-test: $(HOST_TEST) $(STANDIN)
 	$(HOST_TEST)
 
 $(HARNESS): sim/harness.c sim/motor_model.c sim/motor_model.h sim/pty_bridge.c sim/pty_bridge.h Makefile

@@ -19,3 +19,8 @@ size_t bc_sizeof(void)
 {
     return sizeof(bc_core_t);
 }
+
+size_t bc_inputs_sizeof(void)
+{
+    return sizeof(bc_inputs_t);
+}

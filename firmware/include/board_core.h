@@ -106,6 +106,7 @@ void bc_default_config(rp_config_t *cfg);
 bc_core_t *bc_create(void);
 void bc_destroy(bc_core_t *c);
 size_t bc_sizeof(void);
+size_t bc_inputs_sizeof(void); /* lets a binding check its mirror of bc_inputs_t */
 #endif
 
 #ifdef __cplusplus
