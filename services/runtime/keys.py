@@ -8,20 +8,20 @@ A key pattern may contain one `{service}` chunk, filled with the publishing serv
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 from google.protobuf.message import Message
 
 from runtime import msgs
 
 
-class Kind(str, Enum):
+class Kind(StrEnum):
     TOPIC = "topic"  # put/subscribe
     QUERYABLE = "queryable"  # request/reply
     LIVELINESS = "liveliness"  # a token, no payload
 
 
-class Qos(str, Enum):
+class Qos(StrEnum):
     LATEST = "latest"  # a late sample replaces an unread one (camera frames, poses)
     RELIABLE = "reliable"  # never dropped silently (commands, map deltas)
 
@@ -142,6 +142,11 @@ def check(key: str, msg_type: type[Message] | None, kind: Kind) -> KeySpec:
         want = spec.msg_type.DESCRIPTOR.full_name if spec.msg_type else "no payload"
         raise RegistryError(f"key {key!r} carries {want}, not {msg_type.DESCRIPTOR.full_name}")
     return spec
+
+
+def matches(spec: KeySpec, key: str) -> bool:
+    """True if the concrete `key` is an instance of `spec`'s pattern."""
+    return _chunks_match(spec.pattern, key) is not None
 
 
 def publisher_of(key: str) -> str:

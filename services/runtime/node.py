@@ -65,7 +65,7 @@ class Node:
     def start(self) -> None:
         name = self.bus.service
         self._health_pub = self.bus.publisher(keys.health_status_key(name), system.HealthStatus)
-        self._publish_health()
+        self._publish_health(with_counters=False)  # "starting", before setup() made the counters
         self.setup()
         if self._state == State.SERVICE_STARTING:
             self._state = State.SERVICE_OK
@@ -108,12 +108,12 @@ class Node:
         to_timestamp(self.clock.now() if stamp is None else stamp, h.stamp)
         return h
 
-    def _publish_health(self) -> None:
+    def _publish_health(self, with_counters: bool = True) -> None:
         msg = system.HealthStatus(
             header=self.header(""), service=self.bus.service, state=self._state, reason=self._reason,
             pid=os.getpid(), host=socket.gethostname(), uptime=time.monotonic() - self._started, version="1",
         )
-        for k, v in {**self.bus.stats(), **self.counters()}.items():
+        for k, v in {**self.bus.stats(), **(self.counters() if with_counters else {})}.items():
             msg.counters[k] = int(v)
         self._health_pub.put(msg)
 

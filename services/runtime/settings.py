@@ -20,12 +20,14 @@ DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 
 class BusSettings(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    mode: Literal["peer", "client", "inproc"] = "peer"
+    mode: Literal["peer", "client", "router", "inproc"] = "peer"
     # Peers listen on an ephemeral loopback port and connect to the router; gossip then
     # links peers directly. Compose uses client mode to the router service.
     listen: list[str] = Field(default_factory=lambda: ["tcp/127.0.0.1:0"])
     connect: list[str] = Field(default_factory=lambda: [DEFAULT_ROUTER])
     multicast_scouting: bool = False
+    # Optional Zenoh JSON5 file the endpoints above are applied over (deploy/zenoh/*.json5).
+    zenoh_config: Path | None = None
 
     @field_validator("listen", "connect")
     @classmethod

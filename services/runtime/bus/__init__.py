@@ -16,7 +16,10 @@ def open_bus(service: str, settings, role: Role = Role.SERVICE, log=None) -> Bus
     """Open the bus the settings name (`settings` is a runtime.settings.BusSettings)."""
     if settings.mode == "inproc":
         return InProcBus(service, _PROCESS_HUB, role, log)
+    import zenoh
+
     from runtime.bus.zenoh_bus import ZenohBus, zenoh_config
 
-    conf = zenoh_config(settings.mode, settings.listen, settings.connect, settings.multicast_scouting)
+    base = zenoh.Config.from_file(str(settings.zenoh_config)) if settings.zenoh_config else None
+    conf = zenoh_config(settings.mode, settings.listen, settings.connect, settings.multicast_scouting, base=base)
     return ZenohBus(service, conf, role, log)

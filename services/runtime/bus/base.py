@@ -18,19 +18,19 @@ from abc import ABC, abstractmethod
 from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any, Generic, TypeVar
 
 from google.protobuf.message import Message
 
 from runtime import codec, keys
-from runtime.keys import Kind, KeySpec, Qos, RegistryError
+from runtime.keys import KeySpec, Kind, Qos, RegistryError
 
 M = TypeVar("M", bound=Message)
 R = TypeVar("R", bound=Message)
 
 
-class Role(str, Enum):
+class Role(StrEnum):
     SERVICE = "service"  # a stack service: registered keys, its own publications, no sim/**
     TOOL = "tool"  # robotctl, gateway: may also publish operator keys, raw introspection
     EVALUATOR = "evaluator"  # tests, benchmarks, scenario runner: may read sim/**

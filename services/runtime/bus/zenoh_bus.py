@@ -23,9 +23,14 @@ def zenoh_config(
     connect: list[str] | None = None,
     multicast_scouting: bool = False,
     gossip: bool = True,
+    base: zenoh.Config | None = None,
 ) -> zenoh.Config:
-    """A Zenoh configuration: explicit endpoints, multicast scouting off by default."""
-    conf = zenoh.Config()
+    """A Zenoh configuration: explicit endpoints, multicast scouting off by default.
+
+    Peers retry an unreachable router in the background; a client fails at open, which
+    is what a command-line tool wants.
+    """
+    conf = base or zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     if listen is not None:
         conf.insert_json5("listen/endpoints", json.dumps(list(listen)))
@@ -33,9 +38,6 @@ def zenoh_config(
         conf.insert_json5("connect/endpoints", json.dumps(list(connect)))
     conf.insert_json5("scouting/multicast/enabled", json.dumps(bool(multicast_scouting)))
     conf.insert_json5("scouting/gossip/enabled", json.dumps(bool(gossip)))
-    if mode != "router":
-        # keep retrying a router that is not up yet instead of failing at start-up
-        conf.insert_json5("connect/timeout_ms", json.dumps(-1 if connect else 0))
     return conf
 
 

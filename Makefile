@@ -1,0 +1,79 @@
+# The ladder: setup -> check -> test -> bench-* ; run starts the whole stack in simulation.
+# Every target uses the project's virtual environment (.venv), created by `make setup`.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: help setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
+        bench-bus bench-mam bench-sim bench-bridge
+
+help:
+	@echo "make setup       create .venv and install pinned dependencies (idempotent)"
+	@echo "make run         start the router and every service of the stack (simulation, no hardware)"
+	@echo "make test        run every test (lint, generated-code check, firmware host tests, pytest)"
+	@echo "make bench-NAME  benchmarks: bus mam sim bridge (last output line is JSON)"
+	@echo "make firmware    build the ATmega2560 firmware and print its size"
+
+system-deps:
+	@bash deploy/install-system-deps.sh
+
+$(STAMP): requirements.lock pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements.lock
+	$(PY) -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation \
+	  --config-settings editable_mode=compat -e . 2>&1 | grep -v -i "warn\|beta\|careful\|name as\|^ *$$" || true
+	@# services/ and proto/python/ on the path, so a new service needs no reinstall
+	@printf '%s\n%s\n' "$(CURDIR)/services" "$(CURDIR)/proto/python" > \
+	  $$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/robotstack-paths.pth
+	@test -x $(VENV)/bin/robotctl || { echo "setup: robotctl was not installed"; exit 1; }
+	@touch $@
+	@echo "setup: $(VENV) ready"
+
+setup: system-deps $(STAMP)
+
+lock: $(STAMP)
+	@(echo "# Pinned Python dependencies of the whole stack (pip freeze of a working venv)."; \
+	  echo "# Update: edit, run \`make setup\`, then \`make lock\`."; \
+	  $(PY) -m pip freeze --all | grep -v -i "^robotstack\|^-e \|^pip==") > requirements.lock
+
+proto: $(STAMP)
+	$(PY) proto/generate.py
+
+proto-check: $(STAMP)
+	$(PY) proto/generate.py --check
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check services tests proto/generate.py
+
+check: proto-check lint
+
+test: setup check
+	@if [ -f firmware/Makefile ]; then $(MAKE) --no-print-directory -C firmware all harness host-test; fi
+	$(VENV)/bin/pytest -q -n 2 --dist loadgroup
+
+test-fast: $(STAMP)
+	$(VENV)/bin/pytest -q -x -m "not slow"
+
+run: setup
+	$(VENV)/bin/robotctl run
+
+firmware: setup
+	$(MAKE) --no-print-directory -C firmware all
+
+bench-bus: $(STAMP)
+	$(PY) -m runtime.bench_bus
+
+bench-mam: $(STAMP)
+	$(PY) -m mam.bench
+
+bench-sim: $(STAMP)
+	$(PY) -m replay.bench_sim
+
+bench-bridge: setup
+	$(PY) -m motor_bridge.bench
+
+clean:
+	rm -rf $(VENV) build firmware/build .pytest_cache .ruff_cache

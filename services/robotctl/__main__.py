@@ -1,0 +1,31 @@
+"""robotctl: bus introspection, the stack, and (in later issues) goals, simulation and tools."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from robotctl import bus_tools, stack
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="robotctl", description=__doc__)
+    sub = p.add_subparsers(dest="verb", metavar="VERB", required=True)
+    bus_tools.register(sub)
+    stack.register(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:  # `robotctl topics | head`
+        sys.stderr.close()
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,132 @@
+"""Shared fixtures: a unique port per test, a real Zenoh router, services as subprocesses."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_port(port: int, timeout: float = 10.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with socket.socket() as s:
+            s.settimeout(0.2)
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.05)
+    return False
+
+
+class Proc:
+    """A service subprocess: output captured to a file, stopped with SIGTERM on teardown."""
+
+    def __init__(self, name: str, argv: list[str], env: dict[str, str], log_dir: Path):
+        self.name = name
+        self.log_path = log_dir / f"{name}.log"
+        self._log = open(self.log_path, "w")  # noqa: SIM115
+        self.popen = subprocess.Popen(argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+                                      start_new_session=True, cwd=REPO)
+
+    def output(self) -> str:
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text()
+
+    def stop(self, timeout: float = 3.0) -> float:
+        """SIGTERM and wait; returns seconds taken. Kills the group if it overstays."""
+        t0 = time.monotonic()
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGTERM)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.popen.pid, signal.SIGKILL)
+                self.popen.wait(2)
+        if not self._log.closed:
+            self._log.close()
+        return time.monotonic() - t0
+
+
+class Stack:
+    """A router on a unique port plus services started against it."""
+
+    def __init__(self, tmp: Path):
+        self.port = free_port()
+        self.endpoint = f"tcp/127.0.0.1:{self.port}"
+        self.tmp = tmp
+        self.procs: list[Proc] = []
+        self._buses: list = []
+
+    def env(self, service: str, extra: dict[str, str] | None = None) -> dict[str, str]:
+        env = dict(os.environ)
+        env.update({"ROBOT_SERVICE": service, "ROBOT_BUS__CONNECT": json.dumps([self.endpoint]),
+                    "PYTHONUNBUFFERED": "1"})
+        env.update(extra or {})
+        return env
+
+    def start_router(self) -> Proc:
+        env = self.env("router", {"ROBOT_BUS__LISTEN": json.dumps([self.endpoint])})
+        env.pop("ROBOT_BUS__CONNECT")
+        p = Proc("router", [sys.executable, "-m", "router"], env, self.tmp)
+        self.procs.append(p)
+        assert wait_port(self.port), f"router did not listen on {self.port}:\n{p.output()}"
+        return p
+
+    def start(self, name: str, argv: list[str], env: dict[str, str] | None = None, wait_alive: bool = True) -> Proc:
+        p = Proc(name, [sys.executable, *argv], self.env(name, env), self.tmp)
+        self.procs.append(p)
+        if wait_alive:
+            self.wait_alive(name, p)
+        return p
+
+    def bus(self, service: str = "test", role=None):
+        from runtime.bus import Role
+        from runtime.bus.zenoh_bus import ZenohBus, zenoh_config
+
+        b = ZenohBus(service, zenoh_config("client", [], [self.endpoint]), role or Role.EVALUATOR)
+        self._buses.append(b)
+        return b
+
+    def wait_alive(self, name: str, proc: Proc | None = None, timeout: float = 15.0) -> None:
+        b = self.bus("probe")
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if f"robot/health/{name}" in b.alive(f"robot/health/{name}", timeout=0.5):
+                return
+            if proc is not None and proc.popen.poll() is not None:
+                break
+            time.sleep(0.1)
+        out = proc.output() if proc else ""
+        raise AssertionError(f"{name} did not become alive within {timeout} s:\n{out}")
+
+    def close(self) -> None:
+        for b in self._buses:
+            b.close()
+        self._buses.clear()
+        for p in reversed(self.procs):
+            p.stop()
+
+
+@pytest.fixture
+def stack(tmp_path):
+    """A real Zenoh router on a unique port; start services with stack.start(...)."""
+    s = Stack(tmp_path)
+    s.start_router()
+    yield s
+    s.close()
