@@ -96,3 +96,20 @@ def timed_poses(waypoints: Sequence[tuple[float, float, float]], speed: float, r
         a, b = w[s], w[s + 1]
         out[i] = (a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), wrap(a[2] + f * wrap(b[2] - a[2])))
     return ts, out
+
+
+def polyline_waypoints(poly: np.ndarray, theta0: float, theta_end: float | None = None) -> list[tuple[float, float, float]]:
+    """(x, y, theta) waypoints that drive a polyline forward: turn in place at each vertex, then go straight."""
+    wps = [(float(poly[0][0]), float(poly[0][1]), float(theta0))]
+    for p in poly[1:]:
+        x0, y0, th = wps[-1]
+        x1, y1 = float(p[0]), float(p[1])
+        if math.hypot(x1 - x0, y1 - y0) < 1e-9:
+            continue
+        h = math.atan2(y1 - y0, x1 - x0)
+        if abs(wrap(h - th)) > 1e-9:
+            wps.append((x0, y0, h))
+        wps.append((x1, y1, h))
+    if theta_end is not None and abs(wrap(theta_end - wps[-1][2])) > 1e-9:
+        wps.append((wps[-1][0], wps[-1][1], float(theta_end)))
+    return wps
