@@ -13,8 +13,9 @@
  * struct memcpy), so host and AVR agree whatever their padding and int width.
  *
  * Decode checks run in this order and the first failure names the error:
- *   cobs -> length (raw shorter than header+crc) -> crc -> version ->
- *   unknown_type -> length (body size differs from the type's fixed size).
+ *   length (encoded longer than RP_MAX_ENCODED) -> cobs -> length (raw shorter
+ *   than header+crc) -> crc -> version -> unknown_type -> length (body size
+ *   differs from the type's fixed size).
  *
  * Pure C99 with <stdint.h>: builds with avr-gcc and with the host compiler.
  */

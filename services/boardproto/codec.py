@@ -4,8 +4,8 @@ Pure stdlib. Frames on the wire are ``COBS(raw) 0x00`` with
 ``raw = version:u8 type:u8 seq:u16 body crc:u16``, little-endian, CRC-16/CCITT-FALSE over
 version..body. Dataclass fields are in wire units (milli-rad/s, Q16.16) so that every frame
 round-trips exactly; ``from_si`` constructors and ``*_rad_s`` properties convert to SI.
-The check order must match the C decoder: cobs, length (short), crc, version, unknown_type,
-length (body size).
+The check order must match the C decoder: length (too long), cobs, length (short), crc, version,
+unknown_type, length (body size).
 """
 
 from __future__ import annotations
