@@ -15,6 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 GRAVITY = 9.80665  # [m/s^2]
+#: MPU-6050 sensitivities by full scale (data sheet, AFS_SEL / FS_SEL 0..3)
+ACCEL_LSB_PER_G = {2: 16384.0, 4: 8192.0, 8: 4096.0, 16: 2048.0}
+GYRO_LSB_PER_DPS = {250: 131.0, 500: 65.5, 1000: 32.8, 2000: 16.4}
 
 
 @dataclass(frozen=True)
@@ -22,8 +25,10 @@ class ImuParams:
     """Sensor model; defaults follow the MPU-6050 data sheet at a ~44 Hz low-pass setting.
 
     Noise sigmas are per sample. Biases are drawn once per axis at start (N(0, sigma)); the gyro
-    bias then random-walks. Ranges: accelerometer +-2 g, gyro +-500 deg/s (FS_SEL=1, since a turn in
-    place can reach ~6 rad/s); readings are quantised to the 16-bit LSB when `quantise`.
+    bias then random-walks. Full scales: the power-on defaults, +-2 g and +-250 deg/s, which the
+    firmware keeps (it only wakes the chip; note a full-PWM turn in place, ~6 rad/s, saturates the
+    gyro at 4.36 rad/s). With `quantise` readings are the 16-bit codes times the data sheet's
+    sensitivity (16384 LSB/g, 131 LSB per deg/s at those scales); `to_raw` gives the codes.
     """
 
     accel_noise: float = 0.026  # [m/s^2] (400 ug/sqrt(Hz) * sqrt(44 Hz))
@@ -33,11 +38,37 @@ class ImuParams:
     gyro_bias_walk: float = 2e-5  # [rad/s/sqrt(s)]
     mount_pitch: float = 0.0  # [rad], positive nose down: the construction error behind a_x0
     mount_roll: float = 0.0  # [rad]
-    accel_range: float = 2.0 * GRAVITY  # [m/s^2]
-    gyro_range: float = math.radians(500.0)  # [rad/s]
+    accel_fs_g: int = 2  # full scale [g]: 2, 4, 8 or 16
+    gyro_fs_dps: int = 250  # full scale [deg/s]: 250, 500, 1000 or 2000
     quantise: bool = True
     temperature: float = 30.0  # [degC] die temperature
     temperature_noise: float = 0.05  # [degC]
+
+    def __post_init__(self) -> None:
+        if self.accel_fs_g not in ACCEL_LSB_PER_G:
+            raise ValueError(f"ImuParams.accel_fs_g must be one of {sorted(ACCEL_LSB_PER_G)}, got {self.accel_fs_g}")
+        if self.gyro_fs_dps not in GYRO_LSB_PER_DPS:
+            raise ValueError(f"ImuParams.gyro_fs_dps must be one of {sorted(GYRO_LSB_PER_DPS)}, got {self.gyro_fs_dps}")
+
+    @property
+    def accel_lsb(self) -> float:
+        """One accelerometer code [m/s^2]."""
+        return GRAVITY / ACCEL_LSB_PER_G[self.accel_fs_g]
+
+    @property
+    def gyro_lsb(self) -> float:
+        """One gyro code [rad/s]."""
+        return math.radians(1.0 / GYRO_LSB_PER_DPS[self.gyro_fs_dps])
+
+    @property
+    def accel_range(self) -> float:
+        """Largest reading [m/s^2]."""
+        return self.accel_fs_g * GRAVITY
+
+    @property
+    def gyro_range(self) -> float:
+        """Largest reading [rad/s]."""
+        return math.radians(self.gyro_fs_dps)
 
     @classmethod
     def ideal(cls, **kw) -> ImuParams:
@@ -134,17 +165,29 @@ class ImuModel:
             accel = accel + p.accel_noise * rng.standard_normal(3)
         if p.gyro_noise > 0:
             gyro = gyro + p.gyro_noise * rng.standard_normal(3)
-        accel = np.clip(accel, -p.accel_range, p.accel_range)
-        gyro = np.clip(gyro, -p.gyro_range, p.gyro_range)
         temp = p.temperature
         if p.temperature_noise > 0:
             temp += p.temperature_noise * float(rng.standard_normal())
-        if p.quantise:
-            a_lsb = p.accel_range / 32768.0
-            g_lsb = p.gyro_range / 32768.0
-            accel = np.rint(accel / a_lsb) * a_lsb
-            gyro = np.rint(gyro / g_lsb) * g_lsb
-            temp = round(temp * 340.0) / 340.0  # MPU-6050: 340 LSB per degC
+        if p.quantise:  # 16-bit codes, saturating
+            accel = np.clip(np.rint(accel / p.accel_lsb), -32768, 32767) * p.accel_lsb
+            gyro = np.clip(np.rint(gyro / p.gyro_lsb), -32768, 32767) * p.gyro_lsb
+            temp = round((temp - 36.53) * 340.0) / 340.0 + 36.53  # MPU-6050: T = raw / 340 + 36.53
+        else:
+            accel = np.clip(accel, -p.accel_range, p.accel_range)
+            gyro = np.clip(gyro, -p.gyro_range, p.gyro_range)
         accel.setflags(write=False)
         gyro.setflags(write=False)
         return ImuReading(accel, gyro, float(temp))
+
+    def to_raw(self, reading: ImuReading) -> tuple[np.ndarray, np.ndarray, int]:
+        """The register values the firmware reads: (accel (3,) int16, gyro (3,) int16, temperature int16)."""
+        return to_raw(reading, self.params)
+
+
+def to_raw(reading: ImuReading, params: ImuParams) -> tuple[np.ndarray, np.ndarray, int]:
+    """MPU-6050 codes of a reading: accel and gyro (3,) int16 at the full scales of `params`, and the
+    temperature code (T = raw / 340 + 36.53 degC)."""
+    a = np.clip(np.rint(reading.accel / params.accel_lsb), -32768, 32767).astype(np.int16)
+    g = np.clip(np.rint(reading.gyro / params.gyro_lsb), -32768, 32767).astype(np.int16)
+    t = int(np.clip(round((reading.temperature - 36.53) * 340.0), -32768, 32767))
+    return a, g, t

@@ -389,6 +389,10 @@ class Physics:
             self._imu_cache = (self._steps, self._imu.read(self.body_motion(), self._t))
         return self._imu_cache[1]
 
+    def imu_raw(self) -> tuple[np.ndarray, np.ndarray, int]:
+        """The current IMU sample as MPU-6050 codes: (accel (3,) int16, gyro (3,) int16, temperature)."""
+        return self._imu.to_raw(self.imu())
+
     def collisions(self) -> list[Collision]:
         """Collision events since the last call (each contact is reported once, when it begins)."""
         out, self._events = self._events, []

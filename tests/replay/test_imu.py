@@ -47,9 +47,15 @@ def test_noisy_imu_at_rest_reads_gravity_within_bias_and_noise():
     assert np.all(np.abs(gyr.mean(axis=0)) < 5 * p.gyro_bias_sigma)
     assert np.all(np.abs(gyr.std(axis=0) / p.gyro_noise - 1) < 0.25)
     assert np.mean(temp) == pytest.approx(p.temperature, abs=0.05)
-    # quantised to the 16-bit LSB of the +-2 g range
-    lsb = p.accel_range / 32768
+    # quantised to the MPU-6050 codes at the power-on full scale (16384 LSB/g), as the firmware reads them
+    lsb = GRAVITY / 16384
     assert np.allclose(acc / lsb, np.rint(acc / lsb), atol=1e-6)
+    a_raw, g_raw, t_raw = ph.imu_raw()
+    assert a_raw.dtype == np.int16 and g_raw.dtype == np.int16
+    assert abs(int(a_raw[2]) - 16384) < 200  # 1 g, give or take the bias
+    assert a_raw.tolist() == np.rint(ph.imu().accel / lsb).astype(int).tolist()
+    assert t_raw / 340 + 36.53 == pytest.approx(ph.imu().temperature, abs=1e-9)
+    assert np.allclose(g_raw, np.degrees(ph.imu().gyro) * 131, atol=0.5)
 
 
 @given(st.floats(-0.3, 0.3))
@@ -117,8 +123,11 @@ def test_hard_braking_tips_forward_and_saturates():
     assert max(pitches) > 0.02  # nose down while decelerating
     r = ph.imu()
     assert tilt_from_accel(r.accel) > 0.0
-    sat = ImuModel(np.random.default_rng(0), params=ImuParams.ideal()).read(BodyMotion(ax=-100.0), 0.0)
-    assert sat.accel[0] == -2 * GRAVITY
+    sat = ImuModel(np.random.default_rng(0), params=ImuParams.ideal()).read(BodyMotion(ax=-100.0, wz=6.0), 0.0)
+    assert sat.accel[0] == -2 * GRAVITY and sat.gyro[2] == math.radians(250)
+    model = ImuModel(np.random.default_rng(0), params=ImuParams())
+    a_raw, g_raw, _ = model.to_raw(model.read(BodyMotion(ax=-100.0, wz=-6.0), 0.0))
+    assert a_raw[0] == -32768 and g_raw[2] == -32768
 
 
 def test_imu_is_deterministic_for_a_seed():
