@@ -372,6 +372,16 @@ class Physics:
         """IR readings (6,) as 10-bit ADC codes at a 5 V reference (int64)."""
         return adc_from_voltage(self._ir_reading()[1])
 
+    def adc_by_channel(self, n_channels: int = 6) -> np.ndarray:
+        """IR ADC codes (n_channels,) indexed by each sensor's adc_channel, as the board samples them
+        (channels without a sensor read 0)."""
+        out = np.zeros(n_channels, dtype=np.int64)
+        codes = self.adc_values()
+        for code, s in zip(codes, self.robot.ir_sensors, strict=True):
+            if s.adc_channel < n_channels:
+                out[s.adc_channel] = code
+        return out
+
     def _ir_reading(self) -> tuple[np.ndarray, np.ndarray]:
         if self._ir_cache is None or self._ir_cache[0] != self._steps:
             r = self._ir.ranges(self._x, self._y, self._th)

@@ -135,6 +135,12 @@ def test_out_of_range_gives_far_value_with_noise():
     # a reading is cached within a step and consistent with its ADC codes
     assert np.array_equal(ph.ir_voltages(), ph.ir_voltages())
     assert np.array_equal(ph.adc_values(), adc_from_voltage(ph.ir_voltages()))
+    # the board reads by ADC channel; a description listing the sensors in another order
+    shuffled = load_robot(overrides={"ir_sensors": [s.model_dump() for s in ROBOT.ir_sensors[::-1]]})
+    ph2 = Physics(shuffled, [wall_x(0.3)], rng=np.random.default_rng(0), ir_noise=IrNoise(0.0, 0.0))
+    ph1 = physics([wall_x(0.3)])
+    assert np.array_equal(ph2.adc_by_channel(), ph1.adc_by_channel())
+    assert np.array_equal(ph2.adc_values()[::-1], ph1.adc_values())
 
 
 def test_wall_at_d_gives_table_value_within_noise():
