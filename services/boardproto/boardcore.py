@@ -82,8 +82,12 @@ class BoardCore:
     ) -> None:
         """Advance board time by dt_ms with these readings (counts wrap as int32)."""
         inp = Inputs(
-            ctypes.c_int32(enc_left).value, ctypes.c_int32(enc_right).value,
-            (ctypes.c_uint16 * 6)(*ir), (ctypes.c_int16 * 3)(*accel), (ctypes.c_int16 * 3)(*gyro), int(imu_ok),
+            ctypes.c_int32(enc_left).value,
+            ctypes.c_int32(enc_right).value,
+            (ctypes.c_uint16 * 6)(*ir),
+            (ctypes.c_int16 * 3)(*accel),
+            (ctypes.c_int16 * 3)(*gyro),
+            int(imu_ok),
         )
         self._lib.bc_step(self._c, dt_ms, ctypes.byref(inp))
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field, fields
-from typing import ClassVar, Union
+from typing import ClassVar
 
 VERSION = 1
 DELIMITER = 0x00
@@ -246,7 +246,7 @@ class Telemetry:
         return self.speed_right_mrad_s / 1000.0
 
 
-Frame = Union[WheelCommand, Config, Ping, Pong, Telemetry]
+Frame = WheelCommand | Config | Ping | Pong | Telemetry
 FRAME_TYPES: dict[int, type] = {cls.TYPE: cls for cls in (WheelCommand, Config, Ping, Pong, Telemetry)}
 MAX_BODY = max(cls.FORMAT.size for cls in FRAME_TYPES.values())
 MAX_RAW = OVERHEAD + MAX_BODY

@@ -11,7 +11,7 @@ from pathlib import Path
 import boardproto as bp
 import pytest
 import serial
-from conftest import ELF, HARNESS
+from firmware.fwpaths import ELF, HARNESS
 
 
 def require_harness() -> None:

@@ -7,11 +7,16 @@ import json
 
 import boardproto as bp
 import pytest
-from conftest import FIXTURES
+from firmware.fwpaths import FIXTURES
 
 INDEX = json.loads((FIXTURES / "fixtures.json").read_text())
-TYPE_NAMES = {bp.WheelCommand: "wheel_cmd", bp.Config: "config", bp.Ping: "ping", bp.Pong: "pong",
-              bp.Telemetry: "telemetry"}
+TYPE_NAMES = {
+    bp.WheelCommand: "wheel_cmd",
+    bp.Config: "config",
+    bp.Ping: "ping",
+    bp.Pong: "pong",
+    bp.Telemetry: "telemetry",
+}
 
 
 def _fields(frame: bp.Frame) -> dict:

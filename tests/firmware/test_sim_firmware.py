@@ -10,7 +10,7 @@ import time
 
 import boardproto as bp
 import pytest
-from simboard import SimBoard
+from firmware.simboard import SimBoard
 
 TWO_PI = 6.283185307179586
 TICKS = 360
@@ -37,7 +37,7 @@ def test_motors_off_at_start_up(tmp_path):
         assert not t.flag(bp.ST_MOTORS_ENABLED)
         assert not t.flag(bp.ST_HOST_SEEN)
         assert (t.enc_left, t.enc_right) == (0, 0)
-    assert all((l, r) == (0, 0) for _, l, r in trace.pwm), "the PWM registers must never leave 0"
+    assert all((pl, pr) == (0, 0) for _, pl, pr in trace.pwm), "the PWM registers must never leave 0"
 
 
 def test_ir_values_arrive_in_telemetry(tmp_path):
@@ -47,7 +47,7 @@ def test_ir_values_arrive_in_telemetry(tmp_path):
     expected = [v * 1024 / 5000 for v in mv]
     print(f"\nIR ADC {t.ir} for {mv} mV")
     # simavr scales by 1023 where the ATmega uses 1024 (<= 1.1 counts apart below 5 V).
-    assert all(abs(got - want) <= 1.5 for got, want in zip(t.ir, expected)), (t.ir, expected)
+    assert all(abs(got - want) <= 1.5 for got, want in zip(t.ir, expected, strict=True)), (t.ir, expected)
     # No IMU on the bus: a status flag and zeros, while telemetry keeps flowing at rate.
     assert t.flag(bp.ST_IMU_MISSING)
     assert t.accel == (0, 0, 0) and t.gyro == (0, 0, 0)
@@ -86,7 +86,7 @@ def test_watchdog_stops_motors_within_200ms(tmp_path):
         tels = board.telemetry()
         trace = board.trace()
     t_last_cmd = trace.rx[-1][0]  # sim time the last host bytes entered the AVR's UART
-    stops = [t for t, l, r in trace.pwm if t > t_last_cmd and (l, r) == (0, 0)]
+    stops = [t for t, pl, pr in trace.pwm if t > t_last_cmd and (pl, pr) == (0, 0)]
     assert stops, "PWM never returned to 0 after the commands stopped"
     latency_ms = 1000 * (stops[0] - t_last_cmd)
     print(f"\nwatchdog stop {latency_ms:.1f} ms after the last command (sim time)")
@@ -126,13 +126,15 @@ def test_corrupted_frames_are_counted_and_not_acted_upon(tmp_path):
         # The same link then accepts a valid command: the rejections above were not a dead line.
         seq = board.command(2.0, 2.0)
         ok = board.wait_for(lambda f: isinstance(f, bp.Telemetry) and f.pwm_left > 0, timeout=2)
-    print(f"\nafter {rounds} x 5 bad frames: crc={t.err_crc} cobs={t.err_cobs} version={t.err_version} "
-          f"length={t.err_length} unknown_type={t.err_type}")
+    print(
+        f"\nafter {rounds} x 5 bad frames: crc={t.err_crc} cobs={t.err_cobs} version={t.err_version} "
+        f"length={t.err_length} unknown_type={t.err_type}"
+    )
     assert (t.err_crc, t.err_cobs, t.err_version, t.err_length, t.err_type) == (rounds,) * 5
     assert (t.pwm_left, t.pwm_right) == (0, 0)
     assert not t.flag(bp.ST_MOTORS_ENABLED) and not t.flag(bp.ST_HOST_SEEN)
     assert t.last_cmd_seq == 0
-    assert all((l, r) == (0, 0) for _, l, r in trace_before.pwm)
+    assert all((pl, pr) == (0, 0) for _, pl, pr in trace_before.pwm)
     assert ok.last_cmd_seq == seq and ok.flag(bp.ST_MOTORS_ENABLED)
 
 
@@ -172,8 +174,8 @@ def test_ping_and_config_over_the_wire(tmp_path, bad_watchdog):
         time.sleep(0.5)
         trace = board.trace()
     t_cmd = trace.rx[-1][0]
-    on = [t for t, l, r in trace.pwm if t >= t_cmd and l > 0]
-    off = [t for t, l, r in trace.pwm if t > t_cmd and (l, r) == (0, 0)]
+    on = [t for t, pl, _pr in trace.pwm if t >= t_cmd and pl > 0]
+    off = [t for t, pl, pr in trace.pwm if t > t_cmd and (pl, pr) == (0, 0)]
     assert on and off
     latency_ms = 1000 * (off[0] - t_cmd)
     print(f"\nconfigured 60 ms watchdog stopped after {latency_ms:.1f} ms")

@@ -6,7 +6,7 @@ import math
 
 import boardproto as bp
 import pytest
-from conftest import FIRMWARE
+from firmware.fwpaths import FIRMWARE
 
 LIB = FIRMWARE / "build" / "libboardcore.so"
 

@@ -1,4 +1,4 @@
-"""Shared paths for the firmware tests."""
+"""Paths the firmware tests share (import as firmware.fwpaths; tests/ is on pythonpath)."""
 
 from __future__ import annotations
 
