@@ -78,6 +78,19 @@ def test_pid_reaches_commanded_wheel_speed(tmp_path):
     assert late[-1].pwm_left > 45 and late[-1].pwm_right > 47
 
 
+def test_turn_in_place_drives_wheels_in_opposite_directions(tmp_path):
+    """Negative set-points: direction pins, negative feed-forward and reverse quadrature decoding."""
+    with SimBoard(tmp_path) as board:
+        board.drive(-4.0, 4.0, seconds=2.0)
+        tels = board.telemetry()
+    late = [t for t in tels if t.time_ms >= tels[-1].time_ms - 800]
+    wl, wr = _wheel_speed(late, "enc_left"), _wheel_speed(late, "enc_right")
+    print(f"\nturn in place: left {wl:.3f} rad/s, right {wr:.3f} rad/s (commanded -4 / +4)")
+    assert abs(wl + 4.0) < 0.08 and abs(wr - 4.0) < 0.08
+    assert late[-1].pwm_left < -45 and late[-1].pwm_right > 47
+    assert late[-1].enc_left < 0 < late[-1].enc_right
+
+
 def test_watchdog_stops_motors_within_200ms(tmp_path):
     with SimBoard(tmp_path) as board:
         board.drive(5.0, 5.0, seconds=1.0)
