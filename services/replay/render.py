@@ -68,7 +68,7 @@ class Intrinsics:
 @dataclass
 class Face:
     """Planar polygon: corners (K, 3) world; texture frame origin p0, eu (right), ev (down) unit vectors;
-    outward normal n; baked RGB texture sampled at px_per_m."""
+    outward normal n; baked RGB texture with px_per_m_u texture pixels per metre along eu, px_per_m_v along ev."""
 
     corners: np.ndarray
     p0: np.ndarray
@@ -76,7 +76,8 @@ class Face:
     ev: np.ndarray
     n: np.ndarray
     image: np.ndarray
-    px_per_m: float
+    px_per_m_u: float
+    px_per_m_v: float
     hollow: bool = False
     two_sided: bool = False
     label: str = ""
@@ -136,10 +137,7 @@ def _bake(world: World, corners: np.ndarray, n: np.ndarray, ev: np.ndarray, tex:
     pts = p0[None, None, :] + su[None, :, None] * eu + tv[:, None, None] * ev
     L = cv2.resize(_lighting(world, pts, n), (W, H), interpolation=cv2.INTER_LINEAR)
     img = np.clip(img.astype(np.float32) * L[:, :, None], 0, 255).astype(np.uint8)
-    f = Face(corners.astype(np.float64), p0, eu, ev, n, img, 0.0, hollow, two_sided, label)
-    f.px_per_m = ppm_u  # square pixels up to rounding
-    f._ppm_v = ppm_v  # type: ignore[attr-defined]
-    return f
+    return Face(corners.astype(np.float64), p0, eu, ev, n, img, ppm_u, ppm_v, hollow, two_sided, label)
 
 
 class Scene:
@@ -333,7 +331,7 @@ class Renderer:
             if not test.any():
                 continue
             # homography texture pixel -> ROI pixel
-            ppm_u, ppm_v = f.px_per_m, f._ppm_v  # type: ignore[attr-defined]
+            ppm_u, ppm_v = f.px_per_m_u, f.px_per_m_v
             Hp = Kmat @ np.column_stack([R @ f.eu, R @ f.ev, X0])
             S = np.array([[1 / ppm_u, 0, 0.5 / ppm_u], [0, 1 / ppm_v, 0.5 / ppm_v], [0, 0, 1]])
             Troi = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1.0]])

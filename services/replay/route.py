@@ -201,3 +201,39 @@ def resample_polyline(poly: np.ndarray, step: float) -> np.ndarray:
     x = np.interp(ss, cum, poly[:, 0])
     y = np.interp(ss, cum, poly[:, 1])
     return np.stack([x, y], axis=1)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m replay.route WORLD [--goal NAME] [--json]`: what `robotctl world route` prints."""
+    import argparse
+    import json
+
+    from replay.world import load_world
+
+    ap = argparse.ArgumentParser(description="Shortest collision-free route for the robot's disc")
+    ap.add_argument("world", help="shipped world name or path")
+    ap.add_argument("--goal", default="goal")
+    ap.add_argument("--radius", type=float, default=None, help="default: footprint radius + clearance from robot.yaml")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    w = load_world(a.world)
+    r = a.radius if a.radius is not None else robot_route_radius()
+    g = w.goal(a.goal)
+    try:
+        length, poly = shortest_route(w, r, goal=g[:2])
+        lo, _ = shortest_route(w, r, goal=g[:2], inscribed=True)
+    except NoRoute as e:
+        print(json.dumps({"world": w.name, "goal": a.goal, "error": type(e).__name__, "message": str(e)})
+              if a.json else f"{type(e).__name__}: {e}")
+        return 2
+    rec = {"world": w.name, "goal": a.goal, "radius_m": round(r, 4), "length_m": round(length, 4),
+           "length_lower_bound_m": round(lo, 4), "waypoints": [[round(x, 4), round(y, 4)] for x, y in poly]}
+    if a.json:
+        print(json.dumps(rec))
+    else:
+        print(f"{w.name} -> {a.goal}: {length:.3f} m (radius {r:.3f} m, lower bound {lo:.3f} m, {len(poly)} waypoints)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

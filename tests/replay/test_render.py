@@ -6,7 +6,8 @@ import textwrap
 import cv2
 import numpy as np
 import pytest
-
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from replay.render import Intrinsics, RgbdCamera, Scene, SensorModel
 from replay.world import parse_world
 
@@ -154,3 +155,34 @@ def test_plain_paint_is_featureless_and_photos_are_not():
         rgb, _ = RgbdCamera(w, INTR).capture(T_looking_along_x(), np.random.default_rng(5))
         counts[tex] = len(orb.detect(cv2.cvtColor(rgb[:200], cv2.COLOR_RGB2GRAY), None))
     assert counts["paint_beige"] < 10 < 200 < counts["brick"]
+
+
+_PROP_SCENE = {}
+
+
+def _prop_camera():
+    if "cam" not in _PROP_SCENE:
+        _PROP_SCENE["cam"] = RgbdCamera(parse_world(wall_world(3.0), "w.yaml"), INTR.scaled(160, 120))
+    return _PROP_SCENE["cam"]
+
+
+@settings(max_examples=25, deadline=None)
+@given(x=st.floats(-0.5, 2.0), y=st.floats(-1.0, 1.0), z=st.floats(0.2, 1.5),
+       yaw=st.floats(-0.8, 0.8), pitch=st.floats(-0.4, 0.4))
+def test_ideal_depth_is_the_ray_plane_intersection(x, y, z, yaw, pitch):
+    cam = _prop_camera()
+    intr = cam.intr
+    T = T_looking_along_x(x, y, z, yaw)
+    c, s = math.cos(pitch), math.sin(pitch)
+    T[:3, :3] = T[:3, :3] @ np.array([[1, 0, 0], [0, c, -s], [0, s, c]])  # pitch about the optical x axis
+    ideal = cam.ideal(T)
+    us, vs = np.meshgrid(np.arange(intr.width), np.arange(intr.height))
+    rays = np.stack([(us - intr.cx) / intr.fx, (vs - intr.cy) / intr.fy, np.ones_like(us, float)], axis=-1)
+    rw = rays @ T[:3, :3].T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = (3.0 - x) / rw[..., 0]
+        hz = z + lam * rw[..., 2]
+        hy = y + lam * rw[..., 1]
+    on_wall = (lam > 0.05) & (hz > 0.01) & (hz < 3.99) & (np.abs(hy) < 3.9)
+    assert on_wall.sum() > 100
+    assert np.allclose(ideal.depth[on_wall], lam[on_wall], rtol=1e-4, atol=1e-4)

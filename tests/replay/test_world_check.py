@@ -9,7 +9,6 @@ import math
 
 import cv2
 import pytest
-
 from replay.world_check import check_world
 
 cv2.setNumThreads(1)
