@@ -218,8 +218,13 @@ class Bus(ABC):
             self._cv.notify()
         return t
 
-    def call_soon(self, fn: Callable[[], None]) -> None:
-        self.timer(0.0, fn, first=0.0).period = 0.0
+    def call_later(self, delay: float, fn: Callable[[], None]) -> _Timer:
+        """Run `fn` once, `delay` seconds from now, on the dispatcher thread."""
+        t = _Timer(time.monotonic() + delay, next(self._timer_seq), 0.0, fn)
+        with self._cv:
+            heapq.heappush(self._timers, t)
+            self._cv.notify()
+        return t
 
     def close(self) -> None:
         with self._cv:

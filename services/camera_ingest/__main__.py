@@ -1,0 +1,10 @@
+"""Run the camera ingest service: `python -m camera_ingest` (driver from ROBOT_DRIVER)."""
+
+import sys
+
+from runtime.node import run_service
+
+from camera_ingest.node import CameraIngestNode, CameraIngestSettings
+
+if __name__ == "__main__":
+    sys.exit(run_service(CameraIngestNode, CameraIngestSettings))
