@@ -58,12 +58,20 @@ size: $(ELF)
 	    if (f < 0.75*fl && r < 0.75*rl) print "fits with margin: yes (flash < 75% and static RAM < 75%, rest for stack)"; \
 	    else { print "fits with margin: NO"; exit 1 } }'
 
-$(HOST_TEST): $(CORE_SRC) $(TEST_SRC) $(HEADERS) test/plant.h Makefile
+# One object per source so `make -j host-test` compiles the (slow, sanitized) tests in parallel.
+HOST_OBJ := $(patsubst core/%.c,$(BUILD)/host/%.o,$(CORE_SRC))
+TEST_OBJ := $(patsubst test/%.cpp,$(BUILD)/host/%.o,$(TEST_SRC))
+
+$(BUILD)/host/%.o: core/%.c $(HEADERS) Makefile
 	@mkdir -p $(BUILD)/host
-	@for f in $(CORE_SRC); do \
-	  $(HOST_CC) $(HOST_CFLAGS) $(SAN) -c $$f -o $(BUILD)/host/$$(basename $$f .c).o || exit 1; done
-	$(HOST_CXX) $(HOST_CXXFLAGS) $(SAN) $(TEST_SRC) $(addprefix $(BUILD)/host/,$(notdir $(CORE_SRC:.c=.o))) \
-	  -o $@ -lgtest -lgtest_main -pthread
+	$(HOST_CC) $(HOST_CFLAGS) $(SAN) -c $< -o $@
+
+$(BUILD)/host/%.o: test/%.cpp $(HEADERS) test/plant.h Makefile
+	@mkdir -p $(BUILD)/host
+	$(HOST_CXX) $(HOST_CXXFLAGS) $(SAN) -c $< -o $@
+
+$(HOST_TEST): $(HOST_OBJ) $(TEST_OBJ)
+	$(HOST_CXX) $(SAN) $^ -o $@ -lgtest -lgtest_main -pthread
 
 host-test: $(HOST_TEST) $(STANDIN)
 	$(HOST_TEST)
