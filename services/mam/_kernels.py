@@ -47,13 +47,16 @@ def segment_overlaps_cell(cx, cy, dx, dy, t_end, x0, x1, y0, y1):
 
 
 @numba.njit(**_JIT)
-def occluded(cx, cy, px, py, margin, occ, near, gox, goy, res):
+def occluded(cx, cy, px, py, margin, occ, clear, gox, goy, res):
     """Occlusion rule of mam.reference.occluded, found by walking the grid instead of testing every cell.
 
-    A DDA walk visits the cells along the ray; around each visited cell whose 3x3 neighbourhood holds
-    an occupied cell (`near`, precomputed), every occupied neighbour gets the exact segment-cell
-    test. The walk's own rounding can only miss a cell next to one it visits, so the tested set is a
-    superset of the cells the segment overlaps and the answer is the reference's.
+    A DDA walk visits the cells along the ray; around each visited cell with an occupied cell in its
+    3x3 neighbourhood, every occupied neighbour gets the exact segment-cell test. The walk's own
+    rounding can only miss a cell next to one it visits, so the tested set covers every occupied
+    cell the segment overlaps and the answer is the reference's. `clear` holds, per cell, the
+    Chebyshev distance in cells to the nearest occupied cell (capped): from a cell with clear = c
+    >= 3 no cell within c - 2 has an occupied neighbour, so the walk jumps to where the ray leaves
+    that square (a hair before it, and restarts there) without missing any cell it must test.
     """
     dx = px - cx
     dy = py - cy
@@ -122,17 +125,49 @@ def occluded(cx, cy, px, py, margin, occ, near, gox, goy, res):
     t_stop = t1 + 1e-9
     # A walk inside the grid visits at most rows + cols + 2 cells; the cap only guards against a
     # degenerate ray whose steps vanish in rounding.
+    t = t_start
     for _ in range(rows + cols + 8):
-        if 0 <= i < cols and 0 <= j < rows and near[j, i]:
-            for nj in range(max(j - 1, 0), min(j + 2, rows)):
-                for ni in range(max(i - 1, 0), min(i + 2, cols)):
-                    if occ[nj, ni]:
-                        x0 = gox + float(ni) * res
-                        x1 = gox + float(ni + 1) * res
-                        y0 = goy + float(nj) * res
-                        y1 = goy + float(nj + 1) * res
-                        if segment_overlaps_cell(cx, cy, dx, dy, t_end, x0, x1, y0, y1):
-                            return True
+        if -1 <= i <= cols and -1 <= j <= rows:
+            inside = 0 <= i < cols and 0 <= j < rows
+            cl = clear[j, i] if inside else 0
+            if cl <= 1:
+                for nj in range(max(j - 1, 0), min(j + 2, rows)):
+                    for ni in range(max(i - 1, 0), min(i + 2, cols)):
+                        if occ[nj, ni]:
+                            x0 = gox + float(ni) * res
+                            x1 = gox + float(ni + 1) * res
+                            y0 = goy + float(nj) * res
+                            y1 = goy + float(nj + 1) * res
+                            if segment_overlaps_cell(cx, cy, dx, dy, t_end, x0, x1, y0, y1):
+                                return True
+            elif cl >= 3:
+                R = cl - 2
+                tx = np.inf
+                ty = np.inf
+                if dx > 0.0:
+                    tx = ((gox + (i + R + 1) * res) - cx) / dx
+                elif dx < 0.0:
+                    tx = ((gox + (i - R) * res) - cx) / dx
+                if dy > 0.0:
+                    ty = ((goy + (j + R + 1) * res) - cy) / dy
+                elif dy < 0.0:
+                    ty = ((goy + (j - R) * res) - cy) / dy
+                t_jump = min(tx, ty) - 1e-9
+                if t_jump > t_stop:
+                    return False
+                if t_jump > t:
+                    t = t_jump
+                    i = int(math.floor(((cx + t * dx) - gox) / res))
+                    j = int(math.floor(((cy + t * dy) - goy) / res))
+                    if dx > 0.0:
+                        tmax_x = ((gox + (i + 1) * res) - cx) / dx
+                    elif dx < 0.0:
+                        tmax_x = ((gox + i * res) - cx) / dx
+                    if dy > 0.0:
+                        tmax_y = ((goy + (j + 1) * res) - cy) / dy
+                    elif dy < 0.0:
+                        tmax_y = ((goy + j * res) - cy) / dy
+                    continue
         if tmax_x < tmax_y:
             t = tmax_x
             i += step_i
@@ -153,7 +188,7 @@ def occluded(cx, cy, px, py, margin, occ, near, gox, goy, res):
 #   groups   = (start, center, radius, lo, hi)                       coarse cubes of clusters
 #   clusters = (start, center, radius, axis, cos_a, sin_a, prunable, lo, hi)
 #   pts      = (positions, normals, lo, hi, weights)                 sorted by cluster
-#   grid     = (occupied u8, near u8, origin_x, origin_y, resolution)
+#   grid     = (occupied u8, clear u8, origin_x, origin_y, resolution)
 #   M        = R_map_camera as 9 floats, row-major (m00, m01, ..., m22); o = camera centre in map
 
 
@@ -202,7 +237,7 @@ def _points_sum(i0, i1, o, M, cam, cond, flags, pts, grid):
     cos_max, margin = cond
     use_fov, use_scale, use_angle, use_occ = flags
     pos, nrm, lo, hi, w = pts
-    occ, near, gox, goy, res = grid
+    occ, clear, gox, goy, res = grid
     ox, oy, oz = o
     total = 0
     for i in range(i0, i1):
@@ -230,7 +265,7 @@ def _points_sum(i0, i1, o, M, cam, cond, flags, pts, grid):
             if not ((nrm[i, 0] * dx + nrm[i, 1] * dy) + nrm[i, 2] * dz > cos_max * dist):
                 continue
         if use_occ:
-            if occluded(ox, oy, px, py, margin, occ, near, gox, goy, res):
+            if occluded(ox, oy, px, py, margin, occ, clear, gox, goy, res):
                 continue
         total += w[i]
     return total

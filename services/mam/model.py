@@ -66,6 +66,20 @@ def _bounding_spheres(pos: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, n
     return center, np.maximum.reduceat(dist, seg) * (1.0 + 1e-9) + 1e-9
 
 
+def _chebyshev_clearance(occ: np.ndarray, cap: int = 16) -> np.ndarray:
+    """Per cell, the Chebyshev distance in cells to the nearest occupied cell, capped at cap (uint8)."""
+    out = np.full(occ.shape, cap, dtype=np.uint8)
+    reached = occ.copy()
+    out[reached] = 0
+    for k in range(1, cap):
+        if reached.all():
+            break
+        grown = _dilate3(reached)
+        out[grown & ~reached] = k
+        reached = grown
+    return np.ascontiguousarray(out)
+
+
 def _dilate3(occ: np.ndarray) -> np.ndarray:
     """3x3 dilation of a boolean grid: cells with an occupied cell among their 8 neighbours or themselves."""
     p = np.pad(occ, 1)
@@ -113,12 +127,12 @@ class MapPointAssociationModel:
         if config.occlusion:
             assert grid is not None
             self._occ = np.ascontiguousarray(grid.occupied, dtype=np.uint8)
-            self._near = np.ascontiguousarray(_dilate3(grid.occupied), dtype=np.uint8)
+            self._clear = _chebyshev_clearance(grid.occupied)
             self._grid_origin = grid.origin
             self._res = grid.resolution
         else:
             self._occ = np.zeros((1, 1), np.uint8)
-            self._near = np.zeros((1, 1), np.uint8)
+            self._clear = np.zeros((1, 1), np.uint8)
             self._grid_origin = (0.0, 0.0)
             self._res = 1.0
 
@@ -236,7 +250,7 @@ class MapPointAssociationModel:
             (k.g_start, k.g_center, k.g_radius, k.g_lo, k.g_hi),
             (k.start, k.center, k.radius, k.axis, k.cos_a, k.sin_a, k.prunable, k.lo, k.hi),
             (self._pos, self._nrm, self._lo, self._hi, self._w),
-            (self._occ, self._near, self._grid_origin[0], self._grid_origin[1], self._res),
+            (self._occ, self._clear, self._grid_origin[0], self._grid_origin[1], self._res),
         )
         return out
 
