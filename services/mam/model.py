@@ -10,9 +10,12 @@ cell; each weighted by its association ratio, summed and floored.
 The result equals `mam.reference.predict_reference` exactly for every pose. To get there fast:
 - points whose weight is 0 are dropped (they never add anything);
 - points are grouped into clusters (a cube of `cluster_size` metres times one of 26 directions of the
-  mean viewing direction), each bounded by a sphere, a viewing-direction cone and its scale range;
-  a cluster whose every point surely fails a condition (by a margin far above float rounding) is
-  skipped for that pose; the points of the other clusters are tested exactly as the reference does;
+  mean viewing direction), each bounded by a sphere, a viewing-direction cone and its scale range,
+  and clusters into groups (cubes of `group_size` metres) bounded by a sphere and a scale range;
+  a group or cluster whose every point surely fails a condition (by a margin far above float
+  rounding) is skipped for that pose; the remaining points get exactly the reference's tests;
+- occlusion walks the grid (see `_kernels.occluded`) but decides with the reference's exact
+  segment-cell test;
 - weights are integers (units of 2**-32), so skipping and order change nothing in the sum.
 """
 
@@ -113,12 +116,12 @@ class MapPointAssociationModel:
             raise ValueError("MamConfig.occlusion needs an OccupancyGrid")
         if not (math.isfinite(cluster_size) and cluster_size > 0):
             raise ValueError(f"cluster_size must be finite and > 0 m, got {cluster_size!r}")
+        if not (math.isfinite(group_size) and group_size > 0):
+            raise ValueError(f"group_size must be finite and > 0 m, got {group_size!r}")
         self.points = points
         self.camera = camera
         self.config = config
         self.grid = grid
-        if not (math.isfinite(group_size) and group_size > 0):
-            raise ValueError(f"group_size must be finite and > 0 m, got {group_size!r}")
         self.cluster_size = float(cluster_size)
         self.group_size = float(group_size)
         self._planes = _frustum_planes(camera)
