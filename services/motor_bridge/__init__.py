@@ -1,0 +1,1 @@
+"""Motor bridge: velocity commands to the motor board over a serial port; odometry, IR and IMU back."""
