@@ -52,6 +52,7 @@ void bc_init(bc_core_t *c)
     c->hist_head = 0;
     c->now_ms = 0;
     c->last_cmd_ms = 0;
+    c->cmd_seen = 0;
     c->flags = 0;
     c->sat_flags = 0;
     c->last_cmd_seq = 0;
@@ -109,12 +110,16 @@ static float clamp_target(const bc_core_t *c, int16_t mrad)
 /* Only frames that passed every check reach here. */
 static void apply(bc_core_t *c, const rp_frame_t *f)
 {
+    if (f->type == RP_T_TELEMETRY || f->type == RP_T_PONG) {
+        return; /* valid, but board-to-host (an echo or loopback): not the host speaking */
+    }
     c->flags |= RP_ST_HOST_SEEN;
     switch (f->type) {
     case RP_T_WHEEL_CMD:
         c->target[0] = clamp_target(c, f->u.wheel_cmd.left_mrad_s);
         c->target[1] = clamp_target(c, f->u.wheel_cmd.right_mrad_s);
         c->cmd_active = 1;
+        c->cmd_seen = 1;
         c->last_cmd_ms = c->now_ms;
         c->flags &= (uint16_t)~RP_ST_WATCHDOG_TRIPPED;
         c->last_cmd_seq = f->seq;
@@ -142,7 +147,7 @@ static void apply(bc_core_t *c, const rp_frame_t *f)
         break;
     }
     default:
-        break; /* board-to-host types are valid frames but mean nothing here */
+        break;
     }
 }
 
@@ -216,7 +221,7 @@ static void send_telemetry(bc_core_t *c)
     t->err_type = c->reader.errors[RP_ERR_TYPE];
     t->rejected = c->rejected;
     t->last_cmd_seq = c->last_cmd_seq;
-    uint32_t age = (c->flags & RP_ST_HOST_SEEN) ? c->now_ms - c->last_cmd_ms : 0xFFFFu;
+    uint32_t age = c->cmd_seen ? c->now_ms - c->last_cmd_ms : 0xFFFFu;
     t->cmd_age_ms = age > 0xFFFFu ? 0xFFFFu : (uint16_t)age;
     t->pwm_left = c->pwm[0];
     t->pwm_right = c->pwm[1];

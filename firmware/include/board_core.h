@@ -80,6 +80,7 @@ typedef struct {
     uint32_t now_ms;
     uint32_t last_cmd_ms;
     uint8_t cmd_active;       /* a WHEEL_CMD is in force (motors enabled) */
+    uint8_t cmd_seen;         /* any WHEEL_CMD since reset (cmd_age_ms is meaningful) */
     uint16_t flags;           /* sticky RP_ST_* bits kept by the core */
     uint16_t sat_flags;       /* saturation in the last control period */
     uint16_t last_cmd_seq;

@@ -206,3 +206,33 @@ TEST(BoardCore, SensorsPassThroughToTelemetry)
     EXPECT_TRUE(b.last().status & RP_ST_IMU_MISSING);
     EXPECT_EQ(b.last().accel[2], 0);
 }
+
+TEST(BoardCore, CommandAgeCountsFromTheLastWheelCommandOnly)
+{
+    Board b;
+    rp_frame_t ping{};
+    ping.type = RP_T_PING;
+    ping.seq = 1;
+    b.step(5);
+    b.send(wire_of(ping));
+    b.step(2);
+    EXPECT_TRUE(b.last().status & RP_ST_HOST_SEEN);
+    EXPECT_EQ(b.last().cmd_age_ms, 0xFFFF); // a ping is not a command
+    b.send(wheel_cmd(2, 1000, 1000)); // applied at board time 70 ms
+    b.step(4);
+    EXPECT_EQ(b.last().time_ms, 100u);
+    EXPECT_EQ(b.last().cmd_age_ms, 30);
+}
+
+TEST(BoardCore, BoardToHostFramesAreIgnored)
+{
+    Board b;
+    rp_frame_t t{};
+    t.type = RP_T_TELEMETRY;
+    t.seq = 9;
+    b.send(wire_of(t)); // e.g. the line looped back
+    b.step(2);
+    EXPECT_FALSE(b.last().status & RP_ST_HOST_SEEN);
+    EXPECT_EQ(b.last().last_cmd_seq, 0);
+    EXPECT_EQ(b.last().err_type, 0);
+}
