@@ -45,8 +45,8 @@ class _Clusters:
     cos_a: np.ndarray  # (K,) cos(alpha_max + cone half-angle + margin)
     sin_a: np.ndarray
     prunable: np.ndarray  # (K,) bool: alpha_max + half-angle < pi/2 (the angle bound is valid)
-    lo: np.ndarray  # (K,) [m] smallest scale_near * d_min
-    hi: np.ndarray  # (K,) [m] largest scale_far * d_max
+    lo: np.ndarray  # (K,) [m] smallest lower bound of condition 2
+    hi: np.ndarray  # (K,) [m] largest upper bound of condition 2
     g_start: np.ndarray  # (G + 1,) int64: group g holds clusters g_start[g]:g_start[g+1]
     g_center: np.ndarray  # (G, 3) [m]
     g_radius: np.ndarray  # (G,) [m], inflated
@@ -146,8 +146,8 @@ class MapPointAssociationModel:
         keep = np.flatnonzero(w > 0)
         pos = pts.positions[keep]
         nrm = pts.normals[keep]
-        lo = cfg.scale_near * pts.d_min[keep]
-        hi = cfg.scale_far * pts.d_max[keep]
+        lo = np.maximum(cfg.scale_near * pts.d_min[keep], cfg.distance_min)
+        hi = np.minimum(cfg.scale_far * pts.d_max[keep], cfg.distance_max)
         w = w[keep]
         n = len(keep)
         if n == 0:

@@ -12,7 +12,8 @@ Canonical arithmetic for a pose (x, y, theta) [m, m, rad] of base_link in map an
     R_map_camera[0][j] = c*R[0][j] - s*R[1][j];  [1][j] = s*R[0][j] + c*R[1][j];  [2][j] = R[2][j]
     d = p - o;   camera coordinates  Xj = (M0j*dx + M1j*dy) + M2j*dz
     condition 1: Z > 0, u = (fx*X)*(1/Z) + cx, v = (fy*Y)*(1/Z) + cy, 0 <= u < width, 0 <= v < height
-    condition 2: dist = sqrt((dx*dx + dy*dy) + dz*dz);  scale_near*d_min <= dist <= scale_far*d_max
+    condition 2: dist = sqrt((dx*dx + dy*dy) + dz*dz);  lo <= dist <= hi with
+                 lo = max(scale_near*d_min, distance_min), hi = min(scale_far*d_max, distance_max)
     condition 3: (nx*dx + ny*dy) + nz*dz > cos(alpha_max) * dist   (n unit; no arccos)
     weight: ceil(2**32 * min(n_found, n_visible) / n_visible) as an integer (0 if n_visible == 0),
             or 2**32 with the ratio switched off; the count is (sum of weights) >> 32.
@@ -148,8 +149,8 @@ def predict_reference(
                     continue
             dist = math.sqrt((dx * dx + dy * dy) + dz * dz)
             if config.scale:
-                lo = config.scale_near * float(points.d_min[i])
-                hi = config.scale_far * float(points.d_max[i])
+                lo = max(config.scale_near * float(points.d_min[i]), config.distance_min)
+                hi = min(config.scale_far * float(points.d_max[i]), config.distance_max)
                 if not (lo <= dist <= hi):
                     continue
             if config.angle:

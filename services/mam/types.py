@@ -29,6 +29,9 @@ class MamConfig:
     scale_near, scale_far: slack on the scale-invariance region; a point counts when
         scale_near * d_min <= d <= scale_far * d_max (ORB-SLAM2's isInFrustum uses 0.8 and 1.2 and
         closed bounds; the paper writes the open interval (d_min, d_max): scale_near=1, scale_far=1).
+    distance_min, distance_max: [m] a global range on top of the scale region (condition 2 then
+        reads max(scale_near*d_min, distance_min) <= d <= min(scale_far*d_max, distance_max)); the
+        paper's code uses 0.5 and 6 m; the default (0, inf) leaves only the per-point region.
     occlusion_margin: [m] an occupied cell hides a point only if the ray, in the floor plane, meets
         it more than this distance before the point (see `OccupancyGrid`); so a point on or just
         inside a wall surface still counts.
@@ -39,6 +42,8 @@ class MamConfig:
     alpha_max: float = math.radians(30.0)
     scale_near: float = 0.8
     scale_far: float = 1.2
+    distance_min: float = 0.0
+    distance_max: float = math.inf
     occlusion_margin: float = 0.08
     fov: bool = True
     scale: bool = True
@@ -53,6 +58,10 @@ class MamConfig:
             raise ValueError(f"MamConfig.scale_near must be finite and > 0, got {self.scale_near!r}")
         if not (math.isfinite(self.scale_far) and self.scale_far > 0.0):
             raise ValueError(f"MamConfig.scale_far must be finite and > 0, got {self.scale_far!r}")
+        if not (math.isfinite(self.distance_min) and 0.0 <= self.distance_min < self.distance_max):
+            raise ValueError(
+                f"MamConfig.distance_min must be finite, >= 0 and < distance_max, got {self.distance_min!r}, {self.distance_max!r}"
+            )
         if not (math.isfinite(self.occlusion_margin) and self.occlusion_margin >= 0.0):
             raise ValueError(f"MamConfig.occlusion_margin must be finite and >= 0 m, got {self.occlusion_margin!r}")
         for name in ("fov", "scale", "angle", "ratio", "occlusion"):

@@ -64,6 +64,20 @@ def test_paper_region_without_slack(camera):
     assert count(pts, camera, POSE, mam.MamConfig(scale_near=1.0, scale_far=1.0)) == 0
 
 
+def test_global_distance_range(camera):
+    """The paper's code also bounds the distance to 0.5-6 m, on top of each point's region."""
+    paper_code = mam.MamConfig(distance_min=0.5, distance_max=6.0)
+    far = viewed_point(camera, POSE, depth=7.0, d_min=1.0, d_max=10.0)
+    assert count(far, camera, POSE) == 1
+    assert count(far, camera, POSE, paper_code) == 0
+    assert count(far, camera, POSE, mam.MamConfig(distance_min=0.5, distance_max=6.0, scale=False)) == 1
+    near = viewed_point(camera, POSE, depth=0.45, d_min=0.3, d_max=1.0)
+    assert count(near, camera, POSE) == 1
+    assert count(near, camera, POSE, paper_code) == 0
+    inside = viewed_point(camera, POSE, depth=3.0, d_min=1.0, d_max=10.0)
+    assert count(inside, camera, POSE, paper_code) == 1
+
+
 @pytest.mark.parametrize(("depth_over_dmax", "expected"), [(1.18, 1), (1.22, 0), (3.0, 0)])
 def test_too_far(camera, depth_over_dmax, expected):
     pts = viewed_point(camera, POSE, depth=depth_over_dmax * 2.0, d_min=0.5, d_max=2.0)

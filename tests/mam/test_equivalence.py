@@ -74,6 +74,13 @@ def scenes(draw, occlusion: bool | None = None):
         scale_near=draw(st.sampled_from([0.8, 1.0, 0.5])),
         scale_far=draw(st.sampled_from([1.2, 1.0, 1.5])),
         occlusion_margin=draw(st.sampled_from([0.0, 0.01, 0.08, 0.3])),
+        **dict(
+            zip(
+                ("distance_min", "distance_max"),
+                draw(st.sampled_from([(0.0, math.inf), (0.5, 6.0), (1.0, 2.5)])),
+                strict=True,
+            )
+        ),
         **flags,
     )
     rows, cols = draw(st.integers(1, 40)), draw(st.integers(1, 40))

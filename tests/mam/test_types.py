@@ -63,6 +63,8 @@ def test_map_point_set_rejects(field, value, match):
         dict(scale_near=0.0),
         dict(scale_far=-1.0),
         dict(occlusion_margin=-0.1),
+        dict(distance_min=2.0, distance_max=1.0),
+        dict(distance_min=-1.0),
         dict(fov=1),
     ],
 )
