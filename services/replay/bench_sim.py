@@ -3,7 +3,9 @@
 Frames are rendered at distinct poses along each world's shortest route (start to goal, heading
 along the route) at 640x480 and 320x240. Scene construction (texture baking) is done once per world
 and excluded; everything from the pose to the noisy (rgb uint8, depth float32) pair is included.
-Prints a table, then as the very last line one JSON object.
+Prints a table, then as the very last line one JSON object: `rgbd_fps_<width>` (wall clock),
+`rgbd_fps_<width>_cpu` (per second of process CPU time: the one-core cost when the machine is shared),
+frame time median / p95, the 1-minute load average, and the parameters.
 
 Run: python -m replay.bench_sim [--frames 120] [--worlds paper_env1 maze] [--seed 0]
 """
@@ -47,6 +49,7 @@ def bench(worlds: list[str], frames: int, seed: int, widths=(640, 320)) -> dict:
     radius = robot_route_radius(robot)
     rows = []
     totals: dict[int, list[float]] = {w: [] for w in widths}
+    cpu: dict[int, float] = {w: 0.0 for w in widths}
     for name in worlds:
         world = load_world(name)
         t0 = time.perf_counter()
@@ -58,19 +61,25 @@ def bench(worlds: list[str], frames: int, seed: int, widths=(640, 320)) -> dict:
             rng = np.random.default_rng(seed)
             cam.capture(camera_pose(*poses[0], T_bc), rng)  # warm-up (noise bank, caches)
             dts = []
+            c0 = time.process_time()
             for p in poses:
                 T = camera_pose(*p, T_bc)
                 t1 = time.perf_counter()
                 rgb, depth = cam.capture(T, rng)
                 dts.append(time.perf_counter() - t1)
+            cpu_s = time.process_time() - c0
+            cpu[width] += cpu_s
             assert rgb.shape[1] == width and depth.dtype == np.float32
             dts_ms = np.array(dts) * 1e3
             totals[width].extend(dts)
             rows.append({"world": name, "width": width, "height": rgb.shape[0], "frames": len(dts),
-                         "fps": len(dts) / float(np.sum(dts)), "frame_ms_median": float(np.median(dts_ms)),
+                         "fps": len(dts) / float(np.sum(dts)), "fps_cpu": len(dts) / cpu_s, "frame_ms_median": float(np.median(dts_ms)),
                          "frame_ms_p95": float(np.percentile(dts_ms, 95)), "scene_build_s": build_s,
                          "faces": len(scene.faces)})
     out = {f"rgbd_fps_{w}": len(totals[w]) / float(np.sum(totals[w])) for w in widths}
+    # frames per second of process CPU time: the one-core cost, less sensitive to a shared machine
+    out.update({f"rgbd_fps_{w}_cpu": len(totals[w]) / cpu[w] for w in widths})
+    out["load_average_1min"] = os.getloadavg()[0]
     for w in widths:
         ms = np.array(totals[w]) * 1e3
         out[f"rgbd_frame_ms_{w}_median"] = float(np.median(ms))
@@ -90,9 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     cv2.setNumThreads(1)
     r = bench(a.worlds, a.frames, a.seed)
-    print(f"{'world':12s} {'size':>9s} {'frames':>6s} {'fps':>7s} {'median ms':>10s} {'p95 ms':>7s} {'faces':>6s}")
+    print(f"{'world':12s} {'size':>9s} {'frames':>6s} {'fps':>7s} {'cpu fps':>8s} {'median ms':>10s} {'p95 ms':>7s} {'faces':>6s}")
     for row in r["per_world"]:
-        print(f"{row['world']:12s} {row['width']:>4d}x{row['height']:<4d} {row['frames']:6d} {row['fps']:7.1f} "
+        print(f"{row['world']:12s} {row['width']:>4d}x{row['height']:<4d} {row['frames']:6d} {row['fps']:7.1f} {row['fps_cpu']:8.1f} "
               f"{row['frame_ms_median']:10.2f} {row['frame_ms_p95']:7.2f} {row['faces']:6d}")
     summary = {k: (round(v, 2) if isinstance(v, float) else v) for k, v in r.items() if k != "per_world"}
     summary["per_world"] = [{k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()} for row in r["per_world"]]

@@ -81,6 +81,7 @@ class Face:
     hollow: bool = False
     two_sided: bool = False
     label: str = ""
+    convex: bool = True
 
 
 @dataclass
@@ -137,7 +138,11 @@ def _bake(world: World, corners: np.ndarray, n: np.ndarray, ev: np.ndarray, tex:
     pts = p0[None, None, :] + su[None, :, None] * eu + tv[:, None, None] * ev
     L = cv2.resize(_lighting(world, pts, n), (W, H), interpolation=cv2.INTER_LINEAR)
     img = np.clip(img.astype(np.float32) * L[:, :, None], 0, 255).astype(np.uint8)
-    return Face(corners.astype(np.float64), p0, eu, ev, n, img, ppm_u, ppm_v, hollow, two_sided, label)
+    d = np.stack([s, t], axis=1)
+    e = np.roll(d, -1, axis=0) - d
+    cr = e[:, 0] * np.roll(e[:, 1], -1) - e[:, 1] * np.roll(e[:, 0], -1)
+    convex = bool((cr >= -1e-12).all() or (cr <= 1e-12).all())
+    return Face(corners.astype(np.float64), p0, eu, ev, n, img, ppm_u, ppm_v, hollow, two_sided, label, convex)
 
 
 class Scene:
@@ -275,7 +280,9 @@ class Renderer:
         rgb = np.empty((H, W, 3), np.uint8)
         rgb[:] = BACKGROUND_RGB
         zbuf = np.full((H, W), np.inf, np.float32)
-        cosb = np.ones((H, W), np.float32)
+        cosb = np.ones((H, W), np.float32)  # incidence cosine of spheres (planes: from fid below)
+        fid = np.full((H, W), -1, np.int16)  # which plane face a pixel shows (-1: none / a sphere)
+        c_abs = np.zeros(len(self.scene.faces) + 1, np.float32)  # |distance| of each face's plane; [-1] = 0
         hol = np.zeros((H, W), bool)
         sc = self.scene
         # vectorised culling: back faces, entirely behind the camera, entirely outside the image
@@ -309,11 +316,14 @@ class Renderer:
             if x1 <= x0 or y1 <= y0:
                 continue
             w, h = x1 - x0, y1 - y0
-            mask = np.zeros((h, w), np.uint8)
-            pts = np.round(np.stack([pu - x0, pv - y0], axis=1) * sfac).astype(np.int32)
-            # polygons can be large after near clipping; clamp to a safe range for fillPoly
-            np.clip(pts, -(1 << 26), 1 << 26, out=pts)
-            cv2.fillPoly(mask, [pts], 1, lineType=cv2.LINE_8, shift=shift)
+            if f.convex:
+                inside = self._convex_mask(pu, pv, x0, x1, y0, y1)
+            else:
+                mask = np.zeros((h, w), np.uint8)
+                pts = np.round(np.stack([pu - x0, pv - y0], axis=1) * sfac).astype(np.int32)
+                np.clip(pts, -(1 << 26), 1 << 26, out=pts)
+                cv2.fillPoly(mask, [pts], 1, lineType=cv2.LINE_8, shift=shift)
+                inside = mask != 0
             # plane in the camera frame: n_c . X = c
             n_c = R @ f.n
             X0 = R @ f.p0 + t
@@ -327,7 +337,8 @@ class Renderer:
             with np.errstate(divide="ignore"):
                 zf = 1.0 / inv_z
             zroi = zbuf[y0:y1, x0:x1]
-            test = (mask != 0) & (zf < zroi) & (zf > 0)
+            # (points inside the near-clipped polygon all have z >= Z_NEAR > 0: no sign test needed)
+            test = inside & (zf < zroi)
             if not test.any():
                 continue
             # homography texture pixel -> ROI pixel
@@ -339,17 +350,51 @@ class Renderer:
             warped = cv2.warpPerspective(f.image, Hm, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
             np.copyto(zroi, zf, where=test)
             np.copyto(rgb[y0:y1, x0:x1], warped, where=test[:, :, None])
-            cosv = np.abs(c * inv_z) / self._raynorm[y0:y1, x0:x1]
-            np.copyto(cosb[y0:y1, x0:x1], cosv.astype(np.float32), where=test)
+            np.copyto(fid[y0:y1, x0:x1], i, where=test)
+            c_abs[i] = abs(c)
             if f.hollow:
                 hol[y0:y1, x0:x1] |= test
             elif hol[y0:y1, x0:x1].any():
                 hol[y0:y1, x0:x1] &= ~test
         for sp in sc.spheres:
-            self._sphere(sp, R, t, rgb, zbuf, cosb, hol)
-        return RenderBuffers(rgb, zbuf, cosb, hol)
+            self._sphere(sp, R, t, rgb, zbuf, cosb, hol, fid)
+        # on a plane n . X = c the incidence cosine is |c| / (z |ray|), ray = (x/z, y/z, 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cos_plane = c_abs[fid] / (zbuf * self._raynorm)
+        cos = np.where(fid >= 0, cos_plane, cosb)
+        return RenderBuffers(rgb, zbuf, cos, hol)
 
-    def _sphere(self, sp: Sphere, R, t, rgb, zbuf, cosb, hol) -> None:
+    def _convex_mask(self, pu, pv, x0, x1, y0, y1) -> np.ndarray | bool:
+        """Pixels of the ROI whose centres lie inside the convex image polygon (pu, pv) (or within
+        1e-3 px of it, so that faces sharing an edge leave no crack). Edges that do not cut the ROI
+        are skipped."""
+        area = float(np.dot(pu, np.roll(pv, -1)) - np.dot(pv, np.roll(pu, -1)))
+        sgn = 1.0 if area > 0 else -1.0
+        us = self._u[x0:x1]
+        vs = self._v[y0:y1]
+        cu = np.array([x0, x1 - 1, x0, x1 - 1], float)
+        cv_ = np.array([y0, y0, y1 - 1, y1 - 1], float)
+        inside: np.ndarray | bool = True
+        K = len(pu)
+        for k in range(K):
+            ax, ay = pu[k], pv[k]
+            bx, by = pu[(k + 1) % K], pv[(k + 1) % K]
+            ex, ey = bx - ax, by - ay
+            norm = math.hypot(ex, ey)
+            if norm < 1e-12:
+                continue
+            # signed distance of a pixel centre to the edge line, positive inside
+            A = -sgn * ey / norm
+            B = sgn * ex / norm
+            C = -(A * ax + B * ay) + 1e-3
+            corners = A * cu + B * cv_ + C
+            if corners.min() >= 0:
+                continue  # the whole ROI is on the inner side of this edge
+            half = (A * us)[None, :] + (B * vs + C)[:, None] >= 0
+            inside = half if inside is True else (inside & half)
+        return inside
+
+    def _sphere(self, sp: Sphere, R, t, rgb, zbuf, cosb, hol, fid) -> None:
         intr = self.intr
         Cc = R @ sp.centre + t
         r = sp.radius
@@ -392,6 +437,7 @@ class Renderer:
         np.copyto(zroi, lam.astype(np.float32), where=test)
         np.copyto(rgb[y0:y1, x0:x1], col, where=test[:, :, None])
         np.copyto(cosb[y0:y1, x0:x1], cosv.astype(np.float32), where=test)
+        np.copyto(fid[y0:y1, x0:x1], -1, where=test)
         if sp.hollow:
             hol[y0:y1, x0:x1] |= test
         else:
@@ -434,27 +480,37 @@ class SensorModel:
         z = buf.depth
         H, W = z.shape
         finite = np.isfinite(z)
-        zt = np.where(finite, z, 0.0).astype(np.float32)
-        sigma = self.sigma_a + self.sigma_b * (zt - 0.4) ** 2
-        zn = zt + sigma * rng.standard_normal((H, W), dtype=np.float32)
-        # disparity quantisation
+        zbig = np.where(finite, z, np.float32(1e3))  # nothing seen = far away, for the edge test
+        # axial noise sigma(z) = a + b (z - 0.4)^2
+        zn = zbig - np.float32(0.4)
+        np.square(zn, out=zn)
+        zn *= np.float32(self.sigma_b)
+        zn += np.float32(self.sigma_a)
+        zn *= rng.standard_normal((H, W), dtype=np.float32)
+        zn += zbig
+        # disparity quantised to 1/subpixel pixel: z_q = k / round(k / z), k = focal * baseline * subpixel
+        k = np.float32(self.focal_baseline * self.subpixel)
         with np.errstate(divide="ignore", invalid="ignore"):
-            disp = self.focal_baseline / zn
-            disp = np.round(disp * self.subpixel) / self.subpixel
-            zq = (self.focal_baseline / disp).astype(np.float32)
-        u = rng.random((H, W), dtype=np.float32)
-        # grazing incidence: probability of a missing return ramps from 0 to 1 as cos falls
-        p = np.clip((self.cos_drop_start - buf.cos) / (self.cos_drop_start - self.cos_drop_all), 0, 1)
-        p = np.maximum(p, self.speckle_drop)
+            np.divide(k, zn, out=zn)
+            np.rint(zn, out=zn)
+            np.divide(k, zn, out=zn)
+        # probability of a missing return: grazing incidence ramps from 0 to 1 as cos falls
+        p = np.float32(self.cos_drop_start) - buf.cos
+        p *= np.float32(1.0 / (self.cos_drop_start - self.cos_drop_all))
+        np.clip(p, self.speckle_drop, 1.0, out=p)
         # depth discontinuities (the projector's shadow and mixed pixels)
-        zbig = np.where(finite, z, 1e3).astype(np.float32)
-        k = np.ones((3, 3), np.uint8)
-        jump = cv2.dilate(zbig, k) - cv2.erode(zbig, k)
-        edge = jump > self.edge_jump * zbig
-        p = np.where(edge, np.maximum(p, self.edge_drop), p)
-        p = np.where(buf.hollow, np.maximum(p, self.hollow_drop), p)
-        valid = finite & (zq >= self.depth_min) & (zq <= self.depth_max) & (u >= p)
-        depth = np.where(valid, zq, 0.0).astype(np.float32)
+        k3 = np.ones((3, 3), np.uint8)
+        jump = cv2.dilate(zbig, k3)
+        jump -= cv2.erode(zbig, k3)
+        edge = jump > np.float32(self.edge_jump) * zbig
+        np.maximum(p, np.where(edge, np.float32(self.edge_drop), np.float32(0)), out=p)
+        if buf.hollow.any():
+            np.maximum(p, np.where(buf.hollow, np.float32(self.hollow_drop), np.float32(0)), out=p)
+        keep = rng.random((H, W), dtype=np.float32) >= p
+        keep &= finite
+        keep &= zn >= np.float32(self.depth_min)
+        keep &= zn <= np.float32(self.depth_max)
+        depth = np.where(keep, zn, np.float32(0.0))
         pos, neg = self._colour_noise(buf.rgb.shape, rng)
         rgb = cv2.subtract(cv2.add(buf.rgb, pos), neg)
         return rgb, depth

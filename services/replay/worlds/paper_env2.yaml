@@ -3,8 +3,9 @@
 # north wall leads into room B (x = 1.5 .. 8.5, y = 1.9 .. 6.5), where the goal is.
 # The wall the robot FACES when it reaches the doorway (the east wall x = 8.5, which is also room B's
 # east wall) is plain paint. The corridor's south wall is plain except a feature-rich poster part way
-# along; its north wall and the start wall are textured; room B's north and west walls are textured.
-# The near door jamb is a textured door frame, seen from the doorway and room B; the far jamb, which
+# along and a small picture before the doorway; its north wall and the start wall are textured; room B's north and west walls are textured.
+# A textured partition in room B faces the doorway (seen when going through it, not from the
+# corridor). The near door jamb is a textured door frame, seen from the doorway and room B; the far jamb, which
 # the approaching robot sees, is plain.
 name: paper_env2
 notes: >
@@ -31,9 +32,11 @@ walls:
   - {from: [8.55, -0.05], to: [8.55, 6.55], thickness: 0.1, height: 2.0, texture: paint_beige}       # east wall: FEATURELESS
   - {from: [1.45, 6.55], to: [8.55, 6.55], thickness: 0.1, height: 2.0, texture: wall_rich}          # room B north wall
   - {from: [1.45, 1.85], to: [1.45, 6.55], thickness: 0.1, height: 2.0, texture: wall_gravel}        # room B west wall
+  - {from: [7.45, 4.35], to: [8.05, 4.35], thickness: 0.1, height: 2.0, texture: wall_rich}          # room B: textured partition seen through the doorway
 posters:
   - {x: 0.0, y: 0.9, theta: 0.0, width: 1.2, height: 1.2, z: 0.1, texture: astronaut}       # start wall, facing +x
   - {x: 4.2, y: 0.0, theta: 1.5708, width: 1.6, height: 1.1, z: 0.1, texture: poster_7}     # THE poster, south wall, facing +y
+  - {x: 6.1, y: 0.0, theta: 1.5708, width: 0.9, height: 0.7, z: 0.1, texture: coffee}       # a small picture before the doorway
   - {x: 2.6, y: 1.8, theta: -1.5708, width: 1.2, height: 0.9, z: 0.1, texture: poster_2}     # corridor north wall, facing -y
   - {x: 5.6, y: 1.8, theta: -1.5708, width: 1.2, height: 0.9, z: 0.1, texture: chelsea}
   - {x: 4.0, y: 6.5, theta: -1.5708, width: 1.4, height: 1.0, z: 0.1, texture: coffee}       # room B north wall, facing -y
