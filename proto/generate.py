@@ -1,4 +1,4 @@
-"""Generate the Python message modules from proto/robot/**.proto.
+"""Generate the Python message modules from proto/robot/**.proto and proto/foxglove/*.proto.
 
 Uses the pinned protoc bundled in grpcio-tools (see requirements.lock), so the output is
 reproducible. `python proto/generate.py` rewrites proto/python/; `--check` generates into a
@@ -16,12 +16,14 @@ from pathlib import Path
 
 PROTO_DIR = Path(__file__).resolve().parent
 OUT_DIR = PROTO_DIR / "python"
+PACKAGES = ("robot", "foxglove")
 
 
 def generate(out: Path) -> None:
     from grpc_tools import protoc
 
-    sources = sorted(str(p.relative_to(PROTO_DIR)) for p in (PROTO_DIR / "robot").rglob("*.proto"))
+    # foxglove/: Foxglove's well-known schemas, written beside ours in recordings
+    sources = sorted(str(p.relative_to(PROTO_DIR)) for pkg in PACKAGES for p in (PROTO_DIR / pkg).rglob("*.proto"))
     if not sources:
         raise SystemExit("no .proto files under proto/robot")
     import grpc_tools
@@ -38,8 +40,9 @@ def generate(out: Path) -> None:
         os.chdir(cwd)
     if rc != 0:
         raise SystemExit(f"protoc failed with code {rc}")
-    for d in [out / "robot", *[p for p in (out / "robot").rglob("*") if p.is_dir()]]:
-        (d / "__init__.py").write_text("")
+    for pkg in PACKAGES:
+        for d in [out / pkg, *[p for p in (out / pkg).rglob("*") if p.is_dir()]]:
+            (d / "__init__.py").write_text("")
 
 
 def tree_files(root: Path) -> set[str]:
