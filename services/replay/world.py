@@ -24,6 +24,7 @@ File format (all keys except `bounds`, `walls`, `robot` and `goals` optional)::
         # (x, y) centre on the wall face, theta the direction the picture faces, z its bottom edge
     objects:
       - {kind: cube, colour: red, size: 0.05, x: 1.0, y: 2.0, theta: 0.3}
+      - {kind: ball, colour: blue, size: 0.045, pose: {x: 2.0, y: 1.0}}   # pose: {...} also accepted
         # kinds: cube, ball, cylinder, triangle, cross, star, hollow_cube; `hollow: true` marks shapes
         # the depth camera cannot see (default true for hollow_cube); `id` defaults to kind_index
     robot: {start: {x: 0.5, y: 0.5, theta: 0.0}}
@@ -405,7 +406,7 @@ def _load_objects(n: _Node | None) -> list[WorldObject]:
     out: list[WorldObject] = []
     seen: set[str] = set()
     for i, o in enumerate(n.seq()):
-        m = o.mapping(required=("kind", "colour", "size", "x", "y"), optional=("theta", "hollow", "id"))
+        m = o.mapping(required=("kind", "colour", "size"), optional=("x", "y", "theta", "pose", "hollow", "id"))
         kind = m["kind"].string()
         if kind not in OBJECT_KINDS:
             raise m["kind"].fail(f"unknown kind {kind!r} (one of {', '.join(OBJECT_KINDS)})")
@@ -418,8 +419,17 @@ def _load_objects(n: _Node | None) -> list[WorldObject]:
             raise (m["id"] if "id" in m else o).fail(f"duplicate object id {oid!r}")
         seen.add(oid)
         hollow = m["hollow"].boolean() if "hollow" in m else kind == "hollow_cube"
-        out.append(WorldObject(oid, kind, colour, m["size"].num(gt=0), m["x"].num(), m["y"].num(),
-                               m["theta"].num() if "theta" in m else 0.0, hollow))
+        if "pose" in m:  # pose: {x, y, theta} instead of flat x, y, theta
+            for k in ("x", "y", "theta"):
+                if k in m:
+                    raise m[k].fail("give either pose or x/y/theta, not both")
+            pm = m["pose"].mapping(required=("x", "y"), optional=("theta",))
+        else:
+            if "x" not in m or "y" not in m:
+                raise o.fail(f"missing required field {'x' if 'x' not in m else 'y'!r} (or pose)")
+            pm = m
+        out.append(WorldObject(oid, kind, colour, m["size"].num(gt=0), pm["x"].num(), pm["y"].num(),
+                               pm["theta"].num() if "theta" in pm else 0.0, hollow))
     return out
 
 

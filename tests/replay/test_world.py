@@ -111,3 +111,13 @@ def test_load_by_path_and_relative_image(tmp_path):
         load_world(str(bad))
     with pytest.raises(FileNotFoundError, match="no shipped world"):
         load_world("no_such_world")
+
+
+def test_object_pose_forms():
+    w = parse_world(GOOD.replace("x: 1, y: 1}", "pose: {x: 1.5, y: 1.2, theta: 0.4}}"), "good.yaml")
+    o = w.objects[0]
+    assert (o.x, o.y, o.theta) == (1.5, 1.2, 0.4)
+    with pytest.raises(WorldError, match=r"^bad.yaml:6: objects\[0\].x: give either pose or x/y/theta"):
+        parse_world(GOOD.replace("x: 1, y: 1}", "x: 1, pose: {x: 1.5, y: 1.2}}"), "bad.yaml")
+    with pytest.raises(WorldError, match=r"^bad.yaml:6: objects\[0\]: missing required field 'y'"):
+        parse_world(GOOD.replace("x: 1, y: 1}", "x: 1}"), "bad.yaml")
