@@ -2,6 +2,8 @@
 
 #include <math.h>
 
+#define STICTION_RAD_S 0.05
+
 void motor_model_init(motor_model_t *m, double deadzone, double omega_max, double tau, int ticks_per_rev)
 {
     m->deadzone = deadzone;
@@ -22,6 +24,9 @@ void motor_model_step(motor_model_t *m, int pwm, double dt)
         if (pwm < 0) ss = -ss;
     }
     m->omega += (ss - m->omega) * (dt / m->tau);
+    if (ss == 0.0 && fabs(m->omega) < STICTION_RAD_S) {
+        m->omega = 0.0; /* static friction: an unpowered wheel stops, it does not creep forever */
+    }
     m->angle += m->omega * dt;
 }
 

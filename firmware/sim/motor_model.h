@@ -1,6 +1,7 @@
 /* DC motor + wheel + quadrature encoder model fed by the PWM duty the firmware
  * sets. First order: omega' = (omega_ss(pwm) - omega) / tau, with a dead zone
- * below which the motor does not turn (why the firmware adds +45/+47). */
+ * below which the motor does not turn (why the firmware adds +45/+47), and static
+ * friction that stops an unpowered wheel once it is slower than 0.05 rad/s. */
 #ifndef MOTOR_MODEL_H
 #define MOTOR_MODEL_H
 

@@ -92,8 +92,11 @@ class SimBoard:
         self.send(bp.encode_wheel_command(seq, left_rad_s, right_rad_s))
         return seq
 
-    def drive(self, left_rad_s: float, right_rad_s: float, seconds: float, rate_hz: float = 20.0) -> None:
-        """Send wheel commands at rate_hz for seconds (wall time, the harness runs real time)."""
+    def drive(self, left_rad_s: float, right_rad_s: float, seconds: float, rate_hz: float = 50.0) -> None:
+        """Send wheel commands at rate_hz for seconds (wall time; the harness runs real time).
+
+        50 Hz leaves 130 ms of margin to the 150 ms watchdog when the test host is busy.
+        """
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.command(left_rad_s, right_rad_s)
