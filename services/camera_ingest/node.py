@@ -80,7 +80,7 @@ class CameraIngestNode(Node):
         self.pub_info = self.bus.publisher("robot/camera/info", sensors.CameraInfo)
         self.frames_in = self.frames_out = self.rate_limited = self.bad_frames = 0
         self._last_frame = time.monotonic()
-        self._warned_size = False
+        self._warned: set[str] = set()
         self.driver: Driver | None = None
         self._open_driver()
         self.bus.timer(0.5, self._watch)
@@ -116,7 +116,9 @@ class CameraIngestNode(Node):
             rgb, depth_mm = self.process(f)
         except ValueError as e:
             self.bad_frames += 1
-            self.log.warning("dropping frame from %s: %s", f.device, e)
+            if str(e) not in self._warned:  # once per reason, then only counted
+                self._warned.add(str(e))
+                self.log.warning("dropping frame from %s: %s (further ones only counted)", f.device, e)
             return
         self.publish(rgb, depth_mm, stamp)
         if self.health[0] != system.SERVICE_OK:

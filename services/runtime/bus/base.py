@@ -80,6 +80,7 @@ class _Sub:
     dropped: int = 0
     decode_errors: int = 0
     closed: bool = False
+    any_encoding: bool = False  # header-only decoding of any stamped type
 
 
 class Subscription:
@@ -166,6 +167,23 @@ class Bus(ABC):
         spec = self._check_subscribe(key, Kind.TOPIC, msg_type)
         qos = qos or spec.qos
         sub = _Sub(key, msg_type, callback, qos, depth if qos is Qos.LATEST else 0)
+        self._add_sub(sub)
+        return Subscription(self, sub)
+
+    def subscribe_stamps(self, key: str, callback: Callable[[float], None]) -> Subscription:
+        """Call `callback(stamp)` with the header stamp of each message on `key`, whatever its type.
+
+        For the lockstep simulator and health watchdogs: only the header is decoded.
+        """
+        from robot.common.v1 import common_pb2
+
+        spec = self._check_subscribe(key, Kind.TOPIC, None)
+        if spec.msg_type is None or "header" not in spec.msg_type.DESCRIPTOR.fields_by_name or \
+                spec.msg_type.DESCRIPTOR.fields_by_name["header"].number != 1:
+            raise RegistryError(f"{key!r} carries no header as field 1")
+        sub = _Sub(key, common_pb2.Stamped,
+                   lambda m: callback(m.header.stamp.seconds + m.header.stamp.nanos * 1e-9), Qos.RELIABLE, 0)
+        sub.any_encoding = True
         self._add_sub(sub)
         return Subscription(self, sub)
 
@@ -308,7 +326,7 @@ class Bus(ABC):
             sub.callback(key, encoding, data)
             return
         try:
-            msg = codec.decode(data, sub.msg_type, encoding)
+            msg = codec.decode(data, sub.msg_type, None if sub.any_encoding else encoding)
         except codec.DecodeError as e:
             sub.decode_errors += 1
             self._decode_failed(key, e)

@@ -96,3 +96,9 @@ class SnapshotRequest(_message.Message):
     MAP_ID_FIELD_NUMBER: _ClassVar[int]
     map_id: str
     def __init__(self, map_id: _Optional[str] = ...) -> None: ...
+
+class Stamped(_message.Message):
+    __slots__ = ("header",)
+    HEADER_FIELD_NUMBER: _ClassVar[int]
+    header: Header
+    def __init__(self, header: _Optional[_Union[Header, _Mapping]] = ...) -> None: ...

@@ -25,7 +25,7 @@ _sym_db = _symbol_database.Default()
 from robot.common.v1 import common_pb2 as robot_dot_common_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x16robot/sim/v1/sim.proto\x12\x0crobot.sim.v1\x1a\x1crobot/common/v1/common.proto\"\xb8\x01\n\x08TruePose\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\x30\n\x0fpose_world_base\x18\x02 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x30\n\x11pose_world_camera\x18\x03 \x01(\x0b\x32\x15.robot.common.v1.Pose\x12\x0e\n\x06linear\x18\x04 \x01(\x01\x12\x0f\n\x07\x61ngular\x18\x05 \x01(\x01\"\xa5\x01\n\tCollision\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\x30\n\x0fpose_world_base\x18\x02 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x0c\n\x04what\x18\x03 \x01(\t\x12/\n\rcontact_world\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.Point2D\"q\n\nTrueObject\x12\n\n\x02id\x18\x01 \x01(\r\x12\x0c\n\x04kind\x18\x02 \x01(\t\x12\x0e\n\x06\x63olour\x18\x03 \x01(\t\x12+\n\npose_world\x18\x04 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x0c\n\x04size\x18\x05 \x01(\x01\"\x86\x02\n\tTrueWorld\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\r\n\x05world\x18\x02 \x01(\t\x12+\n\toccupancy\x18\x03 \x01(\x0b\x32\x18.robot.common.v1.NdArray\x12\x12\n\nresolution\x18\x04 \x01(\x01\x12\'\n\x06origin\x18\x05 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12)\n\x07objects\x18\x06 \x03(\x0b\x32\x18.robot.sim.v1.TrueObject\x12,\n\x0bstart_world\x18\x07 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\"T\n\nSimControl\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\x0e\n\x06\x61\x63tion\x18\x02 \x01(\t\x12\r\n\x05value\x18\x03 \x01(\x01\"@\n\x0fSimControlReply\x12\n\n\x02ok\x18\x01 \x01(\x08\x12\x0f\n\x07message\x18\x02 \x01(\t\x12\x10\n\x08sim_time\x18\x03 \x01(\x01\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x16robot/sim/v1/sim.proto\x12\x0crobot.sim.v1\x1a\x1crobot/common/v1/common.proto\"\xb8\x01\n\x08TruePose\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\x30\n\x0fpose_world_base\x18\x02 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x30\n\x11pose_world_camera\x18\x03 \x01(\x0b\x32\x15.robot.common.v1.Pose\x12\x0e\n\x06linear\x18\x04 \x01(\x01\x12\x0f\n\x07\x61ngular\x18\x05 \x01(\x01\"\xa5\x01\n\tCollision\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\x30\n\x0fpose_world_base\x18\x02 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x0c\n\x04what\x18\x03 \x01(\t\x12/\n\rcontact_world\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.Point2D\"\x8f\x01\n\nTrueObject\x12\n\n\x02id\x18\x01 \x01(\r\x12\x0c\n\x04kind\x18\x02 \x01(\t\x12\x0e\n\x06\x63olour\x18\x03 \x01(\t\x12+\n\npose_world\x18\x04 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x0c\n\x04size\x18\x05 \x01(\x01\x12\x0c\n\x04name\x18\x06 \x01(\t\x12\x0e\n\x06hollow\x18\x07 \x01(\x08\"\x86\x02\n\tTrueWorld\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\r\n\x05world\x18\x02 \x01(\t\x12+\n\toccupancy\x18\x03 \x01(\x0b\x32\x18.robot.common.v1.NdArray\x12\x12\n\nresolution\x18\x04 \x01(\x01\x12\'\n\x06origin\x18\x05 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12)\n\x07objects\x18\x06 \x03(\x0b\x32\x18.robot.sim.v1.TrueObject\x12,\n\x0bstart_world\x18\x07 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\"T\n\nSimControl\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\x0e\n\x06\x61\x63tion\x18\x02 \x01(\t\x12\r\n\x05value\x18\x03 \x01(\x01\"@\n\x0fSimControlReply\x12\n\n\x02ok\x18\x01 \x01(\x08\x12\x0f\n\x07message\x18\x02 \x01(\t\x12\x10\n\x08sim_time\x18\x03 \x01(\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -36,12 +36,12 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_TRUEPOSE']._serialized_end=255
   _globals['_COLLISION']._serialized_start=258
   _globals['_COLLISION']._serialized_end=423
-  _globals['_TRUEOBJECT']._serialized_start=425
-  _globals['_TRUEOBJECT']._serialized_end=538
-  _globals['_TRUEWORLD']._serialized_start=541
-  _globals['_TRUEWORLD']._serialized_end=803
-  _globals['_SIMCONTROL']._serialized_start=805
-  _globals['_SIMCONTROL']._serialized_end=889
-  _globals['_SIMCONTROLREPLY']._serialized_start=891
-  _globals['_SIMCONTROLREPLY']._serialized_end=955
+  _globals['_TRUEOBJECT']._serialized_start=426
+  _globals['_TRUEOBJECT']._serialized_end=569
+  _globals['_TRUEWORLD']._serialized_start=572
+  _globals['_TRUEWORLD']._serialized_end=834
+  _globals['_SIMCONTROL']._serialized_start=836
+  _globals['_SIMCONTROL']._serialized_end=920
+  _globals['_SIMCONTROLREPLY']._serialized_start=922
+  _globals['_SIMCONTROLREPLY']._serialized_end=986
 # @@protoc_insertion_point(module_scope)

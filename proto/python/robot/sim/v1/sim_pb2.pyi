@@ -34,18 +34,22 @@ class Collision(_message.Message):
     def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., pose_world_base: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., what: _Optional[str] = ..., contact_world: _Optional[_Union[_common_pb2.Point2D, _Mapping]] = ...) -> None: ...
 
 class TrueObject(_message.Message):
-    __slots__ = ("id", "kind", "colour", "pose_world", "size")
+    __slots__ = ("id", "kind", "colour", "pose_world", "size", "name", "hollow")
     ID_FIELD_NUMBER: _ClassVar[int]
     KIND_FIELD_NUMBER: _ClassVar[int]
     COLOUR_FIELD_NUMBER: _ClassVar[int]
     POSE_WORLD_FIELD_NUMBER: _ClassVar[int]
     SIZE_FIELD_NUMBER: _ClassVar[int]
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    HOLLOW_FIELD_NUMBER: _ClassVar[int]
     id: int
     kind: str
     colour: str
     pose_world: _common_pb2.Pose2D
     size: float
-    def __init__(self, id: _Optional[int] = ..., kind: _Optional[str] = ..., colour: _Optional[str] = ..., pose_world: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., size: _Optional[float] = ...) -> None: ...
+    name: str
+    hollow: bool
+    def __init__(self, id: _Optional[int] = ..., kind: _Optional[str] = ..., colour: _Optional[str] = ..., pose_world: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., size: _Optional[float] = ..., name: _Optional[str] = ..., hollow: _Optional[bool] = ...) -> None: ...
 
 class TrueWorld(_message.Message):
     __slots__ = ("header", "world", "occupancy", "resolution", "origin", "objects", "start_world")

@@ -1,0 +1,80 @@
+"""The simulator core: a world, the true robot (physics) and its RGB-D camera, on sim time.
+
+Pure: no bus, no threads. The node (replay/node.py) paces it, publishes its outputs and lets the
+Arduino stand-in drive the wheels. Randomness comes from one seeded generator, split per part, so
+a run is reproducible for a seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from runtime.robot import RobotDescription
+
+from replay.physics import Collision, Physics
+from replay.render import Intrinsics, RgbdCamera, camera_pose, depth_to_mm
+from replay.world import World
+
+
+@dataclass
+class Frame:
+    t: float  # sim time of capture [s]
+    rgb: np.ndarray  # (H, W, 3) uint8
+    depth_mm: np.ndarray  # (H, W) uint16, 0 = invalid
+    pose_world_base: tuple[float, float, float]
+    T_world_camera: np.ndarray
+
+
+@dataclass
+class SimConfig:
+    physics_dt: float = 0.002  # s
+    camera_rate: float = 30.0  # Hz
+    width: int = 640
+    height: int = 480
+
+
+@dataclass
+class Simulator:
+    world: World
+    robot: RobotDescription
+    config: SimConfig
+    rng: np.random.Generator
+    # true deviations of the simulated robot from its description (calibration is not circular)
+    deviations: dict | None = None
+    physics: Physics = field(init=False)
+    camera: RgbdCamera = field(init=False)
+    t: float = 0.0
+    # PWM source: called every physics step with (t, physics) -> (pwm_left, pwm_right)
+    pwm_source: Callable[[float, Physics], tuple[float, float]] | None = None
+    _next_frame: float = 0.0
+
+    def __post_init__(self) -> None:
+        r_phys, self._r_cam = self.rng.spawn(2)
+        self.physics = Physics.from_world(self.world, self.robot, rng=r_phys, deviations=self.deviations)
+        cam = self.robot.camera
+        intr = Intrinsics.from_camera(cam, self.config.width, self.config.height)
+        self.camera = RgbdCamera(self.world, intr)
+        self._T_base_camera = cam.T_base_camera()
+        self._frame_period = 1.0 / self.config.camera_rate
+
+    def step(self) -> list[Collision]:
+        """Advance one physics step; returns the collisions it caused."""
+        pwm = self.pwm_source(self.t, self.physics) if self.pwm_source else (0.0, 0.0)
+        self.physics.step(self.config.physics_dt, pwm[0], pwm[1])
+        self.t += self.config.physics_dt
+        return self.physics.collisions()
+
+    def frame_due(self) -> bool:
+        return self.t + 1e-9 >= self._next_frame
+
+    def capture(self) -> Frame:
+        """Render the camera at the current true pose (and schedule the next frame)."""
+        self._next_frame += self._frame_period
+        if self._next_frame < self.t:  # fell behind: skip, never burst
+            self._next_frame = self.t + self._frame_period
+        x, y, th = self.physics.true_pose()
+        T = camera_pose(x, y, th, self._T_base_camera)
+        rgb, depth = self.camera.capture(T, self._r_cam)
+        return Frame(self.t, rgb, depth_to_mm(depth), (x, y, th), T)
