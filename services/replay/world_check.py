@@ -34,9 +34,10 @@ DETOURS: dict[str, list[tuple]] = {
     "paper_env1": [("turn", math.pi, "cw"), ("backward", 5.8, 0.8), ("turn", math.pi / 2, "cw"),
                    ("forward", 5.8, 6.22)],
     # turn towards the textured north wall, back along the corridor to below the doorway, turn
-    # clockwise looking at the corridor's north wall, go through the doorway looking into room B
+    # clockwise looking at the corridor's north wall, go through the doorway towards room B's
+    # textured partition, then turn left to the goal along room B's textured walls
     "paper_env2": [("turn", math.pi, "ccw"), ("backward", 7.75, 0.9), ("turn", math.pi / 2, "cw"),
-                   ("forward", 7.75, 2.8), ("forward", 2.92, 5.45)],
+                   ("forward", 7.75, 3.3), ("forward", 2.92, 5.45)],
 }
 
 #: the corner the shortest route turns around (world frame, m)
