@@ -50,6 +50,7 @@ $(HEX): $(ELF)
 
 # avr-size -A: flash = .text + .data, RAM = .data + .bss (stack and heap come on top).
 size: $(ELF)
+	@avr-size $(ELF)
 	@avr-size -A $(ELF) | awk -v fl=$(FLASH_BYTES) -v rl=$(RAM_BYTES) ' \
 	  $$1==".text"{t=$$2} $$1==".data"{d=$$2} $$1==".bss"{b=$$2} \
 	  END{ f=t+d; r=d+b; \
