@@ -1,0 +1,332 @@
+"""The log player: republish an MCAP recording on the bus with its recorded timing.
+
+`open_recording` validates a file (readable, MCAP, finished: footer, summary, statistics)
+and lists its channels; anything wrong is a `RecordingError` with a message for a person.
+`Player` republishes our channels (never the `foxglove/...` views) as their owners would,
+byte for byte with the recorded bus encoding, at `rate` times real time, from `start`
+seconds after the first message, optionally looped, and publishes the recorded time on
+`robot/clock` (source "player") at each message and at least `clock_hz` times a second.
+
+Every key is checked against the registry before anything is sent: unregistered keys, a
+type other than the registered one, queryables, `sim/**` (unless `allow_sim`), the recorded
+`robot/clock` (the player is the clock) and services' health are not replayed; `refused`
+says which and why. Publishing goes through a `Sink` (`ZenohSink`: a Zenoh session with the
+registry's QoS), not the typed bus, because the player speaks for many publishers.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import queue
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+from mcap.reader import make_reader
+from runtime import codec, keys
+from runtime.keyexpr import intersects
+from runtime.keys import Kind, Qos, RegistryError
+from runtime.msgs import system
+
+from replay.recorder import FOXGLOVE_PREFIX, META_ENCODING
+
+log = logging.getLogger("replay.player")
+
+CLOCK_KEY = "robot/clock"
+CLOCK_ENCODING = codec.encoding_for(system.Clock)
+# Keys a recording may hold that the player does not republish, and why.
+NOT_REPLAYED = (
+    (CLOCK_KEY, "the player publishes robot/clock itself"),
+    ("robot/health/**", "health of the recorded services is not replayed"),
+)
+
+
+class RecordingError(RuntimeError):
+    """The recording cannot be played: missing, not MCAP, truncated or corrupt."""
+
+
+@dataclass(frozen=True)
+class ChannelInfo:
+    topic: str
+    schema: str
+    encoding: str  # bus encoding to publish with
+    messages: int
+
+
+@dataclass
+class Recording:
+    path: Path
+    start_ns: int
+    end_ns: int
+    messages: int
+    channels: dict[str, ChannelInfo]
+    metadata: dict[str, dict[str, str]]
+
+    @property
+    def duration(self) -> float:
+        return (self.end_ns - self.start_ns) / 1e9
+
+
+def open_recording(path: str | os.PathLike[str]) -> Recording:
+    """Validate an MCAP recording and describe it; RecordingError naming what is wrong."""
+    p = Path(path)
+    if not p.exists():
+        raise RecordingError(f"{p}: no such file")
+    if not p.is_file():
+        raise RecordingError(f"{p}: not a file")
+    if p.stat().st_size == 0:
+        raise RecordingError(f"{p}: empty file (not an MCAP recording)")
+    try:
+        with p.open("rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()} if summary else {}
+    except RecordingError:
+        raise
+    except Exception as e:
+        raise RecordingError(_explain(p, e)) from None
+    if summary is None:
+        raise RecordingError(f"{p}: no summary section (the recording was not finished cleanly)")
+    stats = summary.statistics
+    counts = dict(stats.channel_message_counts) if stats else {}
+    channels: dict[str, ChannelInfo] = {}
+    for cid, ch in summary.channels.items():
+        schema = summary.schemas.get(ch.schema_id)
+        name = schema.name if schema else ""
+        enc = ch.metadata.get(META_ENCODING) or (codec.ENCODING_PREFIX + name if name else "")
+        channels[ch.topic] = ChannelInfo(ch.topic, name, enc, counts.get(cid, 0))
+    if stats is not None and stats.message_count:
+        start, end, n = stats.message_start_time, stats.message_end_time, stats.message_count
+    elif summary.chunk_indexes:
+        start = min(c.message_start_time for c in summary.chunk_indexes)
+        end = max(c.message_end_time for c in summary.chunk_indexes)
+        n = sum(counts.values())
+    else:
+        start = end = n = 0
+    return Recording(p, start, end, n, channels, metadata)
+
+
+def _explain(p: Path, e: Exception) -> str:
+    from mcap.exceptions import InvalidMagic
+
+    if isinstance(e, InvalidMagic):
+        return f"{p}: not an MCAP file (bad magic bytes)"
+    return f"{p}: truncated or corrupt MCAP file ({type(e).__name__}: {e})"
+
+
+class Sink(Protocol):
+    def publish(self, key: str, encoding: str, payload: bytes, qos: Qos) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class ZenohSink:
+    """Publish raw payloads on a Zenoh session, one declared publisher per key, as the bus does."""
+
+    def __init__(self, session):
+        import zenoh
+
+        self._zenoh = zenoh
+        self._session = session
+        self._pubs: dict[tuple[str, str], Any] = {}
+
+    def publish(self, key: str, encoding: str, payload: bytes, qos: Qos) -> None:
+        pub = self._pubs.get((key, encoding))
+        if pub is None:
+            z = self._zenoh
+            reliable = qos is Qos.RELIABLE
+            pub = self._session.declare_publisher(
+                key, encoding=z.Encoding(encoding),
+                congestion_control=z.CongestionControl.BLOCK if reliable else z.CongestionControl.DROP,
+                reliability=z.Reliability.RELIABLE if reliable else z.Reliability.BEST_EFFORT, express=True)
+            self._pubs[(key, encoding)] = pub
+        pub.put(payload)
+
+    def close(self) -> None:
+        for pub in self._pubs.values():
+            try:
+                pub.undeclare()
+            except Exception:
+                pass
+        self._pubs.clear()
+
+
+@dataclass
+class PlayStats:
+    sent: int = 0
+    bytes: int = 0
+    clock: int = 0
+    loops: int = 0
+    position_s: float = 0.0  # recorded seconds since the first message
+    per_key: Counter = field(default_factory=Counter)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"sent": self.sent, "bytes": self.bytes, "clock": self.clock, "loops": self.loops,
+                "position_s": round(self.position_s, 3), "per_key": dict(sorted(self.per_key.items()))}
+
+
+def replay_plan(rec: Recording, allow_sim: bool = False) -> tuple[dict[str, tuple[ChannelInfo, Qos]], dict[str, str]]:
+    """Which channels to republish (with their QoS), and why the others are refused."""
+    plan: dict[str, tuple[ChannelInfo, Qos]] = {}
+    refused: dict[str, str] = {}
+    for topic, ch in sorted(rec.channels.items()):
+        if topic.startswith(FOXGLOVE_PREFIX):
+            continue  # converted views for Foxglove, not bus traffic
+        reason = next((why for expr, why in NOT_REPLAYED if intersects(expr, topic)), None)
+        if reason is None and topic.startswith("sim/") and not allow_sim:
+            reason = "sim/** (ground truth) is replayed only for evaluation"
+        if reason is None:
+            try:
+                spec = keys.check(topic, None, Kind.TOPIC)
+                want = codec.type_name(spec.msg_type) if spec.msg_type else ""
+                if want != ch.schema:
+                    raise RegistryError(f"key {topic!r} carries {want}, the recording has {ch.schema or 'no schema'}")
+                if codec.schema_of(ch.encoding) not in (None, want):
+                    raise RegistryError(f"recorded encoding {ch.encoding!r} does not match {want}")
+            except RegistryError as e:
+                reason = str(e)
+        if reason is None:
+            plan[topic] = (ch, spec.qos)
+        else:
+            refused[topic] = reason
+    return plan, refused
+
+
+class Player:
+    """Republish a recording; `play()` blocks until the end (or forever with `loop`) or `stop()`."""
+
+    def __init__(self, path: str | os.PathLike[str], sink: Sink, *, rate: float = 1.0, loop: bool = False,
+                 start: float = 0.0, clock_hz: float = 50.0, allow_sim: bool = False,
+                 on_progress: Callable[[dict[str, Any]], None] | None = None, progress_period: float = 1.0):
+        if not rate > 0:
+            raise ValueError(f"rate must be > 0, got {rate}")
+        if start < 0:
+            raise ValueError(f"start must be >= 0 s, got {start}")
+        if not clock_hz > 0:
+            raise ValueError(f"clock_hz must be > 0, got {clock_hz}")
+        self.recording = open_recording(path)
+        self.plan, self.refused = replay_plan(self.recording, allow_sim)
+        if not self.plan:
+            why = "; ".join(f"{k}: {r}" for k, r in self.refused.items()) or "it holds no messages"
+            raise RecordingError(f"{self.recording.path}: nothing to replay ({why})")
+        if start > self.recording.duration:
+            raise RecordingError(f"--start {start:g} s is past the end of the recording "
+                                 f"({self.recording.duration:.3f} s)")
+        self.sink, self.rate, self.loop, self.start = sink, float(rate), loop, float(start)
+        self.clock_period = 1.0 / clock_hz
+        self.on_progress, self.progress_period = on_progress, progress_period
+        self.stats = PlayStats()
+        self._stop = threading.Event()
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    # reading runs ahead on its own thread so decompressing a chunk does not delay a message
+    def _messages(self, begin_ns: int) -> Iterator[tuple[str, int, bytes]]:
+        q: queue.Queue = queue.Queue(maxsize=256)
+        done = object()
+        halt = threading.Event()
+        topics = list(self.plan)
+
+        def read() -> None:
+            try:
+                with self.recording.path.open("rb") as f:
+                    for _schema, ch, m in make_reader(f).iter_messages(topics=topics, start_time=begin_ns):
+                        item = (ch.topic, m.log_time, m.data)
+                        while not halt.is_set():
+                            try:
+                                q.put(item, timeout=0.1)
+                                break
+                            except queue.Full:
+                                continue
+                        if halt.is_set():
+                            return
+                q.put(done)
+            except Exception as e:
+                q.put(RecordingError(_explain(self.recording.path, e)))
+
+        t = threading.Thread(target=read, name="player-read", daemon=True)
+        t.start()
+        try:
+            while True:
+                item = q.get()
+                if item is done:
+                    return
+                if isinstance(item, Exception):
+                    raise item
+                yield item
+        finally:
+            halt.set()
+            t.join(timeout=2.0)
+
+    def _clock(self, t_ns: int) -> None:
+        msg = system.Clock(rate=self.rate, paused=False, source="player")
+        msg.time.FromNanoseconds(int(t_ns))
+        self.sink.publish(CLOCK_KEY, CLOCK_ENCODING, msg.SerializeToString(), Qos.LATEST)
+        self.stats.clock += 1
+
+    def play(self) -> PlayStats:
+        """Play (each loop from `start`); returns the statistics."""
+        next_progress = time.monotonic() + self.progress_period
+        while not self._stop.is_set():
+            next_progress = self._play_once(next_progress)
+            if not self.loop or self._stop.is_set():
+                break
+            self.stats.loops += 1
+        if self.on_progress:
+            self.on_progress(self.stats.as_dict())
+        return self.stats
+
+    def _play_once(self, next_progress: float) -> float:
+        rec, st = self.recording, self.stats
+        begin_ns = rec.start_ns + int(round(self.start * 1e9))
+        wall0 = time.monotonic()
+        next_clock = wall0
+        sent_any = False
+
+        def rec_time(now: float) -> int:
+            return begin_ns + int((now - wall0) * self.rate * 1e9)
+
+        def wait_until(due: float, cap_ns: int) -> bool:
+            """Sleep until `due` (monotonic), publishing the clock; False if stopped."""
+            nonlocal next_clock, next_progress
+            while True:
+                now = time.monotonic()
+                if self._stop.is_set():
+                    return False
+                if now >= next_progress:
+                    st.position_s = (min(rec_time(now), cap_ns) - rec.start_ns) / 1e9
+                    if self.on_progress:
+                        self.on_progress(st.as_dict())
+                    next_progress = now + self.progress_period
+                if now >= due:
+                    return True
+                if now >= next_clock:
+                    self._clock(min(rec_time(now), cap_ns))
+                    next_clock = max(next_clock + self.clock_period, now + self.clock_period / 2)
+                time.sleep(max(0.0, min(due, next_clock, next_progress) - time.monotonic()))
+
+        for topic, log_ns, data in self._messages(begin_ns):
+            due = wall0 + (log_ns - begin_ns) / 1e9 / self.rate
+            if not wait_until(due, log_ns):
+                return next_progress
+            ch, qos = self.plan[topic]
+            self._clock(log_ns)
+            self.sink.publish(topic, ch.encoding, data, qos)
+            sent_any = True
+            st.sent += 1
+            st.bytes += len(data)
+            st.per_key[topic] += 1
+            st.position_s = (log_ns - rec.start_ns) / 1e9
+        if sent_any or rec.end_ns >= begin_ns:
+            # run the clock to the recording's end (its last message may be on a channel not replayed)
+            end_due = wall0 + (rec.end_ns - begin_ns) / 1e9 / self.rate
+            if wait_until(end_due, rec.end_ns):
+                self._clock(rec.end_ns)
+                st.position_s = rec.duration
+        return next_progress
