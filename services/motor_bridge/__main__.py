@@ -1,0 +1,9 @@
+"""python -m motor_bridge: the motor bridge service (settings from ROBOT_*; ROBOT_PORT names the serial port)."""
+
+import sys
+
+from runtime.node import run_service
+
+from motor_bridge.node import MotorBridgeNode, MotorBridgeSettings
+
+sys.exit(run_service(MotorBridgeNode, MotorBridgeSettings))

@@ -1,0 +1,417 @@
+"""Motor bridge node: robot/drive/cmd_vel and robot/safety/estop in, WHEEL_CMD frames out on a serial
+port; board telemetry in, robot/drive/odom, robot/drive/ir and robot/drive/imu out.
+
+The port (`port` / ROBOT_PORT: /dev/ttyACM0, the stand-in's pty link, the simavr harness's pty) is
+opened with pyserial; a missing device degrades health ("no serial device at X") and is retried every
+`reconnect_period`, and a port that goes away (read or write error, or no telemetry for
+`stale_reopen` s) is closed and reopened. Safety, all in the bridge and none of it needing the
+executive: wheels stop when cmd_vel stops arriving for `cmd_timeout` s, at once on an engaged
+e-stop (motion refused until it is released and a new command arrives), and forward motion is refused
+while the front IR sensor sees an obstacle closer than `ir_stop_distance` (backward and turning in
+place stay allowed). The board's own watchdog (150 ms) stops the motors if this process dies.
+"""
+
+from __future__ import annotations
+
+import errno
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from pathlib import Path
+from typing import Protocol
+
+import boardproto as bp
+from pydantic import Field
+from runtime.bus import Qos
+from runtime.msgs import drive, sensors, system
+from runtime.node import Node
+from runtime.robot import REPO_ROOT
+from runtime.settings import ServiceSettings
+
+from motor_bridge import convert, core
+
+State = system.ServiceState
+log = logging.getLogger("motor_bridge")
+
+
+class MotorBridgeSettings(ServiceSettings):
+    service: str = "motor_bridge"
+    port: str = Field("/dev/ttyACM0", description="serial device: /dev/ttyACM*, a stand-in or simavr pty")
+    baud: int = Field(0, ge=0, description="0: the robot description's serial.baud")
+    cmd_timeout: float = Field(0.5, gt=0, description="stop the wheels this long after the last cmd_vel [s]")
+    send_period: float = Field(0.05, gt=0, le=0.12, description="WHEEL_CMD period [s]; below the board watchdog")
+    reconnect_period: float = Field(0.5, gt=0, description="retry a missing or lost port every [s]")
+    telemetry_timeout: float = Field(0.5, gt=0, description="degraded when no telemetry for [s]")
+    stale_reopen: float = Field(2.0, gt=0, description="reopen the port when no telemetry for [s]")
+    ir_stop_distance: float = Field(0.20, ge=0, description="refuse forward motion when front IR < [m]")
+    ir_bumper_sensor: str = "front"
+    kalman_q: float = Field(0.04, ge=0)
+    kalman_r: float = Field(0.01, gt=0)
+    imu_calibration_samples: int = Field(25, ge=1, description="samples at rest averaged into a_x0 (eq. 18)")
+    ir_table_dir: Path = REPO_ROOT / "deploy" / "ir"
+    send_config: bool = Field(True, description="send CONFIG from the robot description on connect")
+
+
+class Port(Protocol):
+    def read(self, n: int) -> bytes: ...
+    def write(self, data: bytes) -> int | None: ...
+    def close(self) -> None: ...
+
+
+PortFactory = Callable[[str, int], Port]
+
+
+class NoDevice(OSError):
+    pass
+
+
+def open_serial(path: str, baud: int) -> Port:
+    """pyserial on a device or pty: raw 8N1, short read timeout; NoDevice when nothing is there."""
+    import serial
+
+    try:
+        return serial.Serial(path, baud, timeout=0.02, write_timeout=0.2, exclusive=True)
+    except serial.SerialException as e:
+        if getattr(e, "errno", None) in (errno.ENOENT, errno.ENXIO, errno.ENODEV) or not Path(path).exists():
+            raise NoDevice(f"no serial device at {path}") from None
+        raise OSError(f"cannot open {path}: {e}") from None
+
+
+class MotorBridgeNode(Node):
+    name = "motor_bridge"
+
+    def __init__(self, *args, port_factory: PortFactory | None = None, **kw):
+        super().__init__(*args, **kw)
+        self._port_factory = port_factory or open_serial
+
+    # ------------------------------------------------------------------ setup
+    def setup(self) -> None:
+        s: MotorBridgeSettings = self.settings  # type: ignore[assignment]
+        self.params = core.DriveParams.from_robot(self.robot)
+        self.baud = s.baud or self.robot.serial.baud
+        d = self.robot.drive
+        self.odo = core.Odometer(d.ticks_per_rev, d.wheel_radius, d.base_width)
+        tables: dict[str, core.IrCalibration] = {}
+        self.ir: list[core.IrSensorChannel] = []
+        for sensor in self.robot.ir_sensors:
+            if sensor.model not in tables:
+                tables[sensor.model] = core.IrCalibration.load(s.ir_table_dir / f"{sensor.model}.csv",
+                                                               sensor.min_range, sensor.max_range, sensor.model)
+            self.ir.append(core.IrSensorChannel(sensor.name, sensor.adc_channel, tables[sensor.model],
+                                                s.kalman_q, s.kalman_r))
+        if s.ir_bumper_sensor not in [c.name for c in self.ir]:
+            raise ValueError(f"ir_bumper_sensor {s.ir_bumper_sensor!r} is not in the robot description")
+        self.tilt = core.TiltEstimator(s.imu_calibration_samples)
+
+        self._lock = threading.RLock()  # command state
+        self._port_lock = threading.Lock()  # the serial port
+        self._port: Port | None = None
+        self._reader = bp.FrameReader()
+        self._cmd: tuple[float, float, float] | None = None  # (v, w, monotonic receipt)
+        self._estop = False
+        self._blocked = False
+        self._applied = (0.0, 0.0)  # ramped (v, w) last sent
+        self._last_send = time.monotonic()
+        self._stopped_reason = "no command yet"
+        self._tx_seq = 0
+        self._sent: dict[int, float] = {}
+        self.rtt: deque[float] = deque(maxlen=500)
+        self._last_tel: bp.Telemetry | None = None
+        self._last_tel_time = 0.0
+        self._last_config = 0.0
+        self._clamp_logged = 0.0
+        self._board: dict[str, int] = {}
+        self.n = {k: 0 for k in ("telemetry", "odom", "tx_frames", "tx_errors", "cmd_vel", "cmd_clamped",
+                                 "cmd_timeouts", "estop_engaged", "bumper_refusals", "reconnects", "port_lost",
+                                 "board_resets")}
+
+        self.odom_pub = self.bus.publisher("robot/drive/odom", drive.Odometry)
+        self.ir_pub = self.bus.publisher("robot/drive/ir", sensors.IrRanges)
+        self.imu_pub = self.bus.publisher("robot/drive/imu", sensors.Imu)
+        self.bus.subscribe("robot/drive/cmd_vel", drive.VelocityCommand, self.on_cmd_vel, qos=Qos.RELIABLE)
+        self.bus.subscribe("robot/safety/estop", drive.EStop, self.on_estop, qos=Qos.RELIABLE)
+        self.bus.timer(s.send_period, self._send_tick)
+        self.set_health(State.SERVICE_DEGRADED, f"connecting to {s.port}")
+        self._running = True
+        self._io = threading.Thread(target=self._io_loop, name="motor_bridge-serial", daemon=True)
+        self._io.start()
+
+    def shutdown(self) -> None:
+        self._running = False
+        with self._lock:
+            self._cmd = None
+        self._write_command(0.0, 0.0)  # leave the wheels stopped, not to the board watchdog
+        self._io.join(2.0)
+        self._close_port()
+
+    def counters(self) -> dict[str, int]:
+        out = dict(self.n)
+        out.update({f"rx_err_{k}": v for k, v in self._reader.errors.items()})
+        out["rx_frames"] = self._reader.frames
+        out.update(self._board)
+        if self.rtt:
+            srt = sorted(self.rtt)
+            out["rtt_p50_us"] = int(srt[len(srt) // 2] * 1e6)
+            out["rtt_p99_us"] = int(srt[min(len(srt) - 1, int(0.99 * len(srt)))] * 1e6)
+        return out
+
+    @property
+    def decoder_errors(self) -> dict[str, int]:
+        return dict(self._reader.errors)
+
+    # ------------------------------------------------------------------ commands
+    def on_cmd_vel(self, msg: drive.VelocityCommand) -> None:
+        with self._lock:
+            self.n["cmd_vel"] += 1
+            if self._estop:
+                self._stopped_reason = "e-stop engaged"
+                return  # refused until released
+            self._cmd = (msg.linear, msg.angular, time.monotonic())
+        self._send_now()
+
+    def on_estop(self, msg: drive.EStop) -> None:
+        with self._lock:
+            was = self._estop
+            self._estop = bool(msg.engaged)
+            if self._estop:
+                self._cmd = None
+                self._applied = (0.0, 0.0)
+        if msg.engaged:
+            self._write_command(0.0, 0.0)  # at once, not at the next tick
+            if not was:
+                self.n["estop_engaged"] += 1
+                self.log.warning("e-stop engaged by %s: %s", msg.source or "?", msg.reason or "no reason given")
+        elif was:
+            self.log.info("e-stop released by %s; waiting for a new command", msg.source or "?")
+
+    def _target(self, now: float) -> tuple[float, float, str]:
+        """(v, w) to apply now after timeout, e-stop, limits, IR bumper and acceleration ramp."""
+        s: MotorBridgeSettings = self.settings  # type: ignore[assignment]
+        with self._lock:
+            dt = now - self._last_send
+            self._last_send = now
+            if self._estop:
+                self._applied = (0.0, 0.0)
+                return 0.0, 0.0, "e-stop engaged"
+            if self._cmd is None:
+                self._applied = (0.0, 0.0)
+                return 0.0, 0.0, self._stopped_reason
+            v, w, t = self._cmd
+            if now - t > s.cmd_timeout:
+                self._cmd = None
+                self._applied = (0.0, 0.0)
+                self.n["cmd_timeouts"] += 1
+                self._stopped_reason = f"no cmd_vel for {s.cmd_timeout} s"
+                self.log.info("cmd_vel timeout (%.2f s): stopping the wheels", s.cmd_timeout)
+                return 0.0, 0.0, self._stopped_reason
+            t_ = core.wheels_from_twist(v, w, self.params)
+            if t_.clamped:
+                self.n["cmd_clamped"] += 1
+                if now - self._clamp_logged > 1.0:
+                    self._clamp_logged = now
+                    self.log.warning("cmd_vel (%.3f, %.3f) beyond limits: %s", v, w, "; ".join(t_.clamped))
+            v, w = t_.linear, t_.angular
+            if self._blocked and v > 0:
+                self.n["bumper_refusals"] += 1
+                v = 0.0
+            v = _accel_limit(self._applied[0], v, self.params.max_linear_accel, dt)
+            w = _accel_limit(self._applied[1], w, self.params.max_angular_accel, dt)
+            self._applied = (v, w)
+            return v, w, ""
+
+    def _send_tick(self) -> None:
+        self._send_now()
+
+    def _send_now(self) -> None:
+        v, w, _ = self._target(time.monotonic())
+        wheels = core.wheels_from_twist(v, w, self.params)
+        self._write_command(wheels.left, wheels.right)
+
+    def _write_command(self, left: float, right: float) -> None:
+        with self._port_lock:
+            if self._port is None:
+                return
+            self._tx_seq = (self._tx_seq + 1) & 0xFFFF or 1
+            seq = self._tx_seq
+            try:
+                self._port.write(bp.encode_wheel_command(seq, left, right))
+            except Exception as e:  # noqa: BLE001 - any port failure means: reopen
+                self.n["tx_errors"] += 1
+                self.log.warning("write to %s failed: %s", self.settings.port, e)
+                self._drop_port_locked()
+                return
+            self.n["tx_frames"] += 1
+            self._sent[seq] = time.monotonic()
+            if len(self._sent) > 256:
+                for k in list(self._sent)[:128]:
+                    del self._sent[k]
+
+    # ------------------------------------------------------------------ serial link
+    def _close_port(self) -> None:
+        with self._port_lock:
+            self._drop_port_locked()
+
+    def _drop_port_locked(self) -> None:
+        if self._port is not None:
+            try:
+                self._port.close()
+            except Exception:  # noqa: BLE001
+                pass
+            self._port = None
+
+    def _io_loop(self) -> None:
+        s: MotorBridgeSettings = self.settings  # type: ignore[assignment]
+        connected_at = 0.0
+        while self._running:
+            with self._port_lock:
+                port = self._port
+            if port is None:
+                try:
+                    port = self._port_factory(s.port, self.baud)
+                except NoDevice as e:
+                    self.set_health(State.SERVICE_DEGRADED, str(e))
+                    self._sleep(s.reconnect_period)
+                    continue
+                except OSError as e:
+                    self.set_health(State.SERVICE_DEGRADED, str(e))
+                    self._sleep(s.reconnect_period)
+                    continue
+                with self._port_lock:
+                    self._port = port
+                self.n["reconnects"] += 1
+                self._reader = _carry_over(self._reader)
+                self.odo.rebase()
+                self._last_tel = None
+                connected_at = time.monotonic()
+                self._last_config = 0.0
+                self.log.info("opened %s at %d baud", s.port, self.baud)
+            try:
+                data = port.read(512)
+            except Exception as e:  # noqa: BLE001 - pyserial raises SerialException / OSError / TypeError
+                self.n["port_lost"] += 1
+                self.log.warning("serial device at %s went away (%s); reconnecting", s.port, e)
+                self.set_health(State.SERVICE_DEGRADED, f"serial device at {s.port} went away")
+                self._close_port()
+                self._sleep(s.reconnect_period)
+                continue
+            now = time.monotonic()
+            if data:
+                self.feed_bytes(data, now)
+            since = now - (self._last_tel_time if self._last_tel is not None else connected_at)
+            if since > s.stale_reopen:
+                self.log.warning("no telemetry from %s for %.1f s; reopening", s.port, since)
+                self.set_health(State.SERVICE_DEGRADED, f"no telemetry from {s.port}")
+                self._close_port()
+                self.n["port_lost"] += 1
+            elif since > s.telemetry_timeout:
+                self.set_health(State.SERVICE_DEGRADED, f"no telemetry from {s.port}")
+
+    def feed_bytes(self, data: bytes, now: float) -> int:
+        """The host decoder path: bytes from the port in, telemetry acted on; returns frames decoded.
+        Never raises on input: bad frames are counted per kind (FrameReader.errors) and dropped."""
+        n = 0
+        for frame in self._reader.feed(data):
+            n += 1
+            if isinstance(frame, bp.Telemetry):
+                self._on_telemetry(frame, now)
+        return n
+
+    def _sleep(self, dt: float) -> None:
+        end = time.monotonic() + dt
+        while self._running and time.monotonic() < end:
+            time.sleep(min(0.05, dt))
+
+    # ------------------------------------------------------------------ telemetry
+    def _on_telemetry(self, tel: bp.Telemetry, now: float) -> None:
+        s: MotorBridgeSettings = self.settings  # type: ignore[assignment]
+        prev = self._last_tel
+        dt = 0.0
+        if prev is not None:
+            dt_ms = (tel.time_ms - prev.time_ms) & 0xFFFFFFFF
+            if tel.time_ms < prev.time_ms and dt_ms > 60_000:  # time went back: the board reset
+                self.n["board_resets"] += 1
+                self.log.warning("board time went back (%d -> %d ms): board reset", prev.time_ms, tel.time_ms)
+                self.odo.rebase()
+                dt_ms = 0
+            dt = dt_ms / 1000.0
+        self._last_tel, self._last_tel_time = tel, now
+        self.n["telemetry"] += 1
+        sent = self._sent.pop(tel.last_cmd_seq, None)
+        if sent is not None:
+            self.rtt.append(now - sent)
+        self._board = {"board_err_crc": tel.err_crc, "board_err_cobs": tel.err_cobs,
+                       "board_err_version": tel.err_version, "board_err_length": tel.err_length,
+                       "board_err_type": tel.err_type, "board_rejected": tel.rejected}
+        if s.send_config and not tel.flag(bp.ST_CONFIG_APPLIED) and now - self._last_config > 1.0:
+            self._last_config = now
+            self._send_config()
+
+        pose = self.odo.update(tel.enc_left, tel.enc_right, dt)
+        stamp = self.clock.now()
+        self.odom_pub.put(convert.odometry(self.header(convert.ODOM_FRAME, stamp), pose, self.odo.linear,
+                                           self.odo.angular, tel))
+        self.n["odom"] += 1
+
+        readings = [ch.process(tel.ir[ch.adc_channel]) if ch.adc_channel < len(tel.ir)
+                    else ch.process(0) for ch in self.ir]
+        self.ir_pub.put(convert.ir_ranges(self.header(convert.BASE_FRAME, stamp), readings))
+        front = next(r for r in readings if r.name == s.ir_bumper_sensor)
+        blocked = core.front_blocked(front, s.ir_stop_distance)
+        with self._lock:
+            newly = blocked and not self._blocked
+            self._blocked = blocked
+            moving_forward = self._applied[0] > 0
+        if newly:
+            self.log.info("IR bumper: %s sensor sees an obstacle (%s); forward motion refused", front.name,
+                          f"{front.range:.3f} m" if math.isfinite(front.range) else "too near")
+            if moving_forward:
+                self._send_now()
+
+        imu = core.imu_from_raw(tel.accel, tel.gyro, not tel.flag(bp.ST_IMU_MISSING))
+        tilt = self.tilt.update(imu.accel[0], imu.accel[2]) if imu.present else math.nan
+        self.imu_pub.put(convert.imu(self.header(convert.IMU_FRAME, stamp), imu, tilt))
+
+        if self.health[0] != State.SERVICE_OK:
+            self.set_health(State.SERVICE_OK)
+
+    def _send_config(self) -> None:
+        d = self.robot.drive
+        cfg = bp.Config.from_si(0, 8.0, 150.0, 0.0, deadband_left=d.pwm_deadband_left,
+                                deadband_right=d.pwm_deadband_right, pwm_limit=d.pwm_max,
+                                ticks_per_rev=d.ticks_per_rev, speed_limit_rad_s=d.max_wheel_speed)
+        with self._port_lock:
+            if self._port is None:
+                return
+            self._tx_seq = (self._tx_seq + 1) & 0xFFFF or 1
+            try:
+                self._port.write(bp.encode_config(_with_seq(cfg, self._tx_seq)))
+                self.n["tx_frames"] += 1
+            except Exception as e:  # noqa: BLE001
+                self.log.warning("write to %s failed: %s", self.settings.port, e)
+                self._drop_port_locked()
+
+
+def _accel_limit(current: float, target: float, max_accel: float, dt: float) -> float:
+    """Speed-ups are ramped at max_accel; slowing down (and stopping) is never delayed."""
+    if current * target < 0:
+        current = 0.0
+    if abs(target) <= abs(current) or not math.isfinite(max_accel):
+        return target
+    return core.ramp(current, target, max_accel, dt)
+
+
+def _with_seq(cfg: bp.Config, seq: int) -> bp.Config:
+    from dataclasses import replace
+
+    return replace(cfg, seq=seq)
+
+
+def _carry_over(old: bp.FrameReader) -> bp.FrameReader:
+    """A fresh stream decoder for a new connection that keeps the error counts."""
+    new = bp.FrameReader()
+    new.errors = old.errors
+    new.frames = old.frames
+    return new

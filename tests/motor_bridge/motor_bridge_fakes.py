@@ -1,0 +1,62 @@
+"""A fake serial port for the bridge's wiring test (the only fake: integration tests use real ptys)."""
+
+from __future__ import annotations
+
+import queue
+import threading
+
+import boardproto as bp
+from motor_bridge.node import NoDevice
+
+
+class FakePort:
+    def __init__(self) -> None:
+        self.inbound: queue.Queue[bytes] = queue.Queue()
+        self.reader = bp.FrameReader()
+        self.frames: list[bp.Frame] = []
+        self.lock = threading.Lock()
+        self.closed = False
+        self.broken = False
+
+    def read(self, n: int) -> bytes:
+        if self.broken:
+            raise OSError("read failed: [Errno 5] Input/output error")
+        try:
+            return self.inbound.get(timeout=0.02)
+        except queue.Empty:
+            return b""
+
+    def write(self, data: bytes) -> int:
+        if self.broken:
+            raise OSError("write failed: [Errno 5] Input/output error")
+        with self.lock:
+            self.frames.extend(self.reader.feed(data))
+        return len(data)
+
+    def close(self) -> None:
+        self.closed = True
+
+    def wheel_commands(self) -> list[bp.WheelCommand]:
+        with self.lock:
+            return [f for f in self.frames if isinstance(f, bp.WheelCommand)]
+
+
+class FakeDevice:
+    """The factory the node opens ports with: absent until plugged in; each open gives a new FakePort."""
+
+    def __init__(self, present: bool = True) -> None:
+        self.present = present
+        self.ports: list[FakePort] = []
+        self.opens = 0
+
+    def __call__(self, path: str, baud: int) -> FakePort:
+        if not self.present:
+            raise NoDevice(f"no serial device at {path}")
+        self.opens += 1
+        p = FakePort()
+        self.ports.append(p)
+        return p
+
+    @property
+    def port(self) -> FakePort:
+        return self.ports[-1]
