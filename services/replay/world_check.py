@@ -25,7 +25,7 @@ from replay.features import track_features
 from replay.render import Intrinsics, RgbdCamera
 from replay.route import robot_route_radius, shortest_route
 from replay.trajectory import drive, follow_polyline
-from replay.world import load_world
+from replay.world import World, load_world
 
 #: feature-aware drives (legs for replay.trajectory.drive), from each world's start
 DETOURS: dict[str, list[tuple]] = {
@@ -45,21 +45,30 @@ CORNERS: dict[str, tuple[float, float]] = {"paper_env1": (5.0, 1.6), "paper_env2
 
 
 def check_world(name: str, width: int = 640, step: float = 0.1, turn_step: float = math.radians(5),
-                seed: int = 0, robot=None) -> dict:
-    """Render both routes of a world and summarise ORB counts. Returns a plain dict (see keys)."""
+                seed: int = 0, robot=None, world: World | None = None,
+                routes: tuple[str, ...] = ("shortest", "feature_aware"), within_m: float | None = None) -> dict:
+    """Render the routes of a world and summarise ORB counts. Returns a plain dict (see keys).
+
+    `name` selects the detour and corner; `world` (default: the shipped world `name`) may be a
+    modified copy. `within_m` keeps only the poses within that distance of the corner.
+    """
     if robot is None:
         from runtime.robot import load_robot
 
         robot = load_robot()
-    world = load_world(name)
+    world = world if world is not None else load_world(name)
     T_bc = robot.camera.T_base_camera()
     cam = RgbdCamera(world, Intrinsics.from_camera(robot.camera, width))
     length, poly = shortest_route(world, robot_route_radius(robot))
     goal_theta = world.goal("goal")[2]
-    runs = {
-        "shortest": follow_polyline(poly, world.start[2], step, turn_step),
-        "feature_aware": drive(world.start, DETOURS[name], step, turn_step),
+    makers = {
+        "shortest": lambda: follow_polyline(poly, world.start[2], step, turn_step),
+        "feature_aware": lambda: drive(world.start, DETOURS[name], step, turn_step),
     }
+    runs = {k: makers[k]() for k in routes}
+    if within_m is not None:
+        c = np.array(CORNERS[name])
+        runs = {k: [p for p in v if math.hypot(p[0] - c[0], p[1] - c[1]) <= within_m] for k, v in runs.items()}
     out: dict = {"world": name, "width": width, "step_m": step, "turn_step_deg": math.degrees(turn_step),
                  "shortest_length_m": round(length, 4), "goal_theta": goal_theta}
     corner = np.array(CORNERS[name])

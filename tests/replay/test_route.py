@@ -5,6 +5,7 @@ import textwrap
 
 import numpy as np
 import pytest
+
 from replay.route import NoRoute, StartOccupied, inflate_convex, robot_route_radius, shortest_route
 from replay.world import load_world, parse_world
 

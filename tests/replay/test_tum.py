@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from replay.render import camera_pose
 from replay.trajectory import polyline_waypoints, timed_poses
 from replay.tum import DEPTH_SCALE, quat_to_rot, read_tum, render_sequence, rot_to_quat, write_tum

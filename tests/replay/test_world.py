@@ -4,6 +4,7 @@ import textwrap
 
 import numpy as np
 import pytest
+
 from replay.world import WorldError, load_world, parse_world, shipped_worlds
 
 GOOD = textwrap.dedent("""\

@@ -9,6 +9,7 @@ import math
 
 import cv2
 import pytest
+
 from replay.world_check import check_world
 
 cv2.setNumThreads(1)
@@ -29,3 +30,22 @@ def test_shortest_route_loses_tracking_and_feature_aware_route_does_not(name):
     assert f["frames_below_30_matches"] == 0
     # and it is a detour: longer than the shortest route
     assert f["length_m"] > r["shortest_length_m"]
+
+
+@pytest.mark.slow
+def test_the_loss_comes_from_the_plain_wall():
+    """Control: paint the wall the robot faces at the turn with a photo texture instead, and the
+    shortest route keeps its matches near the corner. Nothing else about the world changes."""
+    from replay.world import WORLDS_DIR, parse_world
+
+    text = (WORLDS_DIR / "paper_env1.yaml").read_text()
+    plain = "texture: paint_beige}     # outer wall: FEATURELESS"
+    assert plain in text
+    w = parse_world(text.replace(plain, "texture: wall_gravel}"), "paper_env1_textured.yaml")
+    near = check_world("paper_env1", width=640, step=0.1, turn_step=math.radians(5), world=w,
+                       routes=("shortest",), within_m=1.5)
+    plain_run = check_world("paper_env1", width=640, step=0.1, turn_step=math.radians(5),
+                            routes=("shortest",), within_m=1.5)
+    print(near["shortest"], plain_run["shortest"])
+    assert plain_run["shortest"]["min_matches"] < 30
+    assert near["shortest"]["min_matches"] > 60
