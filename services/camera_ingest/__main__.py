@@ -2,9 +2,8 @@
 
 import sys
 
-from runtime.node import run_service
-
 from camera_ingest.node import CameraIngestNode, CameraIngestSettings
+from runtime.node import run_service
 
 if __name__ == "__main__":
     sys.exit(run_service(CameraIngestNode, CameraIngestSettings))

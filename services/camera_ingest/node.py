@@ -7,13 +7,13 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field, field_validator
+
+from camera_ingest import core
+from camera_ingest.drivers import DRIVERS, DeviceUnavailable, Driver, RawFrame
 from runtime.clock import from_timestamp, to_timestamp
 from runtime.msgs import sensors, system
 from runtime.node import Node
 from runtime.settings import ServiceSettings
-
-from camera_ingest import core
-from camera_ingest.drivers import DRIVERS, DeviceUnavailable, Driver, RawFrame
 
 
 class CameraIngestSettings(ServiceSettings):

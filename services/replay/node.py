@@ -14,14 +14,14 @@ import time
 
 import numpy as np
 from pydantic import Field
+
+from replay.sim import SimConfig, Simulator
+from replay.world import WorldError, load_world
 from runtime import codec
 from runtime.clock import to_timestamp
 from runtime.msgs import sensors, sim, system
 from runtime.node import Node
 from runtime.settings import ServiceSettings
-
-from replay.sim import SimConfig, Simulator
-from replay.world import WorldError, load_world
 
 
 class ReplaySettings(ServiceSettings):

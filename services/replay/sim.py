@@ -11,11 +11,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from runtime.robot import RobotDescription
 
 from replay.physics import Collision, Physics
 from replay.render import Intrinsics, RgbdCamera, camera_pose, depth_to_mm
 from replay.world import World
+from runtime.robot import RobotDescription
 
 
 @dataclass

@@ -8,13 +8,12 @@ import threading
 import time
 from collections import defaultdict
 
+from robotctl.connect import add_connect_arg, open_tool_bus
+from robotctl.fmt import render_text, to_plain
 from runtime import codec, keys
 from runtime.bus import Qos, Role
 from runtime.keyexpr import intersects
 from runtime.msgs import system
-
-from robotctl.connect import add_connect_arg, open_tool_bus
-from robotctl.fmt import render_text, to_plain
 
 
 def register(sub) -> None:

@@ -6,6 +6,7 @@ from typing import Any
 
 from google.protobuf.descriptor import FieldDescriptor
 from google.protobuf.message import Message
+
 from runtime.clock import from_timestamp
 
 _INLINE_BYTES = 32

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+
 from runtime.robot import REPO_ROOT
 
 DEFAULT_STACK = REPO_ROOT / "deploy" / "stack.yaml"

@@ -4,6 +4,7 @@ import sys
 
 from pydantic import Field
 from pydantic_settings import SettingsConfigDict
+
 from runtime.node import Node, run_service
 from runtime.settings import BusSettings, ServiceSettings
 

@@ -11,6 +11,7 @@ from typing import TypeVar
 import numpy as np
 from google.protobuf import message as _pb_message
 from google.protobuf.message import Message
+
 from robot.common.v1 import common_pb2
 
 M = TypeVar("M", bound=Message)

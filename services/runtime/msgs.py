@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from google.protobuf.message import Message
+
 from robot.common.v1 import common_pb2 as common
 from robot.drive.v1 import drive_pb2 as drive
 from robot.map.v1 import map_pb2 as map

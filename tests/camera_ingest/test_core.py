@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from camera_ingest import core
 
 K = core.Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)

@@ -15,8 +15,9 @@ _HERE = str(Path(__file__).resolve().parent)
 if _HERE not in sys.path:
     sys.path.append(_HERE)
 
-import mam  # noqa: E402
 from mam_helpers import ROBOT_YAML  # noqa: E402
+
+import mam  # noqa: E402
 
 
 @pytest.fixture(scope="session")

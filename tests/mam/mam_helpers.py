@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import mam
 import numpy as np
+
+import mam
 from mam.reference import predict_reference
 
 ROBOT_YAML = Path(__file__).resolve().parents[2] / "deploy" / "robot.yaml"

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import dataclasses
 
-import mam
 import numpy as np
 import pytest
+
+import mam
 from mam import synthetic
 from mam.reference import predict_reference
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import math
 
-import mam
 import numpy as np
 import pytest
 from mam_helpers import camera_centre, count, point_seen_at, points, viewed_point
+
+import mam
 
 POSE = (1.0, 2.0, 0.7)
 

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import mam
 import numpy as np
 import pytest
+
+import mam
 from mam import convert, synthetic
 from robot.common.v1 import common_pb2
 from robot.slam.v1 import slam_pb2

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 
-import mam
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+import mam
 from mam import synthetic
 from mam.reference import predict_reference
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 
-import mam
 import numpy as np
 from mam_helpers import count, points
+
+import mam
 
 T = np.eye(4)
 T[:3, :3] = mam.types.R_BODY_OPTICAL

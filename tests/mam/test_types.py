@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 
-import mam
 import numpy as np
 import pytest
 import yaml
 from mam_helpers import ROBOT_YAML
+
+import mam
 
 
 def _arrays(n=3):

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+
 from runtime.bus import Role
 from runtime.clock import from_timestamp
 from runtime.msgs import sensors, sim, system

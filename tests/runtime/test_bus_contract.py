@@ -6,6 +6,7 @@ import threading
 import time
 
 import pytest
+
 from runtime.bus import Hub, InProcBus, Qos, QueryError, Role
 from runtime.clock import ManualClock
 from runtime.msgs import common, map, slam, system

@@ -7,6 +7,7 @@ import pytest
 from google.protobuf.descriptor import FieldDescriptor as FD
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from runtime import codec, msgs
 
 TYPES = sorted(msgs.all_types().items())

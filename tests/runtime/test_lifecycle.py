@@ -10,6 +10,7 @@ import sys
 import time
 
 import pytest
+
 from conftest import REPO, free_port, wait_port
 from runtime.msgs import slam
 

@@ -6,6 +6,7 @@ import ast
 from pathlib import Path
 
 import pytest
+
 from runtime import keys, msgs
 from runtime.bus import Hub, InProcBus, RegistryError, Role
 
