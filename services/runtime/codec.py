@@ -18,9 +18,12 @@ M = TypeVar("M", bound=Message)
 
 ENCODING_PREFIX = "application/protobuf;"
 
-# dtypes allowed on the wire (numpy dtype.str); anything else is refused on decode.
+# dtypes allowed on the wire (numpy dtype.str): plain numbers of either byte order; anything else
+# (objects, strings, structured types) is refused on decode.
 ALLOWED_DTYPES = frozenset(
-    {"|u1", "|i1", "|b1", "<u2", "<i2", "<u4", "<i4", "<u8", "<i8", "<f4", "<f8", ">u2", ">f4"}
+    np.dtype(f"{order}{kind}{size}").str
+    for kind, sizes in (("u", (1, 2, 4, 8)), ("i", (1, 2, 4, 8)), ("f", (2, 4, 8)), ("b", (1,)))
+    for size in sizes for order in "<>"
 )
 
 
@@ -67,7 +70,7 @@ def decode(data: bytes, msg_type: type[M], encoding: str | None = None) -> M:
 def to_ndarray(arr: np.ndarray, out: common_pb2.NdArray | None = None) -> common_pb2.NdArray:
     """Pack a numpy array as raw bytes with dtype and shape (C order)."""
     arr = np.asarray(arr)
-    if arr.dtype.str not in ALLOWED_DTYPES:
+    if arr.dtype.str not in ALLOWED_DTYPES:  # e.g. "|b1" for bool, "<f4"
         raise ValueError(f"dtype {arr.dtype.str} is not allowed on the bus")
     nd = out if out is not None else common_pb2.NdArray()
     nd.dtype = arr.dtype.str

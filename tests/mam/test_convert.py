@@ -9,6 +9,7 @@ import mam
 from mam import convert, synthetic
 from robot.common.v1 import common_pb2
 from robot.slam.v1 import slam_pb2
+from runtime import codec
 
 
 def _f32_points(n: int, seed: int = 0) -> mam.MapPointSet:
@@ -48,11 +49,11 @@ def test_round_trip_through_bytes(n):
 
 def test_ndarray_helpers():
     a = np.arange(24, dtype="<i2").reshape(2, 3, 4)
-    nd = convert.numpy_to_ndarray(a)
+    nd = codec.to_ndarray(a)
     assert nd.dtype == "<i2" and list(nd.shape) == [2, 3, 4] and nd.data == a.tobytes()
-    assert np.array_equal(convert.ndarray_to_numpy(nd), a)
+    assert np.array_equal(codec.from_ndarray(nd), a)
     f = np.asfortranarray(np.arange(6, dtype=">f8").reshape(2, 3))
-    assert np.array_equal(convert.ndarray_to_numpy(convert.numpy_to_ndarray(f)), f)
+    assert np.array_equal(codec.from_ndarray(codec.to_ndarray(f)), f)
 
 
 def test_bad_messages_are_rejected():
@@ -61,7 +62,7 @@ def test_bad_messages_are_rejected():
     with pytest.raises(ValueError, match="bytes"):
         convert.from_msg(msg)
     msg = convert.to_msg(_f32_points(5))
-    convert.numpy_to_ndarray(np.zeros((4, 3), np.float32), msg.normals)
+    codec.to_ndarray(np.zeros((4, 3), np.float32), msg.normals)
     with pytest.raises(ValueError, match="normals"):
         convert.from_msg(msg)
     msg = convert.to_msg(_f32_points(5))
@@ -69,11 +70,11 @@ def test_bad_messages_are_rejected():
     with pytest.raises(ValueError, match="n_found"):
         convert.from_msg(msg)
     with pytest.raises(ValueError, match="dtype"):
-        convert.ndarray_to_numpy(common_pb2.NdArray(dtype="|O", shape=[1], data=b"\0" * 8))
+        codec.from_ndarray(common_pb2.NdArray(dtype="|O", shape=[1], data=b"\0" * 8))
     msg = convert.to_msg(_f32_points(5))
-    pos = convert.ndarray_to_numpy(msg.positions)
+    pos = codec.from_ndarray(msg.positions).copy()
     pos[2, 1] = np.nan
-    convert.numpy_to_ndarray(pos, msg.positions)
+    codec.to_ndarray(pos, msg.positions)
     with pytest.raises(ValueError, match="finite"):
         convert.from_msg(msg)
 
