@@ -5,6 +5,8 @@ import textwrap
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from replay.route import NoRoute, StartOccupied, inflate_convex, robot_route_radius, shortest_route
 from replay.world import load_world, parse_world
@@ -111,3 +113,25 @@ def robot():
     from runtime.robot import load_robot
 
     return load_robot()
+
+
+@settings(max_examples=30, deadline=None)
+@given(cx=st.floats(2.0, 4.0), cy=st.floats(2.0, 4.0), length=st.floats(0.3, 3.0), ang=st.floats(0, math.pi),
+       sx=st.floats(0.3, 5.7), sy=st.floats(0.3, 1.0), gx=st.floats(0.3, 5.7), gy=st.floats(5.0, 5.7))
+def test_random_wall_route_is_feasible_and_bounded(cx, cy, length, ang, sx, sy, gx, gy):
+    dx, dy = 0.5 * length * math.cos(ang), 0.5 * length * math.sin(ang)
+    w = world(f"- {{from: [{cx - dx}, {cy - dy}], to: [{cx + dx}, {cy + dy}], thickness: 0.1, height: 1, texture: paint_white}}\n",
+              start=(sx, sy), goal=(gx, gy), bounds="[-2, -2, 8, 8]")
+    wall = w.wall_polygons()[0]
+    for px, py in ((sx, sy), (gx, gy)):  # start and goal must be free (else StartOccupied / GoalOccupied)
+        pt = np.array([px, py])
+        assume(seg_poly_distance(pt, pt, wall) > R + 1e-3)
+    L, poly = shortest_route(w, R)
+    lo, _ = shortest_route(w, R, inscribed=True)
+    straight = math.hypot(gx - sx, gy - sy)
+    assert straight - 1e-9 <= lo <= L + 1e-9
+    assert L - lo < 2e-3
+    assert L == pytest.approx(float(np.sum(np.linalg.norm(np.diff(poly, axis=0), axis=1))), abs=1e-9)
+    assert np.allclose(poly[0], (sx, sy)) and np.allclose(poly[-1], (gx, gy))
+    for p, q in zip(poly[:-1], poly[1:], strict=True):
+        assert seg_poly_distance(p, q, w.wall_polygons()[0]) >= R - 1e-6
