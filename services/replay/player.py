@@ -28,12 +28,12 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from mcap.reader import make_reader
+
+from replay.recorder import FOXGLOVE_PREFIX, META_ENCODING
 from runtime import codec, keys
 from runtime.keyexpr import intersects
 from runtime.keys import Kind, Qos, RegistryError
 from runtime.msgs import system
-
-from replay.recorder import FOXGLOVE_PREFIX, META_ENCODING
 
 log = logging.getLogger("replay.player")
 
@@ -135,7 +135,8 @@ class ZenohSink:
         self._session = session
         self._pubs: dict[tuple[str, str], Any] = {}
 
-    def publish(self, key: str, encoding: str, payload: bytes, qos: Qos) -> None:
+    def declare(self, key: str, encoding: str, qos: Qos) -> Any:
+        """Declare the publisher for `key` ahead of time (the first message is then not late)."""
         pub = self._pubs.get((key, encoding))
         if pub is None:
             z = self._zenoh
@@ -145,6 +146,10 @@ class ZenohSink:
                 congestion_control=z.CongestionControl.BLOCK if reliable else z.CongestionControl.DROP,
                 reliability=z.Reliability.RELIABLE if reliable else z.Reliability.BEST_EFFORT, express=True)
             self._pubs[(key, encoding)] = pub
+        return pub
+
+    def publish(self, key: str, encoding: str, payload: bytes, qos: Qos) -> None:
+        pub = self._pubs.get((key, encoding)) or self.declare(key, encoding, qos)
         pub.put(payload)
 
     def close(self) -> None:
@@ -236,7 +241,7 @@ class Player:
         def read() -> None:
             try:
                 with self.recording.path.open("rb") as f:
-                    for _schema, ch, m in make_reader(f).iter_messages(topics=topics, start_time=begin_ns):
+                    for _schema, ch, m in make_reader(f).iter_messages(topics=topics, starting_at=begin_ns):
                         item = (ch.topic, m.log_time, m.data)
                         while not halt.is_set():
                             try:
@@ -272,6 +277,11 @@ class Player:
 
     def play(self) -> PlayStats:
         """Play (each loop from `start`); returns the statistics."""
+        declare = getattr(self.sink, "declare", None)
+        if declare is not None:
+            declare(CLOCK_KEY, CLOCK_ENCODING, Qos.LATEST)
+            for ch, qos in self.plan.values():
+                declare(ch.topic, ch.encoding, qos)
         next_progress = time.monotonic() + self.progress_period
         while not self._stop.is_set():
             next_progress = self._play_once(next_progress)

@@ -32,10 +32,11 @@ from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
-from foxglove import Grid_pb2, PackedElementField_pb2, PointCloud_pb2, PoseInFrame_pb2, RawImage_pb2
 from google.protobuf.message import Message
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
+
+from foxglove import Grid_pb2, PackedElementField_pb2, PointCloud_pb2, PoseInFrame_pb2, RawImage_pb2
 from runtime import codec, keys
 from runtime.keys import Qos
 

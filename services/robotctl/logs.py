@@ -11,12 +11,11 @@ from pathlib import Path
 
 from replay.player import Player, RecordingError, ZenohSink, open_recording
 from replay.recorder import BusRecorder, Recorder, describe, robot_description_metadata
+from robotctl.connect import add_connect_arg, open_tool_bus
 from runtime import keys
 from runtime.bus import Role
 from runtime.keyexpr import intersects
 from runtime.keys import Kind, RegistryError
-
-from robotctl.connect import add_connect_arg, open_tool_bus
 
 
 def register(sub) -> None:
