@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: help setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
+.PHONY: help native setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
         bench-bus bench-mam bench-sim bench-bridge
 
 help:
@@ -57,7 +57,11 @@ test: setup check
 test-fast: $(STAMP)
 	$(VENV)/bin/pytest -q -x -m "not slow"
 
-run: setup
+# the firmware core as a host library, for the Arduino stand-in inside the simulator
+native: setup
+	@$(MAKE) --no-print-directory -C firmware standin
+
+run: native
 	$(VENV)/bin/robotctl run
 
 firmware: setup

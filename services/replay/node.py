@@ -223,12 +223,44 @@ class ReplayNode(Node):
                 "sim_time_ms": int(self.sim.t * 1000)}
 
 
+class _AttachedStandIn:
+    """The Arduino stand-in (replay/standin.py) inside the simulator, on the simulator's physics."""
+
+    def __init__(self, sim_: Simulator, link: str | None, log):
+        import os
+        from pathlib import Path
+
+        from boardproto.boardcore import DEFAULT_LIB, BoardCore, load
+        from replay.standin import StandIn
+
+        lib = Path(os.environ.get("BOARDCORE_LIB", DEFAULT_LIB))
+        if not lib.exists():
+            raise FileNotFoundError(f"{lib} is missing: run `make -C firmware standin` (make setup does)")
+        self.standin = StandIn(sim_.physics, BoardCore(load(lib)), baud=sim_.robot.serial.baud)
+        self.link = Path(link or f"/tmp/robotstack-{os.environ.get('USER', 'root')}/arduino")
+        self.link.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.link.with_name(f".{self.link.name}.{os.getpid()}")
+        tmp.unlink(missing_ok=True)
+        os.symlink(self.standin.path, tmp)
+        os.replace(tmp, self.link)
+        sim_.driver = self.standin
+        log.info("Arduino stand-in on %s (link %s), %d baud paced", self.standin.path, self.link,
+                 sim_.robot.serial.baud)
+
+    def close(self) -> None:
+        import os
+
+        try:
+            if os.readlink(self.link) == self.standin.path:
+                self.link.unlink()
+        except OSError:
+            pass
+        self.standin.close()
+
+
 def _make_standin(node: ReplayNode, s: ReplaySettings):
-    """The Arduino stand-in on a pty, driving the simulator's wheels (replay/standin.py)."""
     try:
-        from replay import standin
-        attach = standin.attach
-    except (ImportError, AttributeError):
-        node.log.warning("Arduino stand-in not available: the wheels will not move")
+        return _AttachedStandIn(node.sim, s.pty_link or None, node.log)
+    except (ImportError, OSError) as e:
+        node.set_health(system.SERVICE_DEGRADED, f"no Arduino stand-in: {e}")
         return None
-    return attach(node.sim, s.pty_link or None, node.log)

@@ -7,8 +7,8 @@ a run is reproducible for a seed.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -16,6 +16,11 @@ from replay.physics import Collision, Physics
 from replay.render import Intrinsics, RgbdCamera, camera_pose, depth_to_mm
 from replay.world import World
 from runtime.robot import RobotDescription
+
+
+class Driver(Protocol):
+    def advance(self, t_end: float) -> None:
+        """Step the physics up to sim time t_end [s], setting the motors' PWM on the way."""
 
 
 @dataclass
@@ -46,8 +51,9 @@ class Simulator:
     physics: Physics = field(init=False)
     camera: RgbdCamera = field(init=False)
     t: float = 0.0
-    # PWM source: called every physics step with (t, physics) -> (pwm_left, pwm_right)
-    pwm_source: Callable[[float, Physics], tuple[float, float]] | None = None
+    # What drives the wheels: an object with advance(t_end) that steps the physics itself (the
+    # Arduino stand-in: firmware core + paced serial line); None leaves the motors unpowered.
+    driver: Driver | None = None
     _next_frame: float = 0.0
 
     def __post_init__(self) -> None:
@@ -61,9 +67,12 @@ class Simulator:
 
     def step(self) -> list[Collision]:
         """Advance one physics step; returns the collisions it caused."""
-        pwm = self.pwm_source(self.t, self.physics) if self.pwm_source else (0.0, 0.0)
-        self.physics.step(self.config.physics_dt, pwm[0], pwm[1])
-        self.t += self.config.physics_dt
+        t_end = self.t + self.config.physics_dt
+        if self.driver is not None:
+            self.driver.advance(t_end)
+        else:
+            self.physics.step(self.config.physics_dt, 0.0, 0.0)
+        self.t = t_end
         return self.physics.collisions()
 
     def frame_due(self) -> bool:

@@ -120,3 +120,37 @@ def test_lockstep_waits_for_the_consumer(stack, tmp_path):
         made = [from_timestamp(m.header.stamp) for m in frames.items[-5:]]
         taken = {round(from_timestamp(m.header.stamp), 4) for m in done.items}
     assert all(round(t, 4) in taken for t in made[:-2]), (made, sorted(taken)[-6:])
+
+
+def test_stand_in_inside_the_simulator_drives_the_true_robot(stack, tmp_path):
+    """Wheel commands over the simulator's pty move the true robot; telemetry comes back at 50 Hz."""
+    import serial
+
+    from boardproto import codec as bp
+
+    link = tmp_path / "arduino"
+    env = dict(SMALL, ROBOT_STANDIN="true", ROBOT_PTY_LINK=str(link), ROBOT_WORLD="paper_env1")
+    stack.start("replay", ["-m", "replay"], env)
+    obs = stack.bus("observer", Role.EVALUATOR)
+    truth = Collect()
+    obs.subscribe("sim/truth/pose", sim.TruePose, truth, depth=10)
+    assert wait(lambda: link.exists() and len(truth) > 0)
+    x0 = truth.last().pose_world_base.x
+    port = serial.Serial(str(link), 115200, timeout=0.05)
+    reader = bp.FrameReader()
+    tele = []
+    t_end = time.monotonic() + 2.0
+    seq = 0
+    while time.monotonic() < t_end:  # 4 rad/s on both wheels for 2 s, commands at 20 Hz
+        seq += 1
+        port.write(bp.encode_wheel_command(seq, 4.0, 4.0))
+        tele += [f for f in reader.feed(port.read(512)) if isinstance(f, bp.Telemetry)]
+        time.sleep(0.05)
+    port.close()
+    assert len(tele) > 60, len(tele)  # ~50 Hz
+    assert tele[-1].last_cmd_seq >= seq - 3
+    assert tele[-1].enc_left > 300 and tele[-1].enc_right > 300
+    time.sleep(0.5)  # the board's watchdog stops the wheels once commands stop
+    x1 = truth.last().pose_world_base.x
+    assert x1 - x0 > 0.2, (x0, x1)  # 4 rad/s * 0.05 m ~ 0.2 m/s
+    assert sum(reader.errors.values()) == 0, reader.errors
