@@ -2,8 +2,7 @@
 
 import sys
 
-from runtime.node import run_service
-
 from motor_bridge.node import MotorBridgeNode, MotorBridgeSettings
+from runtime.node import run_service
 
 sys.exit(run_service(MotorBridgeNode, MotorBridgeSettings))

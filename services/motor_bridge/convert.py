@@ -6,9 +6,8 @@ import math
 from collections.abc import Sequence
 
 import boardproto as bp
-from runtime.msgs import common, drive, sensors
-
 from motor_bridge.core import ImuSample, IrReading, Pose2D
+from runtime.msgs import common, drive, sensors
 
 ODOM_FRAME = "odom"
 BASE_FRAME = "base_link"

@@ -23,15 +23,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol
 
-import boardproto as bp
 from pydantic import Field
+
+import boardproto as bp
+from motor_bridge import convert, core
 from runtime.bus import Qos
 from runtime.msgs import drive, sensors, system
 from runtime.node import Node
 from runtime.robot import REPO_ROOT
 from runtime.settings import ServiceSettings
-
-from motor_bridge import convert, core
 
 State = system.ServiceState
 log = logging.getLogger("motor_bridge")
@@ -126,7 +126,8 @@ class MotorBridgeNode(Node):
         self._board: dict[str, int] = {}
         self.n = {k: 0 for k in ("telemetry", "odom", "tx_frames", "tx_errors", "cmd_vel", "cmd_clamped",
                                  "cmd_timeouts", "estop_engaged", "bumper_refusals", "reconnects", "port_lost",
-                                 "board_resets")}
+                                 "board_resets", "sync_bytes")}
+        self._syncing = False
 
         self.odom_pub = self.bus.publisher("robot/drive/odom", drive.Odometry)
         self.ir_pub = self.bus.publisher("robot/drive/ir", sensors.IrRanges)
@@ -279,6 +280,11 @@ class MotorBridgeNode(Node):
                     self.set_health(State.SERVICE_DEGRADED, str(e))
                     self._sleep(s.reconnect_period)
                     continue
+                try:
+                    port.reset_input_buffer()  # a backlog from before we opened is stale
+                except (AttributeError, OSError):
+                    pass
+                self._syncing = True  # we may have joined mid-frame: skip to the first delimiter
                 with self._port_lock:
                     self._port = port
                 self.n["reconnects"] += 1
@@ -313,6 +319,14 @@ class MotorBridgeNode(Node):
         """The host decoder path: bytes from the port in, telemetry acted on; returns frames decoded.
         Never raises on input: bad frames are counted per kind (FrameReader.errors) and dropped."""
         n = 0
+        if self._syncing:
+            i = data.find(0)
+            if i < 0:
+                self.n["sync_bytes"] += len(data)
+                return 0
+            self.n["sync_bytes"] += i
+            data = data[i + 1:]
+            self._syncing = False
         for frame in self._reader.feed(data):
             n += 1
             if isinstance(frame, bp.Telemetry):

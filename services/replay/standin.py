@@ -18,7 +18,8 @@ points a symlink at it (replaced atomically, removed on exit).
 Real time by default; `--rtf X` runs X simulated seconds per wall second (0: as fast as possible,
 useful only without a host). `--fault-rate P` corrupts each board frame with probability P (a
 flipped byte, random bytes inserted, or a frame cut short) to exercise the host's decoder.
-`--truth-out` appends the true pose (world frame) at 20 Hz: ``t,x,y,theta,collisions``.
+`--truth-out` appends, every control period (100 Hz), the true pose in the world frame and the PWM
+the core applies: ``t,wall,x,y,theta,collisions,pwm_left,pwm_right`` (t simulated, wall Unix time).
 """
 
 from __future__ import annotations
@@ -35,18 +36,18 @@ from collections import deque
 from pathlib import Path
 
 import numpy as np
-from boardproto.boardcore import CONTROL_PERIOD_MS, DEFAULT_LIB, BoardCore, load
-from runtime.robot import load_robot
 
+from boardproto.boardcore import CONTROL_PERIOD_MS, DEFAULT_LIB, BoardCore, load
 from replay.physics import Physics, PhysicsParams
 from replay.world import load_world
+from runtime.robot import load_robot
 
 BAUD = 115200
 BITS_PER_BYTE = 10  # 8N1: start + 8 data + stop
 TICK = 0.001  # [s] of simulated time between looks at the line
 CONTROL_DT = CONTROL_PERIOD_MS / 1000.0
 SENSOR_PERIOD_STEPS = 2  # IR ADC and IMU at 50 Hz, as the firmware samples them
-TRUTH_PERIOD = 0.05  # [s]
+TRUTH_PERIOD = CONTROL_DT  # [s]
 
 
 class Line:
@@ -229,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", type=Path, default=None, help="robot description (default deploy/robot.yaml)")
     p.add_argument("--ideal", action="store_true", help="no slip noise and no tilt in the physics")
     p.add_argument("--fault-rate", type=float, default=0.0, help="probability to corrupt each board frame")
-    p.add_argument("--truth-out", type=Path, default=None, help="append t,x,y,theta,collisions at 20 Hz")
+    p.add_argument("--truth-out", type=Path, default=None, help="append t,wall,x,y,theta,collisions,pwm_left,pwm_right at 100 Hz")
     p.add_argument("--seconds", type=float, default=0.0, help="stop after S simulated seconds (0: run until SIGTERM)")
     p.add_argument("--lib", type=Path, default=None, help=f"libboardcore.so (default {DEFAULT_LIB})")
     return p
@@ -277,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
           file=sys.stderr, flush=True)
     truth = open(args.truth_out, "a", buffering=1) if args.truth_out else None  # noqa: SIM115
     if truth is not None and truth.tell() == 0:
-        truth.write("t,x,y,theta,collisions\n")
+        truth.write("t,wall,x,y,theta,collisions,pwm_left,pwm_right\n")
     collisions = 0
     next_truth = 0.0
     t0 = time.monotonic()
@@ -300,10 +301,11 @@ def main(argv: list[str] | None = None) -> int:
             for c in physics.collisions():
                 collisions += 1
                 print(f"standin: collision at t={c.t:.3f} s with {c.what}", file=sys.stderr, flush=True)
-            if truth is not None and sim.t >= next_truth:
-                next_truth += TRUTH_PERIOD
+            if truth is not None and sim.t + 1e-9 >= next_truth:
+                next_truth = sim.t + TRUTH_PERIOD
                 x, y, th = physics.true_pose()
-                truth.write(f"{sim.t:.3f},{x:.6f},{y:.6f},{th:.6f},{collisions}\n")
+                pl, pr = core.pwm()
+                truth.write(f"{sim.t:.3f},{time.time():.4f},{x:.6f},{y:.6f},{th:.6f},{collisions},{pl},{pr}\n")
     finally:
         if args.pty_link:
             _unlink_if_ours(args.pty_link, sim.path)

@@ -7,11 +7,12 @@ import math
 import threading
 import time
 
-import boardproto as bp
 import pytest
+from motor_bridge_fakes import FakeDevice  # noqa: I001  (tests/motor_bridge on sys.path via conftest)
+
+import boardproto as bp
 from motor_bridge.core import IrCalibration
 from motor_bridge.node import MotorBridgeNode, MotorBridgeSettings
-from motor_bridge_fakes import FakeDevice  # noqa: I001  (tests/motor_bridge on sys.path via conftest)
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.msgs import drive, sensors, system
 from runtime.robot import REPO_ROOT, load_robot
@@ -73,7 +74,7 @@ class Rig:
                       status=bp.ST_CONFIG_APPLIED | bp.ST_HOST_SEEN, last_cmd_seq=last[-1].seq if last else 0)
         fields.update(kw)
         tel = bp.Telemetry(self.t_ms // 20, self.t_ms, self.enc[0], self.enc[1], **fields)
-        self.dev.port.inbound.put(bp.encode_telemetry(tel))
+        self.dev.port.inbound.put(b"\x00" + bp.encode_telemetry(tel))  # idle fill first: the bridge syncs on it
 
     def last(self) -> bp.WheelCommand:
         cmds = self.dev.port.wheel_commands()
