@@ -1,0 +1,73 @@
+"""The bridge against the unmodified firmware ELF in simavr, over the harness's real pty, real Zenoh.
+
+Needs `make -C firmware all harness` (firmware/build/fw_harness, firmware/build/robot_board.elf);
+skipped, naming that command, when either is missing.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import time
+
+import pytest
+from bridge_rig import buses, distance, start_bridge, wait_for
+
+from runtime.msgs import drive
+from runtime.robot import REPO_ROOT
+
+HARNESS = REPO_ROOT / "firmware" / "build" / "fw_harness"
+ELF = REPO_ROOT / "firmware" / "build" / "robot_board.elf"
+
+pytestmark = [pytest.mark.integration]
+
+
+@pytest.fixture
+def simavr(tmp_path):
+    if not HARNESS.exists() or not ELF.exists():
+        pytest.skip(f"simavr harness or ELF missing ({HARNESS}, {ELF}): run `make -C firmware all harness`")
+    pty_file = tmp_path / "pty"
+    # front GP2D12 (ADC4) at 0.4 V: nothing within 80 cm, so the IR bumper stays out of the way
+    p = subprocess.Popen([str(HARNESS), "--pty-file", str(pty_file), "--ir", "400,400,400,400,400,400", str(ELF)],
+                         stdout=subprocess.PIPE, stderr=open(tmp_path / "harness.log", "w"), text=True)  # noqa: SIM115
+    try:
+        line = p.stdout.readline().strip()
+        assert line.startswith("PTY /dev/"), f"harness said {line!r}: {(tmp_path / 'harness.log').read_text()}"
+        yield line.split()[1]
+    finally:
+        p.terminate()
+        try:
+            p.wait(5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        p.stdout.close()
+
+
+def test_bridge_drives_the_firmware_in_simavr(stack, simavr):
+    start_bridge(stack, simavr)
+    obs, ex, estop = buses(stack)
+    wait_for(lambda: len(obs.samples()) > 5, timeout=10, what="odometry from the firmware")
+    time.sleep(0.3)
+    start = obs.last()
+    t_last = ex.drive(0.2, 0.0, 1.0)
+    wait_for(lambda: obs.last().t > t_last + 1.2, what="1.2 s more")
+    stop_s = obs.stop_time_after(t_last)
+    end = obs.last()
+    d = distance(start, end)
+    d_cmd = 0.2 * (1.0 + 0.5) - 0.5 * 0.2 * 0.4
+    print(f"\nsimavr straight: odom {d:.4f} m (commanded ~{d_cmd:.3f} m), heading {end.theta:+.4f} rad, "
+          f"wheels still {stop_s:.3f} s after the last cmd_vel")
+    assert abs(d - d_cmd) < 0.2 * d_cmd
+    assert abs(end.theta) < 0.1
+    assert stop_s < 1.0
+    # e-stop while turning in place
+    ex.drive(0.0, 1.0, 0.8)
+    t_e = time.time()
+    estop.put(drive.EStop(engaged=True, source="test"))
+    ex.drive(0.0, 1.0, 0.6)
+    estop_stop = obs.stop_time_after(t_e)
+    print(f"simavr e-stop: wheels still {estop_stop:.3f} s after it was published")
+    assert estop_stop < 0.5
+    c = obs.counters()
+    assert sum(v for k, v in c.items() if k.startswith("rx_err_")) == 0
+    assert c.get("board_rejected", 0) == 0  # the CONFIG from the robot description was accepted
