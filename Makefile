@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: help native setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
-        bench-bus bench-mam bench-sim bench-bridge
+        bench-bus bench-mam bench-sim bench-physics bench-bridge
 
 help:
 	@echo "make setup       create .venv and install pinned dependencies (idempotent)"
@@ -75,6 +75,9 @@ bench-mam: $(STAMP)
 
 bench-sim: $(STAMP)
 	$(PY) -m replay.bench_sim
+
+bench-physics: $(STAMP)
+	$(PY) -m replay.bench_physics
 
 bench-bridge: setup
 	$(PY) -m motor_bridge.bench

@@ -2,9 +2,8 @@
 
 import sys
 
-from runtime.node import run_service
-
 from replay.node import ReplayNode, ReplaySettings
+from runtime.node import run_service
 
 if __name__ == "__main__":
     sys.exit(run_service(ReplayNode, ReplaySettings))

@@ -21,9 +21,9 @@ import platform
 import time
 
 import numpy as np
-from runtime.robot import load_robot
 
 from replay.physics import Physics, PhysicsParams
+from runtime.robot import load_robot
 
 
 def clutter_world(seed: int = 0) -> tuple[list[np.ndarray], list]:

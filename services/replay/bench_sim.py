@@ -91,11 +91,25 @@ def bench(worlds: list[str], frames: int, seed: int, widths=(640, 320)) -> dict:
     return out
 
 
+def physics_rate(world_name: str, duration: float, seed: int) -> dict:
+    """Physics step rate at dt = 1 ms with IR and IMU read at 50 Hz (replay.bench_physics has the full table)."""
+    from replay.bench_physics import run
+    from replay.physics import Physics, PhysicsParams
+    from replay.world import load_world
+    from runtime.robot import load_robot
+
+    w = load_world(world_name)
+    ph = Physics(load_robot(), w.wall_polygons(), w.objects, rng=np.random.default_rng(seed), start=tuple(w.start),
+                 params=PhysicsParams())
+    return run(ph, 0.001, duration, 20, 20, seed)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="RGB-D simulator frame rate on one core")
     ap.add_argument("--frames", type=int, default=120)
     ap.add_argument("--worlds", nargs="+", default=["paper_env1", "maze"])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--physics-duration", type=float, default=10.0, help="simulated seconds of physics to time")
     a = ap.parse_args(argv)
     cv2.setNumThreads(1)
     r = bench(a.worlds, a.frames, a.seed)
@@ -103,7 +117,12 @@ def main(argv: list[str] | None = None) -> int:
     for row in r["per_world"]:
         print(f"{row['world']:12s} {row['width']:>4d}x{row['height']:<4d} {row['frames']:6d} {row['fps']:7.1f} {row['fps_cpu']:8.1f} "
               f"{row['frame_ms_median']:10.2f} {row['frame_ms_p95']:7.2f} {row['faces']:6d}")
+    phys = physics_rate(a.worlds[0], a.physics_duration, a.seed)
+    print(f"\nphysics {a.worlds[0]}: dt 1 ms, IR and IMU at 50 Hz: {phys['steps_per_s']:.0f} steps/s "
+          f"({phys['steps_per_cpu_s']:.0f} per CPU second, {phys['realtime_factor']:.0f}x real time)")
     summary = {k: (round(v, 2) if isinstance(v, float) else v) for k, v in r.items() if k != "per_world"}
+    summary["physics_steps_per_s"] = round(phys["steps_per_s"])
+    summary["physics_steps_per_cpu_s"] = round(phys["steps_per_cpu_s"])
     summary["per_world"] = [{k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()} for row in r["per_world"]]
     print(json.dumps(summary))
     return 0

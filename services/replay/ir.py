@@ -17,9 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from runtime.robot import REPO_ROOT, IrSensor
 
 from replay.geometry import Obstacles, point_segment_distances, ray_distances
+from runtime.robot import REPO_ROOT, IrSensor
 
 IR_TABLE_DIR = REPO_ROOT / "deploy" / "ir"
 CSV_HEADER = "distance_cm,voltage_v"

@@ -33,11 +33,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from runtime.robot import RobotDescription
 
 from replay.geometry import FootprintChecker
 from replay.imu import BodyMotion, ImuModel, ImuParams, ImuReading
 from replay.ir import IrArray, IrNoise, IrTable, adc_from_voltage, beam_obstacles
+from runtime.robot import RobotDescription
 
 TWO_PI = 2.0 * math.pi
 

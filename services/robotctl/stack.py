@@ -60,9 +60,10 @@ def load_stack(path: Path) -> Stack:
         unknown = set(s) - {"name", "module", "args", "env", "enabled", "doc"}
         if unknown:
             raise StackError(f"{path}: services[{i}] ({s['name']}): unknown field(s) {sorted(unknown)}")
-        services.append(ServiceSpec(s["name"], s["module"], [str(a) for a in s.get("args") or []],
-                                    {k: str(v) for k, v in (s.get("env") or {}).items()}, bool(s.get("enabled", True)),
-                                    s.get("doc", "")))
+        # values may use environment variables: ${USER}, ${HOME}, ...
+        env = {k: os.path.expandvars(str(v)) for k, v in (s.get("env") or {}).items()}
+        services.append(ServiceSpec(s["name"], s["module"], [os.path.expandvars(str(a)) for a in s.get("args") or []],
+                                    env, bool(s.get("enabled", True)), s.get("doc", "")))
     names = [s.name for s in services]
     if len(set(names)) != len(names):
         raise StackError(f"{path}: duplicate service names in {names}")

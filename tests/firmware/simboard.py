@@ -8,9 +8,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import boardproto as bp
 import pytest
 import serial
+
+import boardproto as bp
 from firmware.fwpaths import ELF, HARNESS
 
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import dataclasses
 import json
 
-import boardproto as bp
 import pytest
+
+import boardproto as bp
 from firmware.fwpaths import FIXTURES
 
 INDEX = json.loads((FIXTURES / "fixtures.json").read_text())

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-import boardproto as bp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import boardproto as bp
 
 u8 = st.integers(0, 0xFF)
 u16 = st.integers(0, 0xFFFF)

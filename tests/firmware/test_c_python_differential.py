@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import ctypes
 
-import boardproto as bp
 import pytest
-from firmware.fwpaths import FIRMWARE
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import boardproto as bp
+from firmware.fwpaths import FIRMWARE
 
 LIB = FIRMWARE / "build" / "libboardcore.so"
 KINDS = {0: "ok", 1: "crc", 2: "cobs", 3: "version", 4: "length", 5: "unknown_type"}  # rp_error_t

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import time
 
-import boardproto as bp
 import pytest
+
+import boardproto as bp
 from firmware.simboard import SimBoard
 
 TWO_PI = 6.283185307179586

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-import boardproto as bp
 import pytest
+
+import boardproto as bp
 from firmware.fwpaths import FIRMWARE
 
 LIB = FIRMWARE / "build" / "libboardcore.so"

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from replay.imu import GRAVITY, BodyMotion, ImuModel, ImuParams, ideal_imu, tilt_from_accel
 from replay.ir import IrNoise
 from replay.physics import Physics, PhysicsParams

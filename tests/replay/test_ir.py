@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from replay.imu import ImuParams
 from replay.ir import IR_TABLE_DIR, IrArray, IrNoise, IrTable, IrTableError, adc_from_voltage, voltage_from_adc
 from replay.physics import Physics, PhysicsParams

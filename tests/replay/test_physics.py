@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
 from replay.geometry import FootprintChecker, Obstacles, footprint_corners, points_in_polygons
 from replay.imu import ImuParams
 from replay.ir import IrNoise
