@@ -7,6 +7,7 @@ Figures are printed (run with -s to see them).
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -29,6 +30,7 @@ from bridge_rig import (
 
 import boardproto as bp
 from boardproto.boardcore import DEFAULT_LIB
+from robotctl import estop as robotctl_estop
 from runtime.msgs import drive, sensors, system
 from runtime.robot import REPO_ROOT
 
@@ -86,8 +88,9 @@ def test_drive_timeout_and_estop(stack, tmp_path):
     assert estop_pwm < 0.1
     assert estop_stop < 0.5  # the wheels coast down (motor time constant 0.07 s)
     assert moved_while_engaged < 0.002
-    estop.put(drive.EStop(engaged=False, source="test"))
-    time.sleep(0.1)
+    # released by the operator tool, as a person would: `robotctl estop --release`
+    args = argparse.Namespace(release=True, reason="", repeat=3, connect=stack.endpoint)
+    assert robotctl_estop.cmd_estop(args) == 0
     before = obs.last()
     ex.drive(0.0, 0.8, 1.0)  # turn in place after the release
     wait_for(lambda: abs(obs.last().theta - before.theta) > 0.5, what="turning after release")
