@@ -148,6 +148,22 @@ class ZenohSink:
             self._pubs[(key, encoding)] = pub
         return pub
 
+    def wait_matched(self, timeout: float) -> bool:
+        """Until every declared publisher knows a subscriber, or `timeout` [s].
+
+        A freshly opened client session learns the router's subscribers asynchronously; a
+        sample put before that is not sent, so the first messages of a replay would be lost.
+        """
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                if all(p.matching_status.matching for p in self._pubs.values()):
+                    return True
+            except Exception:
+                return False
+            time.sleep(0.01)
+        return False
+
     def publish(self, key: str, encoding: str, payload: bytes, qos: Qos) -> None:
         pub = self._pubs.get((key, encoding)) or self.declare(key, encoding, qos)
         pub.put(payload)
@@ -202,8 +218,69 @@ def replay_plan(rec: Recording, allow_sim: bool = False) -> tuple[dict[str, tupl
     return plan, refused
 
 
+class _ReadAhead:
+    """Messages of a recording read on a thread, a bounded queue ahead of the player."""
+
+    _DONE = object()
+
+    def __init__(self, path: Path, topics: list[str], begin_ns: int, depth: int = 512):
+        self._path, self._topics, self._begin = path, topics, begin_ns
+        self._q: queue.Queue = queue.Queue(maxsize=depth)
+        self._halt = threading.Event()
+        self._finished = threading.Event()
+        self._thread = threading.Thread(target=self._read, name="player-read", daemon=True)
+        self._thread.start()
+
+    def _put(self, item) -> bool:
+        while not self._halt.is_set():
+            try:
+                self._q.put(item, timeout=0.1)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def _read(self) -> None:
+        try:
+            with self._path.open("rb") as f:
+                for _schema, ch, m in make_reader(f).iter_messages(topics=self._topics, starting_at=self._begin):
+                    if not self._put((ch.topic, m.log_time, m.data)):
+                        return
+            self._put(self._DONE)
+        except Exception as e:
+            self._put(RecordingError(_explain(self._path, e)))
+        finally:
+            self._finished.set()
+
+    def wait_primed(self, timeout: float) -> None:
+        """Until the queue is full or the file is read (bounded by `timeout`)."""
+        end = time.monotonic() + timeout
+        while not self._q.full() and not self._finished.is_set() and time.monotonic() < end:
+            time.sleep(0.002)
+
+    def __iter__(self) -> Iterator[tuple[str, int, bytes]]:
+        try:
+            while True:
+                item = self._q.get()
+                if item is self._DONE:
+                    return
+                if isinstance(item, Exception):
+                    raise item
+                yield item
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        self._halt.set()
+        self._thread.join(timeout=2.0)
+
+
 class Player:
     """Republish a recording; `play()` blocks until the end (or forever with `loop`) or `stop()`."""
+
+    # how long play() waits at the start for the recorded keys' subscribers to be known (a key
+    # nobody listens to costs this once)
+    MATCH_TIMEOUT_S = 0.5
 
     def __init__(self, path: str | os.PathLike[str], sink: Sink, *, rate: float = 1.0, loop: bool = False,
                  start: float = 0.0, clock_hz: float = 50.0, allow_sim: bool = False,
@@ -231,43 +308,8 @@ class Player:
     def stop(self) -> None:
         self._stop.set()
 
-    # reading runs ahead on its own thread so decompressing a chunk does not delay a message
-    def _messages(self, begin_ns: int) -> Iterator[tuple[str, int, bytes]]:
-        q: queue.Queue = queue.Queue(maxsize=256)
-        done = object()
-        halt = threading.Event()
-        topics = list(self.plan)
-
-        def read() -> None:
-            try:
-                with self.recording.path.open("rb") as f:
-                    for _schema, ch, m in make_reader(f).iter_messages(topics=topics, starting_at=begin_ns):
-                        item = (ch.topic, m.log_time, m.data)
-                        while not halt.is_set():
-                            try:
-                                q.put(item, timeout=0.1)
-                                break
-                            except queue.Full:
-                                continue
-                        if halt.is_set():
-                            return
-                q.put(done)
-            except Exception as e:
-                q.put(RecordingError(_explain(self.recording.path, e)))
-
-        t = threading.Thread(target=read, name="player-read", daemon=True)
-        t.start()
-        try:
-            while True:
-                item = q.get()
-                if item is done:
-                    return
-                if isinstance(item, Exception):
-                    raise item
-                yield item
-        finally:
-            halt.set()
-            t.join(timeout=2.0)
+    def _messages(self, begin_ns: int) -> _ReadAhead:
+        return _ReadAhead(self.recording.path, list(self.plan), begin_ns)
 
     def _clock(self, t_ns: int) -> None:
         msg = system.Clock(rate=self.rate, paused=False, source="player")
@@ -282,6 +324,9 @@ class Player:
             declare(CLOCK_KEY, CLOCK_ENCODING, Qos.LATEST)
             for ch, qos in self.plan.values():
                 declare(ch.topic, ch.encoding, qos)
+        wait_matched = getattr(self.sink, "wait_matched", None)
+        if wait_matched is not None:
+            wait_matched(self.MATCH_TIMEOUT_S)
         next_progress = time.monotonic() + self.progress_period
         while not self._stop.is_set():
             next_progress = self._play_once(next_progress)
@@ -295,6 +340,11 @@ class Player:
     def _play_once(self, next_progress: float) -> float:
         rec, st = self.recording, self.stats
         begin_ns = rec.start_ns + int(round(self.start * 1e9))
+        messages = self._messages(begin_ns)
+        self._clock(begin_ns)  # the recorded time we start from
+        # the clock starts when the read-ahead is full: opening the file and parsing the
+        # first chunk (Python, holding the GIL) must not make the first messages late
+        messages.wait_primed(timeout=2.0)
         wall0 = time.monotonic()
         next_clock = wall0
         sent_any = False
@@ -321,9 +371,10 @@ class Player:
                     next_clock = max(next_clock + self.clock_period, now + self.clock_period / 2)
                 time.sleep(max(0.0, min(due, next_clock, next_progress) - time.monotonic()))
 
-        for topic, log_ns, data in self._messages(begin_ns):
+        for topic, log_ns, data in messages:
             due = wall0 + (log_ns - begin_ns) / 1e9 / self.rate
             if not wait_until(due, log_ns):
+                messages.close()
                 return next_progress
             ch, qos = self.plan[topic]
             self._clock(log_ns)

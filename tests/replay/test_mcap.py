@@ -137,6 +137,11 @@ def check_replay(obs: Observer, rec_msgs, sent, rate: float) -> float:
     assert times == sorted(times)
     wall = arrivals[-1][0] - arrivals[0][0]
     assert len(clock) >= 0.8 * 50 * wall
+    # spread of the errors once the first samples are through (Zenoh delivers the first one
+    # or two samples after a publisher is declared a few ms late; the player is not)
+    spread = max(errs[2:]) - min(errs[2:])
+    print(f"rate {rate:g}: max timing error {max(errs) * 1000:.1f} ms, spread after the first two "
+          f"{spread * 1000:.1f} ms over {len(errs)} messages")
     return max(errs)
 
 
