@@ -13,3 +13,17 @@ services:
     module: camera_ingest
     doc: RGB-D device (here the simulator's hw/camera/raw) -> robot/camera/rgbd, robot/camera/info
     env: {ROBOT_DRIVER: replay, ROBOT_CLOCK: bus}
+  - name: motor_bridge
+    module: motor_bridge
+    doc: >
+      cmd_vel / e-stop -> WHEEL_CMD on the serial port; board telemetry -> robot/drive/odom, ir, imu.
+      ROBOT_PORT is the Arduino stand-in's pty link, a fixed path unique per user: replay's embedded
+      stand-in makes /tmp/robotstack-$USER/arduino (or the standalone `standin` below). On the robot: /dev/ttyACM0.
+    env: {ROBOT_PORT: "/tmp/robotstack-${USER}/arduino", ROBOT_CLOCK: bus}
+  - name: standin
+    module: replay.standin
+    enabled: false
+    doc: >
+      Standalone Arduino stand-in (firmware core + physics, no camera) on the same link, for driving without
+      the simulator: `robotctl run --only standin,motor_bridge`. Never together with replay's embedded one.
+    args: [--world, paper_env1, --pty-link, "/tmp/robotstack-${USER}/arduino"]

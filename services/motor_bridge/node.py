@@ -16,6 +16,7 @@ from __future__ import annotations
 import errno
 import logging
 import math
+import string
 import threading
 import time
 from collections import deque
@@ -23,7 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 import boardproto as bp
 from motor_bridge import convert, core
@@ -35,6 +36,17 @@ from runtime.settings import ServiceSettings
 
 State = system.ServiceState
 log = logging.getLogger("motor_bridge")
+
+
+def expand_path(path: str) -> str:
+    """$VAR / ${VAR} expanded, with $USER falling back to the login name when the environment lacks it
+    (the stack's per-user pty link /tmp/robotstack-${USER}/arduino must resolve the same everywhere)."""
+    import getpass
+    import os
+
+    env = dict(os.environ)
+    env.setdefault("USER", getpass.getuser())
+    return string.Template(path).safe_substitute(env)
 
 
 class MotorBridgeSettings(ServiceSettings):
@@ -53,6 +65,13 @@ class MotorBridgeSettings(ServiceSettings):
     imu_calibration_samples: int = Field(25, ge=1, description="samples at rest averaged into a_x0 (eq. 18)")
     ir_table_dir: Path = REPO_ROOT / "deploy" / "ir"
     send_config: bool = Field(True, description="send CONFIG from the robot description on connect")
+
+    @field_validator("port")
+    @classmethod
+    def _expand(cls, v: str) -> str:
+        if not v.strip():
+            raise ValueError("port must name a serial device")
+        return expand_path(v)
 
 
 class Port(Protocol):
@@ -297,6 +316,8 @@ class MotorBridgeNode(Node):
             try:
                 data = port.read(512)
             except Exception as e:  # noqa: BLE001 - pyserial raises SerialException / OSError / TypeError
+                if not self._running:
+                    break  # shutdown closed the port under us
                 self.n["port_lost"] += 1
                 self.log.warning("serial device at %s went away (%s); reconnecting", s.port, e)
                 self.set_health(State.SERVICE_DEGRADED, f"serial device at {s.port} went away")

@@ -13,7 +13,8 @@ hangs up between clients). Both directions are paced like a 115200-baud 8N1 line
 10 bit times (86.8 us, about 11.5 bytes per ms) of simulated time, queued behind the bytes before
 it, so a host sees the same byte timing as from the simavr harness or a real board. Like the
 harness, the stand-in prints exactly one line on stdout, ``PTY /dev/pts/N``; `--pty-link` also
-points a symlink at it (replaced atomically, removed on exit).
+points a symlink at it (replaced atomically, removed on exit; ``${USER}`` in it is expanded, falling
+back to the login name). The stack's link is ``/tmp/robotstack-${USER}/arduino``.
 
 Real time by default; `--rtf X` runs X simulated seconds per wall second (0: as fast as possible,
 useful only without a host). `--fault-rate P` corrupts each board frame with probability P (a
@@ -213,6 +214,16 @@ def _link(path: Path, target: str) -> None:
     os.replace(tmp, path)
 
 
+def _expand_user(path: str) -> str:
+    """$USER / ${USER} (and other variables) expanded, $USER falling back to the login name."""
+    import getpass
+    import string
+
+    env = dict(os.environ)
+    env.setdefault("USER", getpass.getuser())
+    return string.Template(path).safe_substitute(env)
+
+
 def _unlink_if_ours(path: Path, target: str) -> None:
     try:
         if os.readlink(path) == target:
@@ -271,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
     if args.pty_link:
+        args.pty_link = Path(_expand_user(str(args.pty_link)))
         _link(args.pty_link, sim.path)
     print(f"PTY {sim.path}", flush=True)
     print(f"standin: world {world.name}, start {tuple(round(v, 3) for v in world.start)}, rtf {args.rtf}, "
