@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+import robotctl.logs as logs
 from robotctl import bus_tools, stack
 
 
@@ -13,6 +14,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="verb", metavar="VERB", required=True)
     bus_tools.register(sub)
     stack.register(sub)
+    logs.register(sub)
     return p
 
 
