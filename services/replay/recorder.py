@@ -17,6 +17,7 @@ stamps each sample on arrival and writes on its own thread.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import json
 import logging
@@ -38,6 +39,7 @@ from mcap_protobuf.schema import build_file_descriptor_set
 
 from foxglove import Grid_pb2, PackedElementField_pb2, PointCloud_pb2, PoseInFrame_pb2, RawImage_pb2
 from runtime import codec, keys
+from runtime.keyexpr import intersects
 from runtime.keys import Qos
 
 log = logging.getLogger("replay.recorder")
@@ -347,12 +349,16 @@ class BusRecorder:
         self.rejected: Counter[str] = Counter()
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._thread.start()
-        self._subs = []
-        for expr in key_exprs:
-            self._subs.append(bus.subscribe_raw(expr, self._on_sample, qos=Qos.RELIABLE))
+        self._exprs = list(dict.fromkeys(key_exprs))
+        self._subs = [bus.subscribe_raw(expr, functools.partial(self._on_sample, i), qos=Qos.RELIABLE)
+                      for i, expr in enumerate(self._exprs)]
 
-    def _on_sample(self, key: str, encoding: str, payload: bytes) -> None:
+    def _on_sample(self, idx: int, key: str, encoding: str, payload: bytes) -> None:
         t = time.time_ns()
+        # overlapping expressions (robot/** and robot/drive/odom) deliver a sample twice:
+        # keep it from the first expression that matches it only
+        if next(i for i, e in enumerate(self._exprs) if i == idx or intersects(e, key)) != idx:
+            return
         if (key.startswith("sim/") and not self._allow_sim) or (self._accept is not None and not self._accept(key)):
             self.rejected[key] += 1
             return

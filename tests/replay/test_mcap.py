@@ -152,7 +152,7 @@ def test_record_then_replay_round_trip_at_rate_1_and_4(stack, tmp_path):
         pubs[key] = stack.bus(owner, Role.SERVICE).publisher(key, type(make_msg(key, 0)))
     log = open(tmp_path / "record.log", "w")  # noqa: SIM115
     recp = subprocess.Popen([sys.executable, "-m", "robotctl", "record", "--keys", "robot/camera/**", "robot/drive/odom",
-                             "robot/map/*", "robot/vslam/**", "--out", str(out), "--connect", stack.endpoint],
+                             "robot/map/*", "robot/vslam/**", "robot/vslam/pose", "--out", str(out), "--connect", stack.endpoint],
                             stdout=log, stderr=subprocess.STDOUT, cwd=REPO, env=dict(os.environ, PYTHONUNBUFFERED="1"))
     try:
         end = time.monotonic() + 15
