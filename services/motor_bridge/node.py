@@ -314,7 +314,9 @@ class MotorBridgeNode(Node):
                 self._last_config = 0.0
                 self.log.info("opened %s at %d baud", s.port, self.baud)
             try:
-                data = port.read(512)
+                # what is there now, else block (up to the port timeout) for the first byte: read(512)
+                # would wait for the full timeout whenever fewer bytes arrive, adding up to 20 ms
+                data = port.read(max(1, min(4096, getattr(port, "in_waiting", 512))))
             except Exception as e:  # noqa: BLE001 - pyserial raises SerialException / OSError / TypeError
                 if not self._running:
                     break  # shutdown closed the port under us
