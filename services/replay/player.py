@@ -136,9 +136,13 @@ class ZenohSink:
         self._pubs: dict[tuple[str, str], Any] = {}
 
     def declare(self, key: str, encoding: str, qos: Qos) -> Any:
-        """Declare the publisher for `key` ahead of time (the first message is then not late)."""
+        """Declare the publisher for `key` ahead of time (the first message is then not late).
+
+        Only registered topics: RegistryError otherwise, whatever the caller checked before.
+        """
         pub = self._pubs.get((key, encoding))
         if pub is None:
+            keys.check(key, None, Kind.TOPIC)
             z = self._zenoh
             reliable = qos is Qos.RELIABLE
             pub = self._session.declare_publisher(
@@ -243,7 +247,8 @@ class _ReadAhead:
     def _read(self) -> None:
         try:
             with self._path.open("rb") as f:
-                for _schema, ch, m in make_reader(f).iter_messages(topics=self._topics, starting_at=self._begin):
+                for _schema, ch, m in make_reader(f, validate_crcs=True).iter_messages(
+                        topics=self._topics, starting_at=self._begin):
                     if not self._put((ch.topic, m.log_time, m.data)):
                         return
             self._put(self._DONE)

@@ -21,6 +21,7 @@ from replay.player import Player, RecordingError, ZenohSink, open_recording, rep
 from replay.recorder import Recorder
 from runtime import codec
 from runtime.bus import Role
+from runtime.keys import Qos, RegistryError
 from runtime.msgs import drive, sensors, slam, system
 from runtime.msgs import map as mapmsg
 
@@ -359,6 +360,41 @@ def test_bad_recording_is_a_clear_error(tmp_path, name, expect):
         r = robotctl("replay", str(tmp_path / name), "--connect", "tcp/127.0.0.1:9")
         assert r.returncode == 1
         assert expect in r.stderr and "Traceback" not in r.stderr + r.stdout
+
+
+def test_corrupt_chunk_stops_the_replay_with_a_clear_error(tmp_path):
+    path = tmp_path / "chunk.mcap"
+    write_log(path, ["robot/drive/odom"], 2000, 0.0001)  # several chunks, 0.2 s
+    data = bytearray(path.read_bytes())
+    rec = open_recording(path)
+    with open(path, "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) >= 1
+    mid = chunks[-1].chunk_start_offset + chunks[-1].chunk_length // 2
+    data[mid:mid + 64] = bytes(64)  # inside the last chunk's compressed data
+    path.write_bytes(bytes(data))
+    assert open_recording(path).messages == rec.messages  # the summary is intact
+
+    class Count:
+        n = 0
+
+        def publish(self, key, encoding, payload, qos):
+            Count.n += key != "robot/clock"
+
+        def close(self):
+            pass
+
+    with pytest.raises(RecordingError, match="corrupt"):
+        Player(path, Count(), rate=20.0).play()
+    assert Count.n < 2000
+
+
+def test_zenoh_sink_refuses_unregistered_keys(stack):
+    sink = ZenohSink(stack.bus("player", Role.TOOL).session)
+    with pytest.raises(RegistryError, match="not registered"):
+        sink.publish("robot/not/registered", codec.encoding_for(drive.Odometry), b"", Qos.LATEST)
+    with pytest.raises(RegistryError):
+        sink.publish("robot/planner/plan", codec.encoding_for(drive.Odometry), b"", Qos.RELIABLE)  # a queryable
 
 
 def test_record_refuses_sim_without_evaluator(tmp_path):
