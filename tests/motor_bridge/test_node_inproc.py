@@ -135,7 +135,7 @@ def test_telemetry_becomes_odometry_ir_and_imu(rig):
     wait_for(lambda: rig.node.health[0] == system.SERVICE_OK, what="ok")
 
 
-def test_cmd_vel_becomes_clamped_wheel_commands(rig):
+def test_cmd_vel_becomes_clamped_wheel_commands(rig, caplog):
     rig.telemetry()
     rig.cmd.put(drive.VelocityCommand(linear=0.2, angular=0.5, source="test"))
     wait_for(lambda: any(c.left_mrad_s != 0 for c in rig.dev.port.wheel_commands()), what="wheel command")
@@ -145,6 +145,7 @@ def test_cmd_vel_becomes_clamped_wheel_commands(rig):
     rig.cmd.put(drive.VelocityCommand(linear=5.0, angular=0.0))
     wait_for(lambda: rig.last().left_mrad_s == 6000, what="clamped to 0.3 m/s")
     assert rig.node.counters()["cmd_clamped"] >= 1
+    assert "cmd_vel (5.000, 0.000) beyond limits: linear 5.000 m/s clamped to +-0.3 m/s" in caplog.text
 
 
 def test_timeout_estop_and_bumper(rig):
