@@ -5,15 +5,15 @@ from __future__ import annotations
 import os
 import time
 
-import boardproto as bp
 import numpy as np
 import pytest
+from bridge_rig import OPEN_ROOM, write_world
+
+import boardproto as bp
 from boardproto.boardcore import DEFAULT_LIB, BoardCore, load
 from replay.physics import Physics, PhysicsParams
 from replay.standin import Line, StandIn
 from runtime.robot import load_robot
-
-from bridge_rig import OPEN_ROOM, write_world
 
 BYTE = 10 / 115200  # one 8N1 byte time [s]
 
