@@ -257,11 +257,16 @@ class _ReadAhead:
         finally:
             self._finished.set()
 
-    def wait_primed(self, timeout: float) -> None:
-        """Until the queue is full or the file is read (bounded by `timeout`)."""
-        end = time.monotonic() + timeout
-        while not self._q.full() and not self._finished.is_set() and time.monotonic() < end:
+    def wait_primed(self, timeout: float, tick: Callable[[], None], period: float) -> None:
+        """Until the queue is full or the file is read (bounded by `timeout`), `tick()` every `period` s."""
+        now = time.monotonic()
+        end, next_tick = now + timeout, now + period
+        while not self._q.full() and not self._finished.is_set() and now < end:
             time.sleep(0.002)
+            now = time.monotonic()
+            if now >= next_tick:
+                tick()
+                next_tick = now + period
 
     def __iter__(self) -> Iterator[tuple[str, int, bytes]]:
         try:
@@ -286,6 +291,7 @@ class Player:
     # how long play() waits at the start for the recorded keys' subscribers to be known (a key
     # nobody listens to costs this once)
     MATCH_TIMEOUT_S = 0.5
+    READ_AHEAD_BYTES = 64e6
 
     def __init__(self, path: str | os.PathLike[str], sink: Sink, *, rate: float = 1.0, loop: bool = False,
                  start: float = 0.0, clock_hz: float = 50.0, allow_sim: bool = False,
@@ -314,7 +320,11 @@ class Player:
         self._stop.set()
 
     def _messages(self, begin_ns: int) -> _ReadAhead:
-        return _ReadAhead(self.recording.path, list(self.plan), begin_ns)
+        # read ahead about READ_AHEAD_BYTES (a few RGB-D frames, or hundreds of small messages)
+        rec = self.recording
+        mean_size = rec.path.stat().st_size / max(1, rec.messages)
+        depth = int(min(512, max(8, self.READ_AHEAD_BYTES / max(1.0, mean_size))))
+        return _ReadAhead(rec.path, list(self.plan), begin_ns, depth)
 
     def _clock(self, t_ns: int) -> None:
         msg = system.Clock(rate=self.rate, paused=False, source="player")
@@ -349,7 +359,7 @@ class Player:
         self._clock(begin_ns)  # the recorded time we start from
         # the clock starts when the read-ahead is full: opening the file and parsing the
         # first chunk (Python, holding the GIL) must not make the first messages late
-        messages.wait_primed(timeout=2.0)
+        messages.wait_primed(2.0, lambda: self._clock(begin_ns), self.clock_period)
         wall0 = time.monotonic()
         next_clock = wall0
         sent_any = False
