@@ -7,6 +7,7 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from motor_bridge import core
 from motor_bridge.core import Pose2D, RangeStatus
 from runtime.robot import REPO_ROOT, load_robot

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import boardproto as bp
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from motor_bridge.node import MotorBridgeNode, MotorBridgeSettings
 from motor_bridge_fakes import FakeDevice
+
+import boardproto as bp
+from motor_bridge.node import MotorBridgeNode, MotorBridgeSettings
 from runtime.bus import Hub, InProcBus
 from runtime.robot import load_robot
 
