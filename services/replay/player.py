@@ -290,7 +290,7 @@ class Player:
 
     # how long play() waits at the start for the recorded keys' subscribers to be known (a key
     # nobody listens to costs this once)
-    MATCH_TIMEOUT_S = 0.5
+    MATCH_TIMEOUT_S = 2.0
     READ_AHEAD_BYTES = 64e6
 
     def __init__(self, path: str | os.PathLike[str], sink: Sink, *, rate: float = 1.0, loop: bool = False,

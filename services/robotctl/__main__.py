@@ -6,7 +6,7 @@ import argparse
 import sys
 
 import robotctl.logs as logs
-from robotctl import bus_tools, stack
+from robotctl import bus_tools, sim_tools, stack
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -15,6 +15,7 @@ def build_parser() -> argparse.ArgumentParser:
     bus_tools.register(sub)
     stack.register(sub)
     logs.register(sub)
+    sim_tools.register(sub)
     return p
 
 

@@ -137,7 +137,11 @@ def test_stand_in_inside_the_simulator_drives_the_true_robot(stack, tmp_path):
     assert wait(lambda: link.exists() and len(truth) > 0)
     x0 = truth.last().pose_world_base.x
     port = serial.Serial(str(link), 115200, timeout=0.05)
+    port.reset_input_buffer()  # what queued before we opened the port (as with a real board)
     reader = bp.FrameReader()
+    while not any(isinstance(f, bp.Telemetry) for f in reader.feed(port.read(256))):
+        pass  # a host joining mid-stream may see one partial frame first: sync on the first good one
+    reader.errors = dict.fromkeys(reader.errors, 0)
     tele = []
     t_end = time.monotonic() + 2.0
     seq = 0
