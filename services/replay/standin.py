@@ -322,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.pty_link:
             _unlink_if_ours(args.pty_link, sim.path)
         x, y, th = physics.true_pose()
-        print(f"standin: stopped at t={sim.t:.3f} s; pose ({x:.3f}, {y:.3f}, {th:.3f}); bytes in {sim.bytes_in}, "
+        print(f"standin: stopped at t={sim.t:.3f} s ({time.monotonic() - t0:.3f} s wall); pose ({x:.3f}, {y:.3f}, {th:.3f}); bytes in {sim.bytes_in}, "
               f"out {sim.bytes_out}, dropped {sim.tx_dropped}"
               + (f"; faults injected {faults.injected}" if faults else ""), file=sys.stderr, flush=True)
         if truth is not None:
