@@ -64,7 +64,13 @@ class MotorBridgeSettings(ServiceSettings):
     kalman_r: float = Field(0.01, gt=0)
     imu_calibration_samples: int = Field(25, ge=1, description="samples at rest averaged into a_x0 (eq. 18)")
     ir_table_dir: Path = REPO_ROOT / "deploy" / "ir"
-    send_config: bool = Field(True, description="send CONFIG from the robot description on connect")
+    send_config: bool = Field(True, description="send CONFIG (description + pid_* below) until the board applies it")
+    # Board PID gains and watchdog for CONFIG; defaults are the firmware's (board_core.h BC_DEFAULT_*)
+    pid_kp: float = Field(8.0, ge=0, description="PWM per rad/s of error")
+    pid_ki: float = Field(150.0, ge=0, description="PWM per rad of integrated error")
+    pid_kd: float = Field(0.0, ge=0, description="PWM per rad/s^2")
+    pid_i_limit: int = Field(200, ge=0, le=65535, description="integral clamp [PWM counts]")
+    board_watchdog_ms: int = Field(150, ge=20, le=190, description="board stops the motors this long after a WHEEL_CMD")
 
     @field_validator("port")
     @classmethod
@@ -415,9 +421,10 @@ class MotorBridgeNode(Node):
             self.set_health(State.SERVICE_OK)
 
     def _send_config(self) -> None:
-        d = self.robot.drive
-        cfg = bp.Config.from_si(0, 8.0, 150.0, 0.0, deadband_left=d.pwm_deadband_left,
-                                deadband_right=d.pwm_deadband_right, pwm_limit=d.pwm_max,
+        d, s = self.robot.drive, self.settings
+        cfg = bp.Config.from_si(0, s.pid_kp, s.pid_ki, s.pid_kd, i_limit_pwm=s.pid_i_limit,
+                                deadband_left=d.pwm_deadband_left, deadband_right=d.pwm_deadband_right,
+                                pwm_limit=d.pwm_max, watchdog_ms=s.board_watchdog_ms,
                                 ticks_per_rev=d.ticks_per_rev, speed_limit_rad_s=d.max_wheel_speed)
         with self._port_lock:
             if self._port is None:

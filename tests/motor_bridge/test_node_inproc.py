@@ -213,3 +213,17 @@ def test_port_that_goes_away_is_reopened(rig):
     wait_for(lambda: rig.node.counters()["port_lost"] == 1, what="counted")
     rig.telemetry()
     wait_for(lambda: rig.node.health[0] == system.SERVICE_OK, what="ok again")
+
+
+def test_config_from_the_description_until_the_board_applies_it(rig):
+    rig.telemetry(status=bp.ST_HOST_SEEN)  # CONFIG_APPLIED not set
+    wait_for(lambda: any(isinstance(f, bp.Config) for f in rig.dev.port.frames), what="CONFIG")
+    cfg = next(f for f in rig.dev.port.frames if isinstance(f, bp.Config))
+    d = ROBOT.drive
+    assert (cfg.ticks_per_rev, cfg.deadband_left, cfg.deadband_right, cfg.pwm_limit) == (
+        d.ticks_per_rev, d.pwm_deadband_left, d.pwm_deadband_right, d.pwm_max)
+    assert cfg.speed_limit_mrad_s == round(d.max_wheel_speed * 1000) and cfg.watchdog_ms == 150
+    assert (cfg.kp_q16, cfg.ki_q16) == (8 * 65536, 150 * 65536)
+    rig.telemetry()  # applied: no more CONFIG
+    time.sleep(0.1)
+    assert sum(isinstance(f, bp.Config) for f in rig.dev.port.frames) == 1
