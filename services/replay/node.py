@@ -70,7 +70,8 @@ class ReplayNode(Node):
         self._step_until: float | None = None
         self._rate = s.real_time_factor
         self._stop = threading.Event()
-        self.frames = self.collisions = self.lockstep_timeouts = 0
+        self.frames = self.collisions = self.lockstep_timeouts = self.frames_dropped = 0
+        self._shot: tuple[float, tuple[float, float, float]] | None = None
         self._true_world = self._make_true_world()
         self.bus.timer(2.0, lambda: self.pub_world.put(self._true_world), first=0.0)
         self._thread = threading.Thread(target=self._loop, name="sim", daemon=True)
@@ -105,13 +106,21 @@ class ReplayNode(Node):
             self._cv.notify_all()
 
     # ---- the loop -------------------------------------------------------------------------------
+    # Two threads: the physics thread owns sim time (physics, the stand-in's serial line, clock,
+    # truth) and must run smoothly, like the board; the camera thread renders each exposure the
+    # physics thread hands it (at the pose of the exposure time) and publishes it when done, as a
+    # camera delivers a frame some milliseconds after exposure. A frame still rendering when the
+    # next exposure is due makes that exposure a dropped frame. In lockstep the physics thread
+    # waits for the frame to be rendered and taken by every listed consumer.
     def _loop(self) -> None:
         s: ReplaySettings = self.settings
         sim_ = self.sim
         next_clock = next_truth = 0.0
         wall0, sim0 = time.monotonic(), sim_.t
-        last_frame_t: float | None = None
+        last_shot: float | None = None
         last_report = time.monotonic()
+        cam = threading.Thread(target=self._camera_loop, name="sim-camera", daemon=True)
+        cam.start()
         try:
             while not self._stop.is_set():
                 with self._cv:
@@ -133,11 +142,20 @@ class ReplayNode(Node):
                     next_truth = t + 1.0 / s.truth_rate
                     self._publish_truth(t)
                 if sim_.frame_due():
-                    if self._acks and last_frame_t is not None:
-                        self._wait_consumers(last_frame_t)
-                    f = sim_.capture()
-                    self._publish_frame(f)
-                    last_frame_t = f.t
+                    if self._acks and last_shot is not None:
+                        self._wait_consumers(last_shot)
+                        wall0, sim0 = time.monotonic(), sim_.t  # waiting is not falling behind
+                    shot = sim_.take_shot()
+                    with self._cv:
+                        if self._shot is None:
+                            self._shot = shot
+                            self._cv.notify_all()
+                        else:
+                            self.frames_dropped += 1
+                    if self._acks:  # lockstep: the frame is made before time goes on
+                        with self._cv:
+                            self._cv.wait_for(lambda: self._shot is None or self._stop.is_set())
+                    last_shot = shot[0]
                 if rate > 0:
                     ahead = (sim_.t - sim0) / rate - (time.monotonic() - wall0)
                     if ahead > 0.001:
@@ -146,10 +164,30 @@ class ReplayNode(Node):
                         wall0, sim0 = time.monotonic(), sim_.t
                 if time.monotonic() - last_report > 10.0:
                     last_report = time.monotonic()
-                    self.log.info("sim t=%.1f s, %d frames, %d collisions", sim_.t, self.frames, self.collisions)
+                    self.log.info("sim t=%.1f s, %d frames (%d dropped), %d collisions", sim_.t, self.frames,
+                                  self.frames_dropped, self.collisions)
         except Exception:
             self.log.exception("simulator loop failed")
             self.set_health(system.SERVICE_ERROR, "simulator loop failed (see log)")
+        finally:
+            cam.join(timeout=1.0)
+
+    def _camera_loop(self) -> None:
+        try:
+            while True:
+                with self._cv:
+                    self._cv.wait_for(lambda: self._shot is not None or self._stop.is_set())
+                    if self._stop.is_set():
+                        return
+                    t, pose = self._shot
+                f = self.sim.render(t, pose)
+                self._publish_frame(f)
+                with self._cv:
+                    self._shot = None
+                    self._cv.notify_all()
+        except Exception:
+            self.log.exception("camera thread failed")
+            self.set_health(system.SERVICE_ERROR, "camera thread failed (see log)")
 
     def _wait_consumers(self, stamp: float) -> None:
         end = time.monotonic() + self.settings.lockstep_timeout
@@ -219,7 +257,8 @@ class ReplayNode(Node):
             self.standin.close()
 
     def counters(self) -> dict[str, int]:
-        return {"frames": self.frames, "collisions": self.collisions, "lockstep_timeouts": self.lockstep_timeouts,
+        return {"frames": self.frames, "frames_dropped": self.frames_dropped, "collisions": self.collisions,
+                "lockstep_timeouts": self.lockstep_timeouts,
                 "sim_time_ms": int(self.sim.t * 1000)}
 
 
@@ -237,7 +276,9 @@ class _AttachedStandIn:
         if not lib.exists():
             raise FileNotFoundError(f"{lib} is missing: run `make -C firmware standin` (make setup does)")
         self.standin = StandIn(sim_.physics, BoardCore(load(lib)), baud=sim_.robot.serial.baud)
-        self.link = Path(link or f"/tmp/robotstack-{os.environ.get('USER', 'root')}/arduino")
+        import getpass
+
+        self.link = Path(link or f"/tmp/robotstack-{os.environ.get('USER') or getpass.getuser()}/arduino")
         self.link.parent.mkdir(parents=True, exist_ok=True)
         tmp = self.link.with_name(f".{self.link.name}.{os.getpid()}")
         tmp.unlink(missing_ok=True)

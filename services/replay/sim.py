@@ -78,12 +78,19 @@ class Simulator:
     def frame_due(self) -> bool:
         return self.t + 1e-9 >= self._next_frame
 
-    def capture(self) -> Frame:
-        """Render the camera at the current true pose (and schedule the next frame)."""
+    def take_shot(self) -> tuple[float, tuple[float, float, float]]:
+        """The exposure now: (sim time, true pose of base_link in world); schedules the next frame."""
         self._next_frame += self._frame_period
         if self._next_frame < self.t:  # fell behind: skip, never burst
             self._next_frame = self.t + self._frame_period
-        x, y, th = self.physics.true_pose()
-        T = camera_pose(x, y, th, self._T_base_camera)
+        return self.t, self.physics.true_pose()
+
+    def render(self, t: float, pose: tuple[float, float, float]) -> Frame:
+        """The camera's frame for an exposure (may run on another thread than the physics)."""
+        T = camera_pose(*pose, self._T_base_camera)
         rgb, depth = self.camera.capture(T, self._r_cam)
-        return Frame(self.t, rgb, depth_to_mm(depth), (x, y, th), T)
+        return Frame(t, rgb, depth_to_mm(depth), pose, T)
+
+    def capture(self) -> Frame:
+        """Render the camera at the current true pose (and schedule the next frame)."""
+        return self.render(*self.take_shot())

@@ -5,8 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-import robotctl.logs as logs
-from robotctl import bus_tools, sim_tools, stack
+from robotctl import bus_tools, drive, estop, logs, odom, sim_tools, stack
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -16,6 +15,9 @@ def build_parser() -> argparse.ArgumentParser:
     stack.register(sub)
     logs.register(sub)
     sim_tools.register(sub)
+    odom.register(sub)
+    drive.register(sub)
+    estop.register(sub)
     return p
 
 

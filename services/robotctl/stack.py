@@ -8,6 +8,7 @@ process is left behind.
 
 from __future__ import annotations
 
+import getpass
 import json
 import os
 import secrets
@@ -49,6 +50,7 @@ class StackError(ValueError):
 
 
 def load_stack(path: Path) -> Stack:
+    os.environ.setdefault("USER", getpass.getuser())  # ${USER} in the stack file, also under CI
     try:
         data = yaml.safe_load(Path(path).read_text()) or {}
     except FileNotFoundError:

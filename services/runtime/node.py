@@ -103,8 +103,11 @@ class Node:
         return self._state, self._reason
 
     def header(self, frame_id: str, stamp: float | None = None) -> common.Header:
-        self._seq += 1
-        h = common.Header(frame_id=frame_id, seq=self._seq)
+        """A header stamped now (or at `stamp`) with this node's next sequence number; thread-safe."""
+        with self._lock:
+            self._seq += 1
+            seq = self._seq
+        h = common.Header(frame_id=frame_id, seq=seq)
         to_timestamp(self.clock.now() if stamp is None else stamp, h.stamp)
         return h
 
