@@ -51,15 +51,16 @@ lint: $(STAMP)
 check: proto-check lint
 
 test: setup check
-	@if [ -f firmware/Makefile ]; then $(MAKE) --no-print-directory -C firmware all harness host-test; fi
+	$(MAKE) --no-print-directory -C firmware all harness host-test
 	$(VENV)/bin/pytest -q -n 2 --dist loadgroup
 
 test-fast: $(STAMP)
 	$(VENV)/bin/pytest -q -x -m "not slow"
 
-# the firmware core as a host library, for the Arduino stand-in inside the simulator
+# the firmware core as a host library (the Arduino stand-in inside the simulator), the ELF and
+# its simavr harness (bench-bridge, the firmware-in-the-loop tests)
 native: setup
-	@$(MAKE) --no-print-directory -C firmware standin
+	@$(MAKE) --no-print-directory -C firmware all harness standin
 
 run: native
 	$(VENV)/bin/robotctl run
@@ -79,7 +80,7 @@ bench-sim: $(STAMP)
 bench-physics: $(STAMP)
 	$(PY) -m replay.bench_physics
 
-bench-bridge: setup
+bench-bridge: native
 	$(PY) -m motor_bridge.bench
 
 clean:
