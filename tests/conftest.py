@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from robotctl.stack import wait_port
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -20,17 +22,6 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def wait_port(port: int, timeout: float = 10.0) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        with socket.socket() as s:
-            s.settimeout(0.2)
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return True
-        time.sleep(0.05)
-    return False
 
 
 class Proc:
@@ -85,7 +76,7 @@ class Stack:
         env.pop("ROBOT_BUS__CONNECT")
         p = Proc("router", [sys.executable, "-m", "router"], env, self.tmp)
         self.procs.append(p)
-        assert wait_port(self.port), f"router did not listen on {self.port}:\n{p.output()}"
+        assert wait_port(self.port, 10.0), f"router did not listen on {self.port}:\n{p.output()}"
         return p
 
     def start(self, name: str, argv: list[str], env: dict[str, str] | None = None, wait_alive: bool = True) -> Proc:

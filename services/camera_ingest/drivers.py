@@ -41,9 +41,10 @@ class Driver:
 
 
 class _ThreadedDriver(Driver):
-    """A device polled in a thread of its own."""
+    """A device polled in a thread of its own, at the given resolution and frame rate."""
 
-    def __init__(self) -> None:
+    def __init__(self, width: int = 640, height: int = 480, fps: int = 30) -> None:
+        self.width, self.height, self.fps = width, height, fps
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -81,10 +82,6 @@ class OpenNI2Driver(_ThreadedDriver):
 
     name = "openni2"
 
-    def __init__(self, width: int = 640, height: int = 480, fps: int = 30):
-        super().__init__()
-        self.width, self.height, self.fps = width, height, fps
-
     def _open(self) -> None:
         try:
             from openni import openni2  # type: ignore[import-not-found]
@@ -121,10 +118,6 @@ class RealSenseDriver(_ThreadedDriver):
     """Intel RealSense through `pyrealsense2` (aligned to colour by the SDK)."""
 
     name = "realsense"
-
-    def __init__(self, width: int = 640, height: int = 480, fps: int = 30):
-        super().__init__()
-        self.width, self.height, self.fps = width, height, fps
 
     def _open(self) -> None:
         try:

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 from enum import IntEnum
 from pathlib import Path
 
+from runtime.irtable import CSV_HEADER, IrTableError, read_ir_table  # noqa: F401 (re-exported)
+
 TWO_PI = 2.0 * math.pi
 GRAVITY = 9.80665  # [m/s^2]
 ADC_MAX = 1023  # the board's 10-bit converter
@@ -197,13 +199,6 @@ class RangeStatus(IntEnum):
     INVALID = 4
 
 
-class IrTableError(ValueError):
-    """A calibration table is missing or malformed; the message names the file and row."""
-
-
-CSV_HEADER = "distance_cm,voltage_v"
-
-
 @dataclass(frozen=True)
 class IrCalibration:
     """A sensor model's table [m] -> [V] and its rated range [m]; inverts voltages to distances."""
@@ -218,22 +213,7 @@ class IrCalibration:
     def load(cls, path: str | os.PathLike[str], min_range: float, max_range: float,
              model: str | None = None) -> IrCalibration:
         path = Path(path)
-        try:
-            lines = path.read_text().splitlines()
-        except FileNotFoundError:
-            raise IrTableError(f"IR table not found: {path}") from None
-        if not lines or lines[0].strip() != CSV_HEADER:
-            raise IrTableError(f"{path}:1: header must be {CSV_HEADER!r}")
-        d, v = [], []
-        for i, line in enumerate(lines[1:], start=2):
-            if not line.strip():
-                continue
-            try:
-                a, b = line.split(",")
-                d.append(float(a) / 100.0)
-                v.append(float(b))
-            except ValueError:
-                raise IrTableError(f"{path}:{i}: expected 'distance_cm,voltage_v' numbers, got {line!r}") from None
+        d, v = read_ir_table(path)
         return cls.from_points(model or path.stem, d, v, min_range, max_range, str(path))
 
     @classmethod

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from runtime.robot import rot_x, rot_y
+
 GRAVITY = 9.80665  # [m/s^2]
 #: MPU-6050 sensitivities by full scale (data sheet, AFS_SEL / FS_SEL 0..3)
 ACCEL_LSB_PER_G = {2: 16384.0, 4: 8192.0, 8: 4096.0, 16: 2048.0}
@@ -104,16 +106,6 @@ class BodyMotion:
     pitch_rate: float = 0.0
 
 
-def _rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def _rot_y(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
 def ideal_imu(m: BodyMotion, offset: tuple[float, float, float] = (0.0, 0.0, 0.0),
               mount_pitch: float = 0.0, mount_roll: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Noise-free (specific force (3,) [m/s^2], angular rate (3,) [rad/s]) in the IMU frame.
@@ -130,7 +122,7 @@ def ideal_imu(m: BodyMotion, offset: tuple[float, float, float] = (0.0, 0.0, 0.0
     # body -> level rotation: a nose-down pitch p is a rotation by +p about y (the x axis dips),
     # so a nose-down pitch rate is a positive rate about y
     w_level = np.array([0.0, m.pitch_rate, m.wz])
-    R = _rot_y(m.pitch + mount_pitch) @ _rot_x(mount_roll)
+    R = rot_y(m.pitch + mount_pitch) @ rot_x(mount_roll)
     return R.T @ f_level, R.T @ w_level
 
 

@@ -19,16 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from replay.geometry import Obstacles, point_segment_distances, ray_distances
-from runtime.robot import REPO_ROOT, IrSensor
+from runtime.irtable import CSV_HEADER, IR_TABLE_DIR, IrTableError, read_ir_table  # noqa: F401 (re-exported)
+from runtime.robot import IrSensor
 
-IR_TABLE_DIR = REPO_ROOT / "deploy" / "ir"
-CSV_HEADER = "distance_cm,voltage_v"
 ADC_MAX = 1023  # 10-bit converter
 ADC_VREF = 5.0  # [V]
-
-
-class IrTableError(ValueError):
-    """A calibration table file is missing or malformed; the message names the file and row."""
 
 
 @dataclass(frozen=True)
@@ -43,25 +38,9 @@ class IrTable:
     def load(cls, path: str | os.PathLike[str], model: str | None = None) -> IrTable:
         """Read a `distance_cm,voltage_v` CSV (header row required, no comments)."""
         path = Path(path)
-        try:
-            lines = path.read_text().splitlines()
-        except FileNotFoundError:
-            raise IrTableError(f"IR table not found: {path}") from None
-        if not lines or lines[0].strip() != CSV_HEADER:
-            raise IrTableError(f"{path}:1: header must be {CSV_HEADER!r}")
-        d_cm, v = [], []
-        for i, line in enumerate(lines[1:], start=2):
-            if not line.strip():
-                continue
-            parts = line.split(",")
-            try:
-                if len(parts) != 2:
-                    raise ValueError
-                d_cm.append(float(parts[0]))
-                v.append(float(parts[1]))
-            except ValueError:
-                raise IrTableError(f"{path}:{i}: expected 'distance_cm,voltage_v' numbers, got {line!r}") from None
-        d = np.asarray(d_cm) / 100.0
+        d_m, v = read_ir_table(path)
+        d_cm = [x * 100.0 for x in d_m]
+        d = np.asarray(d_m)
         vv = np.asarray(v)
         if len(d) < 2:
             raise IrTableError(f"{path}: need at least 2 rows")

@@ -83,7 +83,8 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_run)
 
 
-def _wait_port(port: int, timeout: float) -> bool:
+def wait_port(port: int, timeout: float) -> bool:
+    """True once something accepts TCP connections on 127.0.0.1:port (within timeout [s])."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         with socket.socket() as s:
@@ -177,7 +178,7 @@ def cmd_run(args) -> int:
             print(f"{mark} {s.name:<14} python -m {s.module} {' '.join(s.args)}  {s.doc}")
         return 0
     port = args.port or stack.router_port
-    if _wait_port(port, 0.05):
+    if wait_port(port, 0.05):
         print(f"robotctl run: port {port} is already in use (another stack running?). Stop it or pass --port.",
               file=sys.stderr)
         return 2
@@ -195,7 +196,7 @@ def cmd_run(args) -> int:
                    f"{', '.join(s.name for s in chosen) or '(none)'}")
     sup.say("run", f"development API token: {token}   (ROBOT_API_TOKEN)")
     sup.start("router", "router", [], {}, "1")
-    if not _wait_port(port, 10.0):
+    if not wait_port(port, 10.0):
         sup.say("run", f"router did not open port {port} within 10 s")
         sup.stop_all()
         return 1
