@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from robotctl.stack import wait_port
+from runtime.proc import die_with_parent
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -32,7 +33,7 @@ class Proc:
         self.log_path = log_dir / f"{name}.log"
         self._log = open(self.log_path, "w")  # noqa: SIM115
         self.popen = subprocess.Popen(argv, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                      start_new_session=True, cwd=REPO)
+                                      start_new_session=True, cwd=REPO, preexec_fn=die_with_parent)
 
     def output(self) -> str:
         if not self._log.closed:

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import yaml
 
+from runtime.proc import die_with_parent
 from runtime.robot import REPO_ROOT
 
 DEFAULT_STACK = REPO_ROOT / "deploy" / "stack.yaml"
@@ -129,7 +130,8 @@ class Supervisor:
             full_env.pop("ROBOT_BUS__CONNECT")
         full_env.update(env)
         proc = subprocess.Popen([sys.executable, "-m", module, *args], env=full_env, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
+                                stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True,
+                                preexec_fn=die_with_parent)
         self.procs[name] = proc
         threading.Thread(target=self._pump, args=(name, proc, colour), daemon=True).start()
 

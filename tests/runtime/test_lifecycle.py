@@ -126,3 +126,34 @@ def test_robotctl_without_router_says_what_to_do():
 def test_robotctl_run_rejects_unknown_service():
     r = robotctl("run", "--only", "nonexistent")
     assert r.returncode == 2 and "unknown service" in r.stderr
+
+
+def test_services_die_with_a_killed_supervisor(tmp_path):
+    """SIGKILL of `robotctl run` (no chance to clean up) still takes every service with it."""
+    port = free_port()
+    stack_file = tmp_path / "stack.yaml"
+    stack_file.write_text(f"router: {{port: {port}}}\nservices:\n"
+                          "  - {name: mapper, module: support.demo_node, env: {PYTHONPATH: tests}}\n")
+    run = subprocess.Popen([sys.executable, "-m", "robotctl", "run", "--stack", str(stack_file)], cwd=REPO,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    ep = f"tcp/127.0.0.1:{port}"
+    pids = []
+    try:
+        assert wait_port(port, 15)
+        for _ in range(30):
+            r = robotctl("health", "--json", "--connect", ep)
+            rows = json.loads(r.stdout)["services"] if r.returncode == 0 else []
+            pids = [x["pid"] for x in rows if x["pid"]]
+            if len(pids) == 2:
+                break
+            time.sleep(0.3)
+        assert len(pids) == 2
+    finally:
+        run.kill()
+        run.wait(5)
+    end = time.monotonic() + 5
+    alive = pids
+    while alive and time.monotonic() < end:
+        alive = [p for p in pids if os.path.exists(f"/proc/{p}") and open(f"/proc/{p}/stat").read().split()[2] != "Z"]
+        time.sleep(0.1)
+    assert not alive, f"orphans left: {alive}"
