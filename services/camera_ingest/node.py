@@ -10,7 +10,7 @@ from pydantic import Field, field_validator
 
 from camera_ingest import core
 from camera_ingest.drivers import DRIVERS, DeviceUnavailable, Driver, RawFrame
-from runtime.clock import from_timestamp, to_timestamp
+from runtime.clock import from_timestamp
 from runtime.msgs import sensors, system
 from runtime.node import Node
 from runtime.settings import ServiceSettings
@@ -154,11 +154,9 @@ class CameraIngestNode(Node):
     def camera_info(self, stamp: float) -> sensors.CameraInfo:
         K = self.K.scaled(self.cfg.downsample)
         cam = self.robot.camera
-        info = sensors.CameraInfo(width=K.width, height=K.height, fx=K.fx, fy=K.fy, cx=K.cx, cy=K.cy,
-                                  distortion_model="none", depth_scale=0.001, depth_min=cam.depth_min,
-                                  depth_max=cam.depth_max)
-        info.header.frame_id = "camera"
-        to_timestamp(stamp, info.header.stamp)
+        info = sensors.CameraInfo(header=self.header("camera", stamp), width=K.width, height=K.height, fx=K.fx,
+                                  fy=K.fy, cx=K.cx, cy=K.cy, distortion_model="none", depth_scale=0.001,
+                                  depth_min=cam.depth_min, depth_max=cam.depth_max)
         T = cam.T_base_camera()
         p = info.pose_base_camera
         p.position.x, p.position.y, p.position.z = T[:3, 3]
