@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from typing import Protocol
 
 from google.protobuf.timestamp_pb2 import Timestamp
@@ -33,16 +34,31 @@ class ManualClock:
     def __init__(self, start: float = 0.0):
         self._t = start
         self._cv = threading.Condition()
+        self._timers: list[list] = []  # [due, period, fn]
 
     def now(self) -> float:
         with self._cv:
             return self._t
 
     def set(self, t: float) -> None:
+        fire = []
         with self._cv:
             if t > self._t:
                 self._t = t
                 self._cv.notify_all()
+                for tm in self._timers:
+                    if tm[0] <= t + 1e-9:  # 1 ns: sums of float steps land a hair short
+                        fire.append(tm[2])
+                        tm[0] = max(tm[0] + tm[1], t)  # late ticks are merged, never replayed in a burst
+        for fn in fire:
+            fn()
+
+    def schedule(self, period: float, fn: Callable[[], None]) -> None:
+        """Call `fn()` every `period` seconds of this clock's time, from the thread that moves it."""
+        if period <= 0:
+            raise ValueError("period must be > 0")
+        with self._cv:
+            self._timers.append([self._t + period, period, fn])
 
     def advance(self, dt: float) -> None:
         self.set(self.now() + dt)

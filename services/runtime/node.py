@@ -20,7 +20,7 @@ import numpy as np
 
 from runtime import keys
 from runtime.bus import Bus, Role, open_bus
-from runtime.clock import BusClock, Clock, WallClock, to_timestamp
+from runtime.clock import BusClock, Clock, ManualClock, WallClock, to_timestamp
 from runtime.log import setup_logging
 from runtime.msgs import common, system
 from runtime.robot import RobotDescription, RobotDescriptionError, load_robot
@@ -97,6 +97,17 @@ class Node:
                          f": {reason}" if reason else "")
             if self._health_pub is not None and not self.bus.closed:
                 self._publish_health()
+
+    def every(self, period: float, fn) -> None:
+        """Run `fn` every `period` seconds of robot time (this node's clock) on the dispatcher thread.
+
+        On the wall clock this is a bus timer; on the simulator's or a manual clock it follows that
+        clock, so a paused or lockstepped simulation pauses the node's periodic work too.
+        """
+        if isinstance(self.clock, ManualClock):
+            self.clock.schedule(period, lambda: self.bus.call_later(0.0, fn))
+        else:
+            self.bus.timer(period, fn)
 
     @property
     def health(self) -> tuple[int, str]:

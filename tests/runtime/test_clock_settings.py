@@ -145,3 +145,26 @@ def test_robot_description_defaults_and_errors(tmp_path):
     assert "wheels" in str(e.value) and "depth_max" in str(e.value)
     with pytest.raises(RobotDescriptionError, match="not found"):
         load_robot(tmp_path / "nope.yaml")
+
+
+def test_node_timers_follow_the_node_clock():
+    """Periodic work on a manual (or simulator) clock runs only as that clock moves."""
+    from runtime.node import Node
+    from runtime.settings import ServiceSettings
+
+    hub = Hub()
+    clock = ManualClock(0.0)
+    node = Node(InProcBus("mapper", hub), ServiceSettings(service="mapper"), clock)
+    ticks = []
+    node.every(0.1, lambda: ticks.append(clock.now()))
+    time.sleep(0.3)
+    assert ticks == []  # no robot time has passed
+    for _ in range(10):
+        clock.advance(0.05)
+        time.sleep(0.01)
+    time.sleep(0.1)
+    assert len(ticks) == 5 and ticks[0] == pytest.approx(0.1)
+    clock.advance(1.0)  # a jump: one late tick, not ten
+    time.sleep(0.1)
+    assert len(ticks) == 6
+    node.bus.close()
