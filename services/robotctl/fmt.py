@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from google.protobuf.descriptor import FieldDescriptor
@@ -42,7 +43,7 @@ def _scalar(fd: FieldDescriptor, v: Any) -> Any:
         ev = fd.enum_type.values_by_number.get(v)
         return ev.name if ev is not None else v
     if isinstance(v, float):
-        return round(v, 6)
+        return round(v, 6) if math.isfinite(v) else str(v)  # "nan", "inf": valid JSON for --json
     return v
 
 
