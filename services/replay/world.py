@@ -30,6 +30,8 @@ File format (all keys except `bounds`, `walls`, `robot` and `goals` optional)::
     robot: {start: {x: 0.5, y: 0.5, theta: 0.0}}
     goals:
       goal: {x: 3.5, y: 3.5, theta: 1.57}   # theta optional
+    waypoints:                      # named paths for recorded sequences (robotctl sim --tum --path NAME)
+      loop: [[0.5, 0.5, 0.0], [3.5, 0.5, 1.57], [3.5, 3.5, 3.14]]
 
 A wall is a thick vertical box around the segment a -> b, extended by thickness/2 beyond each end
 ("square caps") so that walls meeting at a corner close it. Errors name the file, the line and the
@@ -192,6 +194,8 @@ class World:
     lights: Lights = field(default_factory=Lights)
     textures: dict[str, dict[str, Any]] = field(default_factory=dict)
     notes: str = ""
+    # named paths for recorded sequences: name -> [(x, y, theta), ...] (robotctl sim --tum --path NAME)
+    waypoints: dict[str, list[tuple[float, float, float]]] = field(default_factory=dict)
 
     def wall_polygons(self) -> list[np.ndarray]:
         """Thick walls as closed footprint polygons (K, 2) in world frame, counter-clockwise."""
@@ -500,7 +504,7 @@ def parse_world(text: str, fname: str = "<world>", base: Path | None = None, pat
         raise WorldError(f"{fname}:1: (top level): empty world file")
     top = _Node(root, "", fname)
     m = top.mapping(required=("bounds", "walls", "robot", "goals"),
-                    optional=("name", "notes", "textures", "floor", "lights", "posters", "objects"))
+                    optional=("name", "notes", "textures", "floor", "lights", "posters", "objects", "waypoints"))
     bn = m["bounds"]
     bl = bn.seq()
     if len(bl) != 4:
@@ -533,6 +537,18 @@ def parse_world(text: str, fname: str = "<world>", base: Path | None = None, pat
         g = gn.mapping(required=("x", "y"), optional=("theta",))
         goals[gname] = (g["x"].num(), g["y"].num(), g["theta"].num() if "theta" in g else None)
         _inside_bounds(gn, goals[gname][0], goals[gname][1], bounds)
+    waypoints: dict[str, list[tuple[float, float, float]]] = {}
+    if "waypoints" in m:
+        for pname, pn in m["waypoints"].free_mapping().items():
+            pts = []
+            for wn in pn.seq(min_len=1):
+                xs = wn.seq()
+                if len(xs) != 3:
+                    raise wn.fail("must be [x, y, theta]")
+                pts.append((xs[0].num(), xs[1].num(), xs[2].num()))
+                _inside_bounds(wn, pts[-1][0], pts[-1][1], bounds)
+            waypoints[pname] = pts
     name = m["name"].string() if "name" in m else Path(fname).stem
     notes = m["notes"].string() if "notes" in m else ""
-    return World(name, path, bounds, walls, objects, posters, start, goals, floor_tex, lights, textures, notes)
+    return World(name, path, bounds, walls, objects, posters, start, goals, floor_tex, lights, textures, notes,
+                 waypoints)

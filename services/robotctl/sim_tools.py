@@ -18,6 +18,7 @@ def register(sub) -> None:
     p.add_argument("--tum", type=Path, metavar="DIR",
                    help="render the shortest route (or --waypoints) as a TUM RGB-D folder and exit")
     p.add_argument("--waypoints", default="", help='"x,y,theta;x,y,theta;..." in the world frame (with --tum)')
+    p.add_argument("--path", default="", metavar="NAME", help="a named path from the world file's waypoints (with --tum)")
     p.add_argument("--speed", type=float, default=0.3, help="m/s along the waypoints (with --tum)")
     p.add_argument("--rate", type=float, default=1.0, help="real-time factor (0: as fast as possible)")
     p.add_argument("--camera-rate", type=float, default=20.0, help="frames per sim second")
@@ -74,7 +75,14 @@ def cmd_sim(args) -> int:
         from replay.tum import render_sequence, write_tum
         from runtime.robot import load_robot
 
-        wps = _parse_waypoints(args.waypoints) if args.waypoints else None
+        if args.path:
+            if args.path not in world.waypoints:
+                print(f"robotctl sim: world {world.name} has no path {args.path!r}; paths: {sorted(world.waypoints)}",
+                      file=sys.stderr)
+                return 2
+            wps = world.waypoints[args.path]
+        else:
+            wps = _parse_waypoints(args.waypoints) if args.waypoints else None
         n = write_tum(args.tum, render_sequence(world, load_robot(), wps, args.speed, args.camera_rate,
                                                 np.random.default_rng(args.seed)), name=world.name)
         print(json.dumps({"world": world.name, "frames": n, "out": str(args.tum)}))

@@ -56,3 +56,25 @@ def test_tum_sequence_from_waypoints(tmp_path):
     d = json.loads(r.stdout)
     assert d["frames"] >= 10
     assert len((out / "groundtruth.txt").read_text().splitlines()) >= 10
+
+
+def test_tum_sequence_from_a_named_world_path(tmp_path):
+    out = tmp_path / "tum"
+    r = robotctl("sim", "--world", "maze", "--tum", str(out), "--path", "west_corridor", "--camera-rate", "2",
+                 "--speed", "0.6")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["frames"] >= 8
+    r = robotctl("sim", "--world", "maze", "--tum", str(out), "--path", "nowhere")
+    assert r.returncode == 2 and "west_corridor" in r.stderr
+
+
+def test_world_waypoints_are_validated(tmp_path):
+    from replay.world import WorldError, parse_world
+
+    base = (REPO / "services/replay/worlds/maze.yaml").read_text()
+    w = parse_world(base, "maze.yaml")
+    assert w.waypoints["west_corridor"][1] == (0.5, 2.6, 1.5708)
+    import pytest
+
+    with pytest.raises(WorldError, match=r"waypoints.bad\[0\]: must be \[x, y, theta\]"):
+        parse_world(base + "  bad: [[1, 2]]\n", "maze.yaml")

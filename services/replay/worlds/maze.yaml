@@ -42,3 +42,6 @@ robot:
 goals:
   goal: {x: 3.5, y: 3.5, theta: 0.0}
   centre: {x: 1.5, y: 1.5}
+waypoints:
+  # up the west corridor and back: a short sequence for offline VSLAM tests
+  west_corridor: [[0.5, 0.5, 1.5708], [0.5, 2.6, 1.5708], [0.5, 2.6, -1.5708], [0.5, 0.6, -1.5708]]
