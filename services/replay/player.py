@@ -144,11 +144,12 @@ class ZenohSink:
         if pub is None:
             keys.check(key, None, Kind.TOPIC)
             z = self._zenoh
-            reliable = qos is Qos.RELIABLE
+            # A log is replayed whole, whatever the key's live QoS (`qos` is kept for callers): latest-wins
+            # keys too go reliable and blocking, so a loaded machine slows the replay rather than
+            # silently losing recorded samples (the live camera drops; its recording should not).
             pub = self._session.declare_publisher(
-                key, encoding=z.Encoding(encoding),
-                congestion_control=z.CongestionControl.BLOCK if reliable else z.CongestionControl.DROP,
-                reliability=z.Reliability.RELIABLE if reliable else z.Reliability.BEST_EFFORT, express=True)
+                key, encoding=z.Encoding(encoding), congestion_control=z.CongestionControl.BLOCK,
+                reliability=z.Reliability.RELIABLE, express=True)
             self._pubs[(key, encoding)] = pub
         return pub
 

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from runtime.bus import Hub, InProcBus, Qos, QueryError, Role
+from runtime.bus import Hub, InProcBus, QueryError, Role
 from runtime.clock import ManualClock
 from runtime.msgs import common, map, slam, system
 from support.demo_node import DemoNode, DemoSettings
@@ -25,14 +25,14 @@ def wait_for(pred, timeout=5.0, what="condition"):
 class Observer:
     def __init__(self, bus):
         self.lock = threading.Lock()
-        self.frontier_ids: list[int] = []
+        self.versions: list[int] = []
         self.health: list[system.HealthStatus] = []
-        bus.subscribe("robot/map/frontiers", map.FrontierClusters, self._on_frontiers, qos=Qos.RELIABLE)
+        bus.subscribe("robot/map/grid", map.OccupancyGrid, self._on_grid)  # a reliable key
         bus.subscribe("robot/health/status/mapper", system.HealthStatus, self._on_health)
 
-    def _on_frontiers(self, m):
+    def _on_grid(self, m):
         with self.lock:
-            self.frontier_ids.append(m.clusters[0].id)
+            self.versions.append(m.version.version)
 
     def _on_health(self, m):
         with self.lock:
@@ -46,15 +46,18 @@ class Observer:
 def exercise(vslam_bus, observer_bus, settle: float) -> None:
     """The contract every bus implementation must meet, driven through a real node."""
     obs = Observer(observer_bus)
+    points = vslam_bus.publisher("robot/vslam/map_points", slam.MapPoints)
     pub = vslam_bus.publisher("robot/vslam/tracking", slam.TrackingState)
     time.sleep(settle)  # subscriptions propagate (Zenoh only)
     assert "robot/health/mapper" in observer_bus.alive("robot/health/*")
 
-    # reliable queue: nothing lost, order kept
+    # reliable keys end to end: nothing lost, order kept
     for i in range(50):
-        pub.put(slam.TrackingState(state=slam.TRACKING_STATE_OK, associated_map_points=i))
-    wait_for(lambda: len(obs.frontier_ids) >= 50, what="50 frontier messages")
-    assert obs.frontier_ids == list(range(50))
+        m = slam.MapPoints()
+        m.version.map_id, m.version.version = "m1", i + 1
+        points.put(m)
+    wait_for(lambda: len(obs.versions) >= 50, what="50 grid messages")
+    assert obs.versions == list(range(1, 51))
 
     # query / reply, and an error reply that names the failure
     rep = observer_bus.query("robot/map/grid/snapshot", common.SnapshotRequest(map_id="m1"), map.OccupancyGrid)
@@ -63,16 +66,20 @@ def exercise(vslam_bus, observer_bus, settle: float) -> None:
         observer_bus.query("robot/map/grid/snapshot", common.SnapshotRequest(map_id="boom"), map.OccupancyGrid)
 
     # an undecodable payload is counted and dropped; the node keeps working
-    pub.put_bytes(b"\xff\xff\xff\x07garbage")
+    points.put_bytes(b"\xff\xff\xff\x07garbage")
+    m = slam.MapPoints()
+    m.version.version = 99
+    points.put(m)
+    wait_for(lambda: obs.versions[-1:] == [99], what="the message after the garbage")
     pub.put(slam.TrackingState(state=slam.TRACKING_STATE_LOST, associated_map_points=99))
-    wait_for(lambda: obs.frontier_ids[-1:] == [99], what="the message after the garbage")
 
     # health follows the node's state, with its counters
     wait_for(lambda: (h := obs.last_health()) is not None and h.state == system.SERVICE_DEGRADED, what="degraded")
     h = obs.last_health()
     assert h.reason == "tracking lost"
-    wait_for(lambda: obs.last_health().counters.get("decode_error:robot/vslam/tracking") == 1, what="decode counter")
-    assert obs.last_health().counters["tracking_messages"] == 51
+    wait_for(lambda: obs.last_health().counters.get("decode_error:robot/vslam/map_points") == 1,
+             what="decode counter")
+    assert obs.last_health().counters["map_point_messages"] == 51
 
 
 def test_contract_on_inproc_bus():
@@ -97,4 +104,4 @@ def test_contract_on_zenoh_between_processes(stack):
     assert proc.popen.returncode == 0, proc.output()
     assert took < 2.0
     out = proc.output()
-    assert out.count("dropping undecodable payload on robot/vslam/tracking") == 1, out
+    assert out.count("dropping undecodable payload on robot/vslam/map_points") == 1, out

@@ -45,15 +45,17 @@ def test_yaml_config_file_sets_service_parameters(stack, tmp_path):
     cfg = tmp_path / "mapper.yaml"
     cfg.write_text("mapper:\n  echo_scale: 3\nlog_level: DEBUG\n")
     stack.start("mapper", ["tests/support/demo_node.py"], {"ROBOT_CONFIG": str(cfg), "PYTHONPATH": "tests"})
-    from runtime.bus import Qos, Role
+    from runtime.bus import Role
     from runtime.msgs import map
 
     vs, obs = stack.bus("vslam", Role.SERVICE), stack.bus("obs")
     got = []
-    obs.subscribe("robot/map/frontiers", map.FrontierClusters, lambda m: got.append(m.clusters[0].id), qos=Qos.RELIABLE)
-    pub = vs.publisher("robot/vslam/tracking", slam.TrackingState)
+    obs.subscribe("robot/map/grid", map.OccupancyGrid, lambda m: got.append(m.version.version))
+    pub = vs.publisher("robot/vslam/map_points", slam.MapPoints)
     time.sleep(0.5)
-    pub.put(slam.TrackingState(associated_map_points=7))
+    m = slam.MapPoints()
+    m.version.version = 7
+    pub.put(m)
     end = time.monotonic() + 5
     while not got and time.monotonic() < end:
         time.sleep(0.02)

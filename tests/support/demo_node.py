@@ -1,15 +1,14 @@
 """A small node for bus tests, run on the in-process bus and as a Zenoh subprocess.
 
-Plays the mapper: counts tracking messages (reliable queue), republishes a frontier
-cluster per message, serves grid snapshots whose version is the count, and reports
-degraded health while tracking is lost.
+Plays the mapper: takes map-point deltas (a reliable key: every one arrives, in order) and
+answers each with a grid whose version counts them and whose map id echoes the delta's; serves
+grid snapshots; reports degraded health while the latest tracking state (a latest-wins key) is LOST.
 """
 
 from __future__ import annotations
 
 import sys
 
-from runtime.bus import Qos
 from runtime.msgs import common, map, slam, system
 from runtime.node import Node, run_service
 from runtime.settings import ServiceSettings
@@ -25,15 +24,19 @@ class DemoNode(Node):
 
     def setup(self) -> None:
         self.count = 0
-        self.frontiers = self.bus.publisher("robot/map/frontiers", map.FrontierClusters)
-        self.bus.subscribe("robot/vslam/tracking", slam.TrackingState, self.on_tracking, qos=Qos.RELIABLE)
+        self.grid = self.bus.publisher("robot/map/grid", map.OccupancyGrid)
+        self.bus.subscribe("robot/vslam/map_points", slam.MapPoints, self.on_points)
+        self.bus.subscribe("robot/vslam/tracking", slam.TrackingState, self.on_tracking)
         self.bus.queryable("robot/map/grid/snapshot", common.SnapshotRequest, map.OccupancyGrid, self.on_snapshot)
 
-    def on_tracking(self, msg: slam.TrackingState) -> None:
+    def on_points(self, msg: slam.MapPoints) -> None:
         self.count += 1
-        out = map.FrontierClusters(header=self.header("map"), grid_version=self.count)
-        out.clusters.add(id=msg.associated_map_points * self.settings.echo_scale)
-        self.frontiers.put(out)
+        out = map.OccupancyGrid(header=self.header("map"), resolution=0.05)
+        out.version.map_id = msg.version.map_id
+        out.version.version = msg.version.version * self.settings.echo_scale
+        self.grid.put(out)
+
+    def on_tracking(self, msg: slam.TrackingState) -> None:
         if msg.state == slam.TRACKING_STATE_LOST:
             self.set_health(system.SERVICE_DEGRADED, "tracking lost")
         else:
@@ -47,7 +50,7 @@ class DemoNode(Node):
         return g
 
     def counters(self) -> dict[str, int]:
-        return {"tracking_messages": self.count}
+        return {"map_point_messages": self.count}
 
 
 if __name__ == "__main__":

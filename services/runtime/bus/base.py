@@ -162,7 +162,9 @@ class Bus(ABC):
         """Call `callback(msg)` on the dispatcher thread for each message on `key`.
 
         qos LATEST (default for latest-wins keys) keeps the newest `depth` unread samples
-        and counts the rest as dropped; RELIABLE queues everything.
+        and counts the rest as dropped; RELIABLE queues everything that arrives. End-to-end
+        reliability is the key's (registry) QoS: latest-wins keys are published best-effort and
+        may drop under congestion, whatever the subscriber asks.
         """
         spec = self._check_subscribe(key, Kind.TOPIC, msg_type)
         qos = qos or spec.qos
