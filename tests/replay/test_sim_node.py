@@ -139,7 +139,7 @@ def test_stand_in_inside_the_simulator_drives_the_true_robot(stack, tmp_path):
     port = serial.Serial(str(link), 115200, timeout=0.05)
     port.reset_input_buffer()  # what queued before we opened the port (as with a real board)
     reader = bp.FrameReader()
-    while not any(isinstance(f, bp.Telemetry) for f in reader.feed(port.read(256))):
+    while not any(isinstance(f, bp.Telemetry) for f in reader.feed_all(port.read(256))):
         pass  # a host joining mid-stream may see one partial frame first: sync on the first good one
     reader.errors = dict.fromkeys(reader.errors, 0)
     tele = []
