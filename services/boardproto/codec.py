@@ -354,8 +354,12 @@ class FrameReader:
         self.errors: dict[str, int] = {k: 0 for k in ERROR_KINDS}
         self.last_error: ProtocolError | None = None
 
-    def feed(self, chunk: bytes) -> Iterator[Frame]:
-        """Yield every frame completed by ``chunk``."""
+    def feed(self, chunk: bytes) -> list[Frame]:
+        """Every frame completed by ``chunk``. The whole chunk is consumed at once, so stopping early
+        while looping over the result (``any(...)``, ``break``) never loses the bytes after it."""
+        return list(self._feed(chunk))
+
+    def _feed(self, chunk: bytes) -> Iterator[Frame]:
         for byte in bytes(chunk):
             if byte != DELIMITER:
                 if len(self._buf) < MAX_ENCODED:
@@ -380,7 +384,7 @@ class FrameReader:
             yield frame
 
     def feed_all(self, chunk: bytes) -> list[Frame]:
-        return list(self.feed(chunk))
+        return self.feed(chunk)
 
     def _count(self, err: ProtocolError) -> None:
         self.errors[err.kind] += 1
