@@ -8,6 +8,7 @@ retries.
 from __future__ import annotations
 
 import threading
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -30,11 +31,14 @@ class DeviceUnavailable(RuntimeError):
     """No device, or no library to talk to it; the message says what to install or plug in."""
 
 
-class Driver:
+class Driver(ABC):
+    """An RGB-D source: `start` delivers RawFrames to `on_frame` until `stop`."""
+
     name = "driver"
 
+    @abstractmethod
     def start(self, on_frame: Callable[[RawFrame], None]) -> None:
-        raise NotImplementedError
+        """Open the device and start delivering; DeviceUnavailable if it cannot be opened."""
 
     def stop(self) -> None:
         pass
@@ -48,11 +52,13 @@ class _ThreadedDriver(Driver):
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
+    @abstractmethod
     def _open(self) -> None:
-        raise NotImplementedError
+        """Open the device (DeviceUnavailable with what to install or plug in)."""
 
+    @abstractmethod
     def _read(self) -> RawFrame | None:
-        raise NotImplementedError
+        """Block for the next frame (None on a timeout)."""
 
     def _close(self) -> None:
         pass
