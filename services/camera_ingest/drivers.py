@@ -40,8 +40,8 @@ class Driver(ABC):
     def start(self, on_frame: Callable[[RawFrame], None]) -> None:
         """Open the device and start delivering; DeviceUnavailable if it cannot be opened."""
 
-    def stop(self) -> None:
-        pass
+    def stop(self) -> None:  # noqa: B027 (optional: drivers without resources need nothing)
+        """Stop delivering and release the device."""
 
 
 class _ThreadedDriver(Driver):
@@ -60,8 +60,8 @@ class _ThreadedDriver(Driver):
     def _read(self) -> RawFrame | None:
         """Block for the next frame (None on a timeout)."""
 
-    def _close(self) -> None:
-        pass
+    def _close(self) -> None:  # noqa: B027 (optional hook)
+        """Release the device."""
 
     def start(self, on_frame: Callable[[RawFrame], None]) -> None:
         self._open()
