@@ -18,9 +18,8 @@ def test_depth_units_and_invalid_ranges():
 
 
 def test_float_depth_with_nan():
-    d = np.array([[np.nan, 1.2345, -1.0, 5.0]], np.float32)
-    assert core.depth_to_mm(d, 1.0, 0.35, 4.5).tolist() == [[0, 1234, 0, 0]] or \
-        core.depth_to_mm(d, 1.0, 0.35, 4.5).tolist() == [[0, 1235, 0, 0]]
+    d = np.array([[np.nan, 1.2346, -1.0, 5.0, np.inf]], np.float32)
+    assert core.depth_to_mm(d, 1.0, 0.35, 4.5).tolist() == [[0, 1235, 0, 0, 0]]
 
 
 def test_registration_of_a_plane_shifts_by_the_disparity():
