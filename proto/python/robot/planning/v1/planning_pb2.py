@@ -25,33 +25,35 @@ _sym_db = _symbol_database.Default()
 from robot.common.v1 import common_pb2 as robot_dot_common_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n robot/planning/v1/planning.proto\x12\x11robot.planning.v1\x1a\x1crobot/common/v1/common.proto\"q\n\tPathState\x12%\n\x04pose\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x1c\n\x14predicted_map_points\x18\x02 \x01(\x05\x12\x11\n\tclearance\x18\x03 \x01(\x01\x12\x0c\n\x04\x63ost\x18\x04 \x01(\r\"\x83\x01\n\x04Path\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12,\n\x06states\x18\x02 \x03(\x0b\x32\x1c.robot.planning.v1.PathState\x12\x0e\n\x06length\x18\x03 \x01(\x01\x12\x14\n\x0creaches_goal\x18\x04 \x01(\x08\"+\n\x11\x46\x65\x61tureConstraint\x12\x16\n\x0emin_map_points\x18\x01 \x01(\r\"\x99\x03\n\x0bPlanRequest\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12&\n\x05start\x18\x03 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12%\n\x04goal\x18\x04 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x14\n\x0ctolerance_xy\x18\x05 \x01(\x01\x12\x17\n\x0ftolerance_theta\x18\x06 \x01(\x01\x12\x38\n\nconstraint\x18\x07 \x01(\x0b\x32$.robot.planning.v1.FeatureConstraint\x12\x0f\n\x07planner\x18\x08 \x01(\t\x12\x13\n\x0btime_budget\x18\t \x01(\x01\x12\x18\n\x10iteration_budget\x18\n \x01(\r\x12\x0c\n\x04seed\x18\x0b \x01(\x04\x12\x15\n\rallow_partial\x18\x0c \x01(\x08\x12\x18\n\x10min_grid_version\x18\r \x01(\x04\x12\x1e\n\x16min_map_points_version\x18\x0e \x01(\x04\"\xd0\x01\n\tPlanReply\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12+\n\x05\x65rror\x18\x03 \x01(\x0e\x32\x1c.robot.planning.v1.PlanError\x12\x0f\n\x07message\x18\x04 \x01(\t\x12%\n\x04path\x18\x05 \x01(\x0b\x32\x17.robot.planning.v1.Path\x12\x15\n\rplanning_time\x18\x06 \x01(\x01\x12\x12\n\niterations\x18\x07 \x01(\r\"\xd9\x01\n\x0cRouteRequest\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12&\n\x05start\x18\x03 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12&\n\x04goal\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.Point2D\x12.\n\x06target\x18\x05 \x01(\x0e\x32\x1e.robot.planning.v1.RouteTarget\x12\x14\n\x0ctolerance_xy\x18\x06 \x01(\x01\"\xa6\x01\n\nRouteReply\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12+\n\x05\x65rror\x18\x03 \x01(\x0e\x32\x1c.robot.planning.v1.PlanError\x12\x0f\n\x07message\x18\x04 \x01(\t\x12%\n\x04path\x18\x05 \x01(\x0b\x32\x17.robot.planning.v1.Path\"\xf6\x01\n\nTspRequest\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12(\n\x06points\x18\x03 \x03(\x0b\x32\x18.robot.common.v1.Point2D\x12+\n\tdistances\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.NdArray\x12\x0e\n\x06solver\x18\x05 \x01(\t\x12\x13\n\x0bstart_index\x18\x06 \x01(\r\x12\x17\n\x0freturn_to_start\x18\x07 \x01(\x08\x12\x10\n\x08use_grid\x18\x08 \x01(\x08\x12\x0c\n\x04seed\x18\t \x01(\x04\"\xbd\x01\n\x08TspReply\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12+\n\x05\x65rror\x18\x03 \x01(\x0e\x32\x1c.robot.planning.v1.PlanError\x12\x0f\n\x07message\x18\x04 \x01(\t\x12\r\n\x05order\x18\x05 \x03(\r\x12\x0e\n\x06length\x18\x06 \x01(\x01\x12\x0e\n\x06solver\x18\x07 \x01(\t\x12\x0f\n\x07optimal\x18\x08 \x01(\x08*\x82\x02\n\tPlanError\x12\x1a\n\x16PLAN_ERROR_UNSPECIFIED\x10\x00\x12\x0b\n\x07PLAN_OK\x10\x01\x12\x10\n\x0cPLAN_PARTIAL\x10\x02\x12\x17\n\x13PLAN_START_OCCUPIED\x10\x03\x12\x16\n\x12PLAN_GOAL_OCCUPIED\x10\x04\x12\x16\n\x12PLAN_NO_VALID_PATH\x10\x05\x12\x10\n\x0cPLAN_TIMEOUT\x10\x06\x12\x18\n\x14PLAN_INVALID_REQUEST\x10\x07\x12\x0f\n\x0bPLAN_NO_MAP\x10\x08\x12\x1b\n\x17PLAN_START_LOW_FEATURES\x10\t\x12\x17\n\x13PLAN_INTERNAL_ERROR\x10\n*]\n\x0bRouteTarget\x12\x1c\n\x18ROUTE_TARGET_UNSPECIFIED\x10\x00\x12\x16\n\x12ROUTE_TARGET_POINT\x10\x01\x12\x18\n\x14ROUTE_TARGET_UNKNOWN\x10\x02\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n robot/planning/v1/planning.proto\x12\x11robot.planning.v1\x1a\x1crobot/common/v1/common.proto\"\xca\x01\n\tPathState\x12%\n\x04pose\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x1c\n\x14predicted_map_points\x18\x02 \x01(\x05\x12\x11\n\tclearance\x18\x03 \x01(\x01\x12\x0c\n\x04\x63ost\x18\x04 \x01(\r\x12)\n\x06motion\x18\x05 \x01(\x0e\x32\x19.robot.planning.v1.Motion\x12\x0c\n\x04turn\x18\x06 \x01(\x01\x12\x1e\n\x16segment_min_map_points\x18\x07 \x01(\x05\"\xf5\x01\n\x04Path\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12,\n\x06states\x18\x02 \x03(\x0b\x32\x1c.robot.planning.v1.PathState\x12\x0e\n\x06length\x18\x03 \x01(\x01\x12\x14\n\x0creaches_goal\x18\x04 \x01(\x08\x12\x10\n\x08rotation\x18\x05 \x01(\x01\x12\x18\n\x10\x64istance_to_goal\x18\x06 \x01(\x01\x12\x16\n\x0emin_map_points\x18\x07 \x01(\r\x12\x12\n\ncheck_step\x18\x08 \x01(\x01\x12\x18\n\x10\x63heck_angle_step\x18\t \x01(\x01\"+\n\x11\x46\x65\x61tureConstraint\x12\x16\n\x0emin_map_points\x18\x01 \x01(\r\"\x99\x03\n\x0bPlanRequest\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12&\n\x05start\x18\x03 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12%\n\x04goal\x18\x04 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x14\n\x0ctolerance_xy\x18\x05 \x01(\x01\x12\x17\n\x0ftolerance_theta\x18\x06 \x01(\x01\x12\x38\n\nconstraint\x18\x07 \x01(\x0b\x32$.robot.planning.v1.FeatureConstraint\x12\x0f\n\x07planner\x18\x08 \x01(\t\x12\x13\n\x0btime_budget\x18\t \x01(\x01\x12\x18\n\x10iteration_budget\x18\n \x01(\r\x12\x0c\n\x04seed\x18\x0b \x01(\x04\x12\x15\n\rallow_partial\x18\x0c \x01(\x08\x12\x18\n\x10min_grid_version\x18\r \x01(\x04\x12\x1e\n\x16min_map_points_version\x18\x0e \x01(\x04\"\xaf\x02\n\tPlanReply\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12+\n\x05\x65rror\x18\x03 \x01(\x0e\x32\x1c.robot.planning.v1.PlanError\x12\x0f\n\x07message\x18\x04 \x01(\t\x12%\n\x04path\x18\x05 \x01(\x0b\x32\x17.robot.planning.v1.Path\x12\x15\n\rplanning_time\x18\x06 \x01(\x01\x12\x12\n\niterations\x18\x07 \x01(\r\x12\x1b\n\x13\x66irst_solution_time\x18\x08 \x01(\x01\x12\x0e\n\x06map_id\x18\t \x01(\t\x12\x14\n\x0cgrid_version\x18\n \x01(\x04\x12\x1a\n\x12map_points_version\x18\x0b \x01(\x04\"\xd9\x01\n\x0cRouteRequest\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12&\n\x05start\x18\x03 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12&\n\x04goal\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.Point2D\x12.\n\x06target\x18\x05 \x01(\x0e\x32\x1e.robot.planning.v1.RouteTarget\x12\x14\n\x0ctolerance_xy\x18\x06 \x01(\x01\"\xa6\x01\n\nRouteReply\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12+\n\x05\x65rror\x18\x03 \x01(\x0e\x32\x1c.robot.planning.v1.PlanError\x12\x0f\n\x07message\x18\x04 \x01(\t\x12%\n\x04path\x18\x05 \x01(\x0b\x32\x17.robot.planning.v1.Path\"\xf6\x01\n\nTspRequest\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12(\n\x06points\x18\x03 \x03(\x0b\x32\x18.robot.common.v1.Point2D\x12+\n\tdistances\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.NdArray\x12\x0e\n\x06solver\x18\x05 \x01(\t\x12\x13\n\x0bstart_index\x18\x06 \x01(\r\x12\x17\n\x0freturn_to_start\x18\x07 \x01(\x08\x12\x10\n\x08use_grid\x18\x08 \x01(\x08\x12\x0c\n\x04seed\x18\t \x01(\x04\"\xbd\x01\n\x08TspReply\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02id\x18\x02 \x01(\t\x12+\n\x05\x65rror\x18\x03 \x01(\x0e\x32\x1c.robot.planning.v1.PlanError\x12\x0f\n\x07message\x18\x04 \x01(\t\x12\r\n\x05order\x18\x05 \x03(\r\x12\x0e\n\x06length\x18\x06 \x01(\x01\x12\x0e\n\x06solver\x18\x07 \x01(\t\x12\x0f\n\x07optimal\x18\x08 \x01(\x08*\x82\x02\n\tPlanError\x12\x1a\n\x16PLAN_ERROR_UNSPECIFIED\x10\x00\x12\x0b\n\x07PLAN_OK\x10\x01\x12\x10\n\x0cPLAN_PARTIAL\x10\x02\x12\x17\n\x13PLAN_START_OCCUPIED\x10\x03\x12\x16\n\x12PLAN_GOAL_OCCUPIED\x10\x04\x12\x16\n\x12PLAN_NO_VALID_PATH\x10\x05\x12\x10\n\x0cPLAN_TIMEOUT\x10\x06\x12\x18\n\x14PLAN_INVALID_REQUEST\x10\x07\x12\x0f\n\x0bPLAN_NO_MAP\x10\x08\x12\x1b\n\x17PLAN_START_LOW_FEATURES\x10\t\x12\x17\n\x13PLAN_INTERNAL_ERROR\x10\n*l\n\x06Motion\x12\x16\n\x12MOTION_UNSPECIFIED\x10\x00\x12\x10\n\x0cMOTION_START\x10\x01\x12\x0f\n\x0bMOTION_TURN\x10\x02\x12\x12\n\x0eMOTION_FORWARD\x10\x03\x12\x13\n\x0fMOTION_BACKWARD\x10\x04*]\n\x0bRouteTarget\x12\x1c\n\x18ROUTE_TARGET_UNSPECIFIED\x10\x00\x12\x16\n\x12ROUTE_TARGET_POINT\x10\x01\x12\x18\n\x14ROUTE_TARGET_UNKNOWN\x10\x02\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'robot.planning.v1.planning_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_PLANERROR']._serialized_start=1833
-  _globals['_PLANERROR']._serialized_end=2091
-  _globals['_ROUTETARGET']._serialized_start=2093
-  _globals['_ROUTETARGET']._serialized_end=2186
-  _globals['_PATHSTATE']._serialized_start=85
-  _globals['_PATHSTATE']._serialized_end=198
-  _globals['_PATH']._serialized_start=201
-  _globals['_PATH']._serialized_end=332
-  _globals['_FEATURECONSTRAINT']._serialized_start=334
-  _globals['_FEATURECONSTRAINT']._serialized_end=377
-  _globals['_PLANREQUEST']._serialized_start=380
-  _globals['_PLANREQUEST']._serialized_end=789
-  _globals['_PLANREPLY']._serialized_start=792
-  _globals['_PLANREPLY']._serialized_end=1000
-  _globals['_ROUTEREQUEST']._serialized_start=1003
-  _globals['_ROUTEREQUEST']._serialized_end=1220
-  _globals['_ROUTEREPLY']._serialized_start=1223
-  _globals['_ROUTEREPLY']._serialized_end=1389
-  _globals['_TSPREQUEST']._serialized_start=1392
-  _globals['_TSPREQUEST']._serialized_end=1638
-  _globals['_TSPREPLY']._serialized_start=1641
-  _globals['_TSPREPLY']._serialized_end=1830
+  _globals['_PLANERROR']._serialized_start=2132
+  _globals['_PLANERROR']._serialized_end=2390
+  _globals['_MOTION']._serialized_start=2392
+  _globals['_MOTION']._serialized_end=2500
+  _globals['_ROUTETARGET']._serialized_start=2502
+  _globals['_ROUTETARGET']._serialized_end=2595
+  _globals['_PATHSTATE']._serialized_start=86
+  _globals['_PATHSTATE']._serialized_end=288
+  _globals['_PATH']._serialized_start=291
+  _globals['_PATH']._serialized_end=536
+  _globals['_FEATURECONSTRAINT']._serialized_start=538
+  _globals['_FEATURECONSTRAINT']._serialized_end=581
+  _globals['_PLANREQUEST']._serialized_start=584
+  _globals['_PLANREQUEST']._serialized_end=993
+  _globals['_PLANREPLY']._serialized_start=996
+  _globals['_PLANREPLY']._serialized_end=1299
+  _globals['_ROUTEREQUEST']._serialized_start=1302
+  _globals['_ROUTEREQUEST']._serialized_end=1519
+  _globals['_ROUTEREPLY']._serialized_start=1522
+  _globals['_ROUTEREPLY']._serialized_end=1688
+  _globals['_TSPREQUEST']._serialized_start=1691
+  _globals['_TSPREQUEST']._serialized_end=1937
+  _globals['_TSPREPLY']._serialized_start=1940
+  _globals['_TSPREPLY']._serialized_end=2129
 # @@protoc_insertion_point(module_scope)

@@ -22,6 +22,14 @@ class PlanError(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     PLAN_START_LOW_FEATURES: _ClassVar[PlanError]
     PLAN_INTERNAL_ERROR: _ClassVar[PlanError]
 
+class Motion(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    MOTION_UNSPECIFIED: _ClassVar[Motion]
+    MOTION_START: _ClassVar[Motion]
+    MOTION_TURN: _ClassVar[Motion]
+    MOTION_FORWARD: _ClassVar[Motion]
+    MOTION_BACKWARD: _ClassVar[Motion]
+
 class RouteTarget(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
     ROUTE_TARGET_UNSPECIFIED: _ClassVar[RouteTarget]
@@ -38,33 +46,54 @@ PLAN_INVALID_REQUEST: PlanError
 PLAN_NO_MAP: PlanError
 PLAN_START_LOW_FEATURES: PlanError
 PLAN_INTERNAL_ERROR: PlanError
+MOTION_UNSPECIFIED: Motion
+MOTION_START: Motion
+MOTION_TURN: Motion
+MOTION_FORWARD: Motion
+MOTION_BACKWARD: Motion
 ROUTE_TARGET_UNSPECIFIED: RouteTarget
 ROUTE_TARGET_POINT: RouteTarget
 ROUTE_TARGET_UNKNOWN: RouteTarget
 
 class PathState(_message.Message):
-    __slots__ = ("pose", "predicted_map_points", "clearance", "cost")
+    __slots__ = ("pose", "predicted_map_points", "clearance", "cost", "motion", "turn", "segment_min_map_points")
     POSE_FIELD_NUMBER: _ClassVar[int]
     PREDICTED_MAP_POINTS_FIELD_NUMBER: _ClassVar[int]
     CLEARANCE_FIELD_NUMBER: _ClassVar[int]
     COST_FIELD_NUMBER: _ClassVar[int]
+    MOTION_FIELD_NUMBER: _ClassVar[int]
+    TURN_FIELD_NUMBER: _ClassVar[int]
+    SEGMENT_MIN_MAP_POINTS_FIELD_NUMBER: _ClassVar[int]
     pose: _common_pb2.Pose2D
     predicted_map_points: int
     clearance: float
     cost: int
-    def __init__(self, pose: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., predicted_map_points: _Optional[int] = ..., clearance: _Optional[float] = ..., cost: _Optional[int] = ...) -> None: ...
+    motion: Motion
+    turn: float
+    segment_min_map_points: int
+    def __init__(self, pose: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., predicted_map_points: _Optional[int] = ..., clearance: _Optional[float] = ..., cost: _Optional[int] = ..., motion: _Optional[_Union[Motion, str]] = ..., turn: _Optional[float] = ..., segment_min_map_points: _Optional[int] = ...) -> None: ...
 
 class Path(_message.Message):
-    __slots__ = ("header", "states", "length", "reaches_goal")
+    __slots__ = ("header", "states", "length", "reaches_goal", "rotation", "distance_to_goal", "min_map_points", "check_step", "check_angle_step")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     STATES_FIELD_NUMBER: _ClassVar[int]
     LENGTH_FIELD_NUMBER: _ClassVar[int]
     REACHES_GOAL_FIELD_NUMBER: _ClassVar[int]
+    ROTATION_FIELD_NUMBER: _ClassVar[int]
+    DISTANCE_TO_GOAL_FIELD_NUMBER: _ClassVar[int]
+    MIN_MAP_POINTS_FIELD_NUMBER: _ClassVar[int]
+    CHECK_STEP_FIELD_NUMBER: _ClassVar[int]
+    CHECK_ANGLE_STEP_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     states: _containers.RepeatedCompositeFieldContainer[PathState]
     length: float
     reaches_goal: bool
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., states: _Optional[_Iterable[_Union[PathState, _Mapping]]] = ..., length: _Optional[float] = ..., reaches_goal: _Optional[bool] = ...) -> None: ...
+    rotation: float
+    distance_to_goal: float
+    min_map_points: int
+    check_step: float
+    check_angle_step: float
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., states: _Optional[_Iterable[_Union[PathState, _Mapping]]] = ..., length: _Optional[float] = ..., reaches_goal: _Optional[bool] = ..., rotation: _Optional[float] = ..., distance_to_goal: _Optional[float] = ..., min_map_points: _Optional[int] = ..., check_step: _Optional[float] = ..., check_angle_step: _Optional[float] = ...) -> None: ...
 
 class FeatureConstraint(_message.Message):
     __slots__ = ("min_map_points",)
@@ -105,7 +134,7 @@ class PlanRequest(_message.Message):
     def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., start: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[FeatureConstraint, _Mapping]] = ..., planner: _Optional[str] = ..., time_budget: _Optional[float] = ..., iteration_budget: _Optional[int] = ..., seed: _Optional[int] = ..., allow_partial: _Optional[bool] = ..., min_grid_version: _Optional[int] = ..., min_map_points_version: _Optional[int] = ...) -> None: ...
 
 class PlanReply(_message.Message):
-    __slots__ = ("header", "id", "error", "message", "path", "planning_time", "iterations")
+    __slots__ = ("header", "id", "error", "message", "path", "planning_time", "iterations", "first_solution_time", "map_id", "grid_version", "map_points_version")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ID_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
@@ -113,6 +142,10 @@ class PlanReply(_message.Message):
     PATH_FIELD_NUMBER: _ClassVar[int]
     PLANNING_TIME_FIELD_NUMBER: _ClassVar[int]
     ITERATIONS_FIELD_NUMBER: _ClassVar[int]
+    FIRST_SOLUTION_TIME_FIELD_NUMBER: _ClassVar[int]
+    MAP_ID_FIELD_NUMBER: _ClassVar[int]
+    GRID_VERSION_FIELD_NUMBER: _ClassVar[int]
+    MAP_POINTS_VERSION_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     id: str
     error: PlanError
@@ -120,7 +153,11 @@ class PlanReply(_message.Message):
     path: Path
     planning_time: float
     iterations: int
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., error: _Optional[_Union[PlanError, str]] = ..., message: _Optional[str] = ..., path: _Optional[_Union[Path, _Mapping]] = ..., planning_time: _Optional[float] = ..., iterations: _Optional[int] = ...) -> None: ...
+    first_solution_time: float
+    map_id: str
+    grid_version: int
+    map_points_version: int
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., error: _Optional[_Union[PlanError, str]] = ..., message: _Optional[str] = ..., path: _Optional[_Union[Path, _Mapping]] = ..., planning_time: _Optional[float] = ..., iterations: _Optional[int] = ..., first_solution_time: _Optional[float] = ..., map_id: _Optional[str] = ..., grid_version: _Optional[int] = ..., map_points_version: _Optional[int] = ...) -> None: ...
 
 class RouteRequest(_message.Message):
     __slots__ = ("header", "id", "start", "goal", "target", "tolerance_xy")
