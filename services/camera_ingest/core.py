@@ -10,22 +10,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-
-@dataclass(frozen=True)
-class Intrinsics:
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-    def scaled(self, factor: int) -> Intrinsics:
-        """Intrinsics of the image downsampled by an integer factor (pixel centres kept)."""
-        if factor == 1:
-            return self
-        return Intrinsics(self.width // factor, self.height // factor, self.fx / factor, self.fy / factor,
-                          (self.cx + 0.5) / factor - 0.5, (self.cy + 0.5) / factor - 0.5)
+from runtime.camera import CameraModel
 
 
 @dataclass(frozen=True)
@@ -45,7 +30,7 @@ def depth_to_mm(depth: np.ndarray, unit_m: float, depth_min: float, depth_max: f
     return out
 
 
-def register_depth(depth_mm: np.ndarray, K_depth: Intrinsics, K_colour: Intrinsics,
+def register_depth(depth_mm: np.ndarray, K_depth: CameraModel, K_colour: CameraModel,
                    T_colour_depth: np.ndarray) -> np.ndarray:
     """Reproject a depth image (mm) into the colour camera; nearest return wins, holes stay 0."""
     h, w = depth_mm.shape

@@ -10,6 +10,7 @@ from pydantic import Field, field_validator
 
 from camera_ingest import core
 from camera_ingest.drivers import DRIVERS, DeviceUnavailable, Driver, RawFrame
+from runtime.camera import CameraModel
 from runtime.clock import from_timestamp
 from runtime.msgs import sensors, system
 from runtime.node import Node
@@ -74,7 +75,7 @@ class CameraIngestNode(Node):
         s: CameraIngestSettings = self.settings
         cam = self.robot.camera
         self.cfg = core.ProcessConfig(cam.depth_min, cam.depth_max, s.downsample)
-        self.K = core.Intrinsics(cam.width, cam.height, cam.fx, cam.fy, cam.cx, cam.cy)
+        self.K = CameraModel.from_robot(cam)
         self.limiter = core.RateLimiter(s.max_rate)
         self.pub_rgbd = self.bus.publisher("robot/camera/rgbd", sensors.RgbdFrame)
         self.pub_info = self.bus.publisher("robot/camera/info", sensors.CameraInfo)
@@ -133,7 +134,7 @@ class CameraIngestNode(Node):
         if not f.depth_registered:
             T = np.eye(4)
             T[0, 3] = -self.settings.depth_baseline  # colour <- depth
-            K_d = core.Intrinsics(depth_mm.shape[1], depth_mm.shape[0], self.K.fx, self.K.fy, self.K.cx, self.K.cy)
+            K_d = CameraModel(self.K.fx, self.K.fy, self.K.cx, self.K.cy, depth_mm.shape[1], depth_mm.shape[0])
             depth_mm = core.register_depth(depth_mm, K_d, self.K, T)
         elif depth_mm.shape != rgb.shape[:2]:
             raise ValueError(f"registered depth {depth_mm.shape} does not match colour {rgb.shape[:2]}")
@@ -152,7 +153,7 @@ class CameraIngestNode(Node):
         self.frames_out += 1
 
     def camera_info(self, stamp: float) -> sensors.CameraInfo:
-        K = self.K.scaled(self.cfg.downsample)
+        K = self.K.downsampled(self.cfg.downsample)
         cam = self.robot.camera
         info = sensors.CameraInfo(header=self.header("camera", stamp), width=K.width, height=K.height, fx=K.fx,
                                   fy=K.fy, cx=K.cx, cy=K.cy, distortion_model="none", depth_scale=0.001,

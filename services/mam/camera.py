@@ -7,14 +7,18 @@ from os import PathLike
 from pathlib import Path
 from typing import Any
 
-from mam.types import CameraModel
+from runtime.camera import CameraModel
+from runtime.robot import Camera
+
+_REQUIRED = ("fx", "fy", "cx", "cy", "width", "height", "pose_base")
 
 
 def camera_from_robot_yaml(path_or_dict: str | PathLike[str] | Mapping[str, Any]) -> CameraModel:
     """CameraModel from the robot description: a path to the YAML, the parsed whole, or its `camera` section.
 
-    A mapping with a `camera` key is taken as the whole description, otherwise as the section itself.
-    Reading a path is the only I/O of the package (the caller's shell normally does it).
+    A mapping with a `camera` key is taken as the whole description, otherwise as the section itself. The
+    intrinsics and the mount must be given (no defaults), and the section is validated as `runtime.robot`
+    does. Reading a path is the only I/O of the package (the caller's shell normally does it).
     """
     if isinstance(path_or_dict, Mapping):
         data: Mapping[str, Any] = path_or_dict
@@ -28,4 +32,7 @@ def camera_from_robot_yaml(path_or_dict: str | PathLike[str] | Mapping[str, Any]
     section = data["camera"] if "camera" in data else data
     if not isinstance(section, Mapping):
         raise ValueError("robot description: camera section must be a mapping")
-    return CameraModel.from_robot_camera(section)
+    for key in _REQUIRED:
+        if key not in section:
+            raise ValueError(f"robot description camera section lacks {key!r}")
+    return CameraModel.from_robot(Camera.model_validate(dict(section)))

@@ -1,4 +1,6 @@
-"""Plain value types of the Map-points Association Model: config, camera, map points, grid.
+"""Plain value types of the Map-points Association Model: config, map points, grid.
+
+The camera is the stack's one pinhole model, `runtime.camera.CameraModel` (re-exported here).
 
 Units are SI (metres, radians). Frames: `map` (x forward, y left, z up at the first VSLAM frame),
 `base_link` (robot centre on the floor), `camera` (optical frame: z forward, x right, y down).
@@ -9,11 +11,13 @@ built from it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
+
+from runtime.camera import CameraModel
+
+__all__ = ["CameraModel", "MamConfig", "MapPointSet", "OccupancyGrid", "DEFAULT_CONFIG", "RATIO_ONE", "RATIO_SHIFT"]
 
 #: Fixed-point unit of the association-ratio weights: a weight of 1.0 is RATIO_ONE.
 RATIO_SHIFT = 32
@@ -82,105 +86,6 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, copy=True, order="C")
     a.setflags(write=False)
     return a
-
-
-def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R = Rz(yaw) Ry(pitch) Rx(roll) [rad], REP 103 (positive pitch turns x toward -z: looking down)."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return rz @ ry @ rx
-
-
-#: Optical axes in a body frame (x forward, y left, z up): optical x = -y, y = -z, z = +x.
-R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
-
-
-@dataclass(frozen=True, eq=False)
-class CameraModel:
-    """Pinhole camera (no distortion) and its optical frame's pose on the base.
-
-    fx, fy, cx, cy [px]; width, height [px]: a point projects into the image when
-    0 <= u < width and 0 <= v < height. T_base_camera: 4x4 transform taking camera (optical)
-    coordinates to base_link coordinates.
-    """
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-    T_base_camera: np.ndarray = field(repr=False)
-
-    def __post_init__(self) -> None:
-        for name in ("fx", "fy", "cx", "cy"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v)):
-                raise ValueError(f"CameraModel.{name} must be a finite number, got {v!r}")
-            object.__setattr__(self, name, float(v))
-        if self.fx <= 0 or self.fy <= 0:
-            raise ValueError(f"CameraModel focal lengths must be > 0, got fx={self.fx}, fy={self.fy}")
-        for name in ("width", "height"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v <= 0:
-                raise ValueError(f"CameraModel.{name} must be a positive integer, got {v!r}")
-            object.__setattr__(self, name, int(v))
-        T = np.asarray(self.T_base_camera, dtype=np.float64)
-        if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-            raise ValueError(f"CameraModel.T_base_camera must be a finite 4x4 matrix, got shape {T.shape}")
-        R = T[:3, :3]
-        if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or not np.allclose(T[3], [0, 0, 0, 1]):
-            raise ValueError("CameraModel.T_base_camera must be a rigid transform (orthonormal rotation)")
-        if np.linalg.det(R) < 0:
-            raise ValueError("CameraModel.T_base_camera rotation must be proper (det = +1)")
-        object.__setattr__(self, "T_base_camera", _frozen(T))
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, CameraModel):
-            return NotImplemented
-        same = (self.fx, self.fy, self.cx, self.cy, self.width, self.height) == (
-            other.fx,
-            other.fy,
-            other.cx,
-            other.cy,
-            other.width,
-            other.height,
-        )
-        return same and bool(np.array_equal(self.T_base_camera, other.T_base_camera))
-
-    def __hash__(self) -> int:
-        return hash((self.fx, self.fy, self.cx, self.cy, self.width, self.height, self.T_base_camera.tobytes()))
-
-    @classmethod
-    def from_robot_camera(cls, camera: Mapping[str, Any]) -> CameraModel:
-        """Build from the `camera` section of deploy/robot.yaml (a plain dict).
-
-        pose_base: x, y, z [m] and roll, pitch, yaw [rad] of the camera body (x forward, y left,
-        z up) on base_link; the optical frame is that body turned to z forward, x right, y down.
-        """
-        try:
-            pose = camera["pose_base"]
-            R_base_body = rotation_rpy(
-                float(pose.get("roll", 0.0)), float(pose.get("pitch", 0.0)), float(pose.get("yaw", 0.0))
-            )
-            T = np.eye(4)
-            T[:3, :3] = R_base_body @ R_BODY_OPTICAL
-            T[:3, 3] = [float(pose.get("x", 0.0)), float(pose.get("y", 0.0)), float(pose.get("z", 0.0))]
-            return cls(
-                fx=float(camera["fx"]),
-                fy=float(camera["fy"]),
-                cx=float(camera["cx"]),
-                cy=float(camera["cy"]),
-                width=int(camera["width"]),
-                height=int(camera["height"]),
-                T_base_camera=T,
-            )
-        except KeyError as e:
-            raise ValueError(f"robot description camera section lacks {e.args[0]!r}") from None
 
 
 @dataclass(frozen=True, eq=False)

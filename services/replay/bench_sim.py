@@ -25,9 +25,10 @@ import time  # noqa: E402
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
-from replay.render import Intrinsics, RgbdCamera, Scene, camera_pose  # noqa: E402
+from replay.render import RgbdCamera, Scene, camera_pose  # noqa: E402
 from replay.route import resample_polyline, robot_route_radius, shortest_route  # noqa: E402
 from replay.world import load_world  # noqa: E402
+from runtime.camera import CameraModel  # noqa: E402
 
 
 def route_poses(world, radius: float, n: int) -> list[tuple[float, float, float]]:
@@ -57,7 +58,7 @@ def bench(worlds: list[str], frames: int, seed: int, widths=(640, 320)) -> dict:
         build_s = time.perf_counter() - t0
         poses = route_poses(world, radius, frames)
         for width in widths:
-            cam = RgbdCamera(scene, Intrinsics.from_camera(robot.camera, width))
+            cam = RgbdCamera(scene, CameraModel.from_robot(robot.camera, width))
             rng = np.random.default_rng(seed)
             cam.capture(camera_pose(*poses[0], T_bc), rng)  # warm-up (noise bank, caches)
             dts = []

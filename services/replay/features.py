@@ -11,7 +11,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from replay.render import Intrinsics, RgbdCamera, camera_pose
+from replay.render import RgbdCamera, camera_pose
+from runtime.camera import CameraModel
 
 
 @dataclass
@@ -30,7 +31,7 @@ def track_features(camera: RgbdCamera, T_base_camera: np.ndarray, poses: list[tu
     """Render noisy frames at robot poses (x, y, theta) and count ORB features / matches / inliers."""
     orb = cv2.ORB_create(n_features)
     bf = cv2.BFMatcher(cv2.NORM_HAMMING)
-    intr: Intrinsics = camera.intr
+    intr: CameraModel = camera.intr
     K = intr.K()
     nk, nm, ni = [], [], []
     prev = None

@@ -53,6 +53,7 @@ class ReplayNode(Node):
             raise SystemExit(f"replay: {e}") from None
         self.sim = Simulator(self.world, self.robot, SimConfig(s.physics_dt, s.camera_rate, s.width, s.height),
                              self.rng, deviations=s.deviations or None)
+        self.frames = self.collisions = self.lockstep_timeouts = self.frames_dropped = 0  # health counters
         self.standin = None
         if s.standin:
             self.standin = _make_standin(self, s)
@@ -70,7 +71,6 @@ class ReplayNode(Node):
         self._step_until: float | None = None
         self._rate = s.real_time_factor
         self._stop = threading.Event()
-        self.frames = self.collisions = self.lockstep_timeouts = self.frames_dropped = 0
         self._shot: tuple[float, tuple[float, float, float]] | None = None
         self._true_world = self._make_true_world()
         self.bus.timer(2.0, lambda: self.pub_world.put(self._true_world), first=0.0)
@@ -274,7 +274,7 @@ class _AttachedStandIn:
 
         lib = Path(os.environ.get("BOARDCORE_LIB", DEFAULT_LIB))
         if not lib.exists():
-            raise FileNotFoundError(f"{lib} is missing: run `make -C firmware standin` (make setup does)")
+            raise FileNotFoundError(f"{lib} is missing: run `make native` (or `make -C firmware standin`)")
         self.standin = StandIn(sim_.physics, BoardCore(load(lib)), baud=sim_.robot.serial.baud)
         import getpass
 

@@ -29,40 +29,10 @@ import numpy as np
 
 from replay import textures as tx
 from replay.world import World
+from runtime.camera import CameraModel
 
 BACKGROUND_RGB = (196, 198, 204)  # what is above low walls: a plain, featureless room
 Z_NEAR = 0.02  # m, geometric near plane (the sensor's own minimum is depth_min)
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics [px] and the depth sensor's valid range [m]."""
-
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-    depth_min: float = 0.35
-    depth_max: float = 4.5
-
-    @classmethod
-    def from_camera(cls, cam, width: int | None = None, height: int | None = None) -> Intrinsics:
-        """From runtime.robot Camera; optionally rescaled to width x height (e.g. 320 x 240)."""
-        base = cls(cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height, cam.depth_min, cam.depth_max)
-        if width is None:
-            return base
-        return base.scaled(width, height if height is not None else round(cam.height * width / cam.width))
-
-    def scaled(self, width: int, height: int) -> Intrinsics:
-        sx, sy = width / self.width, height / self.height
-        # pixel centres: u' + 0.5 = s (u + 0.5)
-        return Intrinsics(self.fx * sx, self.fy * sy, (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5,
-                          width, height, self.depth_min, self.depth_max)
-
-    def K(self) -> np.ndarray:
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
 
 @dataclass
@@ -259,7 +229,7 @@ def _clip_near(P: np.ndarray, znear: float) -> np.ndarray:
 class Renderer:
     """Renders a Scene for fixed intrinsics; holds per-intrinsics lookup tables."""
 
-    def __init__(self, scene: Scene, intr: Intrinsics):
+    def __init__(self, scene: Scene, intr: CameraModel):
         self.scene = scene
         self.intr = intr
         W, H = intr.width, intr.height
@@ -519,7 +489,7 @@ class SensorModel:
 class RgbdCamera:
     """Scene + intrinsics + sensor model: `capture(T_world_camera, rng) -> (rgb, depth)`."""
 
-    def __init__(self, world: World | Scene, intr: Intrinsics, sensor: SensorModel | None = None):
+    def __init__(self, world: World | Scene, intr: CameraModel, sensor: SensorModel | None = None):
         self.scene = world if isinstance(world, Scene) else Scene(world)
         self.intr = intr
         self.renderer = Renderer(self.scene, intr)

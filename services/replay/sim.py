@@ -13,8 +13,9 @@ from typing import Protocol
 import numpy as np
 
 from replay.physics import Collision, Physics
-from replay.render import Intrinsics, RgbdCamera, camera_pose, depth_to_mm
+from replay.render import RgbdCamera, camera_pose, depth_to_mm
 from replay.world import World
+from runtime.camera import CameraModel
 from runtime.robot import RobotDescription
 
 
@@ -60,7 +61,7 @@ class Simulator:
         r_phys, self._r_cam = self.rng.spawn(2)
         self.physics = Physics.from_world(self.world, self.robot, rng=r_phys, deviations=self.deviations)
         cam = self.robot.camera
-        intr = Intrinsics.from_camera(cam, self.config.width, self.config.height)
+        intr = CameraModel.from_robot(cam, self.config.width, self.config.height)
         self.camera = RgbdCamera(self.world, intr)
         self._T_base_camera = cam.T_base_camera()
         self._frame_period = 1.0 / self.config.camera_rate

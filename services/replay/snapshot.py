@@ -20,9 +20,10 @@ import cv2
 import numpy as np
 
 from replay import textures as tx
-from replay.render import Intrinsics, RgbdCamera, camera_pose
+from replay.render import RgbdCamera, camera_pose
 from replay.route import NoRoute, robot_route_radius, shortest_route
 from replay.world import World, load_world
+from runtime.camera import CameraModel
 
 TEXTURED_BGR = (40, 60, 90)
 PLAIN_BGR = (215, 190, 160)
@@ -129,7 +130,7 @@ def write_snapshot(world: World, out_dir: str | Path, robot=None, px_per_m: floa
         summary["shortest_route_m"] = None
         summary["route_error"] = str(e)
     cv2.imwrite(str(out / "map.png"), draw_map(world, route, radius, px_per_m))
-    cam = RgbdCamera(world, Intrinsics.from_camera(robot.camera))
+    cam = RgbdCamera(world, CameraModel.from_robot(robot.camera))
     rgb, depth = cam.capture(camera_pose(*world.start, robot.camera.T_base_camera()), np.random.default_rng(seed))
     cv2.imwrite(str(out / "start_rgb.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     cv2.imwrite(str(out / "start_depth.png"), colourise_depth(depth, robot.camera.depth_max))

@@ -166,15 +166,16 @@ def render_sequence(world, robot, waypoints: Sequence[tuple[float, float, float]
     """Frames (t, rgb, depth, T_world_camera) of the robot driving `waypoints` (x, y, theta) at `speed`
     [m/s] and `angular_speed` [rad/s], one every 1/rate s. Without waypoints: the world's shortest
     route from robot.start to goal "goal" (turning in place at vertices, then to the goal's theta)."""
-    from replay.render import Intrinsics, RgbdCamera, camera_pose
+    from replay.render import RgbdCamera, camera_pose
     from replay.route import robot_route_radius, shortest_route
     from replay.trajectory import polyline_waypoints, timed_poses
+    from runtime.camera import CameraModel
 
     if waypoints is None:
         _, poly = shortest_route(world, robot_route_radius(robot))
         waypoints = polyline_waypoints(poly, world.start[2], world.goal("goal")[2])
     rng = rng if rng is not None else np.random.default_rng(0)
-    cam = RgbdCamera(world, Intrinsics.from_camera(robot.camera, width))
+    cam = RgbdCamera(world, CameraModel.from_robot(robot.camera, width))
     T_bc = robot.camera.T_base_camera()
     ts, poses = timed_poses(waypoints, speed, rate, angular_speed)
     for t, (x, y, th) in zip(ts, poses, strict=True):

@@ -22,10 +22,11 @@ import time
 import numpy as np
 
 from replay.features import track_features
-from replay.render import Intrinsics, RgbdCamera
+from replay.render import RgbdCamera
 from replay.route import robot_route_radius, shortest_route
 from replay.trajectory import drive, follow_polyline
 from replay.world import World, load_world
+from runtime.camera import CameraModel
 
 #: feature-aware drives (legs for replay.trajectory.drive), from each world's start
 DETOURS: dict[str, list[tuple]] = {
@@ -58,7 +59,7 @@ def check_world(name: str, width: int = 640, step: float = 0.1, turn_step: float
         robot = load_robot()
     world = world if world is not None else load_world(name)
     T_bc = robot.camera.T_base_camera()
-    cam = RgbdCamera(world, Intrinsics.from_camera(robot.camera, width))
+    cam = RgbdCamera(world, CameraModel.from_robot(robot.camera, width))
     length, poly = shortest_route(world, robot_route_radius(robot))
     goal_theta = world.goal("goal")[2]
     makers = {

@@ -93,10 +93,8 @@ class Camera(_Strict):
         """
         p = self.pose_base
         R_body = rot_z(p.yaw) @ rot_y(p.pitch) @ rot_x(p.roll)
-        # optical <- body: z_opt = x_body, x_opt = -y_body, y_opt = -z_body
-        R_body_optical = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
         T = np.eye(4)
-        T[:3, :3] = R_body @ R_body_optical
+        T[:3, :3] = R_body @ R_BODY_OPTICAL
         T[:3, 3] = (p.x, p.y, p.z)
         return T
 
@@ -198,6 +196,10 @@ def _merge(base: dict, over: dict) -> dict:
     for k, v in over.items():
         out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
     return out
+
+
+#: Optical axes in a body frame (x forward, y left, z up): optical x = -y, y = -z, z = +x.
+R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 
 def rot_x(a: float) -> np.ndarray:

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from camera_ingest import core
+from runtime.camera import CameraModel
 
-K = core.Intrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
+K = CameraModel(525.0, 525.0, 319.5, 239.5, 640, 480)
 
 
 def test_depth_units_and_invalid_ranges():
@@ -51,7 +52,7 @@ def test_downsample_shapes_and_intrinsics():
     r2, d2 = core.downsample(rgb, d, 2)
     assert r2.shape == (240, 320, 3) and d2.shape == (240, 320)
     assert d2[0, 0] == d[1, 1]  # taken, never averaged
-    K2 = K.scaled(2)
+    K2 = K.downsampled(2)
     assert (K2.width, K2.height, K2.fx, K2.cx) == (320, 240, 262.5, 159.5)
 
 

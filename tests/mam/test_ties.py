@@ -13,9 +13,10 @@ import numpy as np
 from mam_helpers import count, points
 
 import mam
+from runtime.robot import R_BODY_OPTICAL
 
 T = np.eye(4)
-T[:3, :3] = mam.types.R_BODY_OPTICAL
+T[:3, :3] = R_BODY_OPTICAL
 CAM = mam.CameraModel(512.0, 512.0, 320.0, 240.0, 640, 480, T)
 POSE = (0.0, 0.0, 0.0)
 ALONG_X = [1.0, 0.0, 0.0]

@@ -9,12 +9,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from replay.render import Intrinsics, RgbdCamera, Scene, SensorModel
+from replay.render import RgbdCamera, Scene, SensorModel
 from replay.world import parse_world
+from runtime.camera import CameraModel
 
 cv2.setNumThreads(1)
 
-INTR = Intrinsics(525.0, 525.0, 319.5, 239.5, 640, 480)
+INTR = CameraModel(525.0, 525.0, 319.5, 239.5, 640, 480)
 
 
 def wall_world(dist: float, texture: str = "paint_white", extra: str = "") -> str:
