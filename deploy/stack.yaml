@@ -27,3 +27,9 @@ services:
       Standalone Arduino stand-in (firmware core + physics, no camera) on the same link, for driving without
       the simulator: `robotctl run --only standin,motor_bridge`. Never together with replay's embedded one.
     args: [--world, paper_env1, --pty-link, "/tmp/robotstack-${USER}/arduino"]
+  - name: executive
+    module: executive
+    doc: >
+      Mission executive: the mission queue (robot/mission/command, queue, state; status), kept in
+      ROBOT_STATE_DIR across restarts (a restarted executive reports what it was doing and does not drive on).
+    env: {ROBOT_CLOCK: bus, ROBOT_STATE_DIR: "/tmp/robotstack-${USER}/executive"}

@@ -87,7 +87,12 @@ REGISTRY: tuple[KeySpec, ...] = (
     # mission
     KeySpec("robot/mission/command", Kind.QUERYABLE, _S.mission.MissionCommand, "executive", Qos.RELIABLE,
             reply_type=_S.mission.MissionCommandReply, operator=True, doc="submit / cancel, accept or reject"),
-    KeySpec("robot/mission/status", Kind.TOPIC, _S.mission.MissionStatus, "executive"),
+    KeySpec("robot/mission/status", Kind.TOPIC, _S.mission.MissionStatus, "executive",
+            doc="phase, pose, path, active and queued missions, queue revision"),
+    KeySpec("robot/mission/queue", Kind.QUERYABLE, _S.mission.MissionQueueRequest, "executive", Qos.RELIABLE,
+            reply_type=_S.mission.MissionQueue, doc="the whole mission queue (and history)"),
+    KeySpec("robot/mission/state", Kind.QUERYABLE, _S.mission.MissionStateRequest, "executive", Qos.RELIABLE,
+            reply_type=_S.mission.MissionStateReply, doc="one mission's state by id"),
     # health and time
     KeySpec("robot/health/{service}", Kind.LIVELINESS, None, SERVICE, doc="liveliness token per service"),
     KeySpec("robot/health/status/{service}", Kind.TOPIC, _S.system.HealthStatus, SERVICE, Qos.RELIABLE),

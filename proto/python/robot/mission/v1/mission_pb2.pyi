@@ -43,6 +43,23 @@ class CommandError(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     COMMAND_DUPLICATE_ID: _ClassVar[CommandError]
     COMMAND_BUSY: _ClassVar[CommandError]
     COMMAND_ESTOP_ENGAGED: _ClassVar[CommandError]
+    COMMAND_FINISHED: _ClassVar[CommandError]
+    COMMAND_UNSUPPORTED: _ClassVar[CommandError]
+
+class MissionCause(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    MISSION_CAUSE_UNSPECIFIED: _ClassVar[MissionCause]
+    CAUSE_REACHED: _ClassVar[MissionCause]
+    CAUSE_CANCELED: _ClassVar[MissionCause]
+    CAUSE_ESTOP: _ClassVar[MissionCause]
+    CAUSE_RESTARTED: _ClassVar[MissionCause]
+    CAUSE_TRACKING_LOST: _ClassVar[MissionCause]
+    CAUSE_NO_PROGRESS: _ClassVar[MissionCause]
+    CAUSE_TIME_LIMIT: _ClassVar[MissionCause]
+    CAUSE_PLAN_FAILED: _ClassVar[MissionCause]
+    CAUSE_BLOCKED: _ClassVar[MissionCause]
+    CAUSE_NO_POSE: _ClassVar[MissionCause]
+    CAUSE_INTERNAL: _ClassVar[MissionCause]
 MISSION_KIND_UNSPECIFIED: MissionKind
 MISSION_GOAL: MissionKind
 MISSION_EXPLORE: MissionKind
@@ -63,6 +80,20 @@ COMMAND_UNKNOWN_ID: CommandError
 COMMAND_DUPLICATE_ID: CommandError
 COMMAND_BUSY: CommandError
 COMMAND_ESTOP_ENGAGED: CommandError
+COMMAND_FINISHED: CommandError
+COMMAND_UNSUPPORTED: CommandError
+MISSION_CAUSE_UNSPECIFIED: MissionCause
+CAUSE_REACHED: MissionCause
+CAUSE_CANCELED: MissionCause
+CAUSE_ESTOP: MissionCause
+CAUSE_RESTARTED: MissionCause
+CAUSE_TRACKING_LOST: MissionCause
+CAUSE_NO_PROGRESS: MissionCause
+CAUSE_TIME_LIMIT: MissionCause
+CAUSE_PLAN_FAILED: MissionCause
+CAUSE_BLOCKED: MissionCause
+CAUSE_NO_POSE: MissionCause
+CAUSE_INTERNAL: MissionCause
 
 class MissionCommand(_message.Message):
     __slots__ = ("header", "id", "action", "kind", "goal", "has_goal_theta", "tolerance_xy", "tolerance_theta", "constraint", "object_ids")
@@ -89,23 +120,25 @@ class MissionCommand(_message.Message):
     def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., action: _Optional[_Union[CommandAction, str]] = ..., kind: _Optional[_Union[MissionKind, str]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., has_goal_theta: _Optional[bool] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[_planning_pb2.FeatureConstraint, _Mapping]] = ..., object_ids: _Optional[_Iterable[int]] = ...) -> None: ...
 
 class MissionCommandReply(_message.Message):
-    __slots__ = ("header", "id", "accepted", "error", "reason", "state")
+    __slots__ = ("header", "id", "accepted", "error", "reason", "state", "mission")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ID_FIELD_NUMBER: _ClassVar[int]
     ACCEPTED_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
     REASON_FIELD_NUMBER: _ClassVar[int]
     STATE_FIELD_NUMBER: _ClassVar[int]
+    MISSION_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     id: str
     accepted: bool
     error: CommandError
     reason: str
     state: GoalState
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., accepted: _Optional[bool] = ..., error: _Optional[_Union[CommandError, str]] = ..., reason: _Optional[str] = ..., state: _Optional[_Union[GoalState, str]] = ...) -> None: ...
+    mission: MissionRecord
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., accepted: _Optional[bool] = ..., error: _Optional[_Union[CommandError, str]] = ..., reason: _Optional[str] = ..., state: _Optional[_Union[GoalState, str]] = ..., mission: _Optional[_Union[MissionRecord, _Mapping]] = ...) -> None: ...
 
 class MissionRecord(_message.Message):
-    __slots__ = ("id", "kind", "state", "reason", "created", "updated", "goal", "replans", "proximity_explorations", "travelled")
+    __slots__ = ("id", "kind", "state", "reason", "created", "updated", "goal", "replans", "proximity_explorations", "travelled", "has_goal_theta", "tolerance_xy", "tolerance_theta", "constraint", "object_ids", "cause", "started", "finished", "sequence", "queue_position", "frames_lost", "phase")
     ID_FIELD_NUMBER: _ClassVar[int]
     KIND_FIELD_NUMBER: _ClassVar[int]
     STATE_FIELD_NUMBER: _ClassVar[int]
@@ -116,6 +149,18 @@ class MissionRecord(_message.Message):
     REPLANS_FIELD_NUMBER: _ClassVar[int]
     PROXIMITY_EXPLORATIONS_FIELD_NUMBER: _ClassVar[int]
     TRAVELLED_FIELD_NUMBER: _ClassVar[int]
+    HAS_GOAL_THETA_FIELD_NUMBER: _ClassVar[int]
+    TOLERANCE_XY_FIELD_NUMBER: _ClassVar[int]
+    TOLERANCE_THETA_FIELD_NUMBER: _ClassVar[int]
+    CONSTRAINT_FIELD_NUMBER: _ClassVar[int]
+    OBJECT_IDS_FIELD_NUMBER: _ClassVar[int]
+    CAUSE_FIELD_NUMBER: _ClassVar[int]
+    STARTED_FIELD_NUMBER: _ClassVar[int]
+    FINISHED_FIELD_NUMBER: _ClassVar[int]
+    SEQUENCE_FIELD_NUMBER: _ClassVar[int]
+    QUEUE_POSITION_FIELD_NUMBER: _ClassVar[int]
+    FRAMES_LOST_FIELD_NUMBER: _ClassVar[int]
+    PHASE_FIELD_NUMBER: _ClassVar[int]
     id: str
     kind: MissionKind
     state: GoalState
@@ -126,10 +171,22 @@ class MissionRecord(_message.Message):
     replans: int
     proximity_explorations: int
     travelled: float
-    def __init__(self, id: _Optional[str] = ..., kind: _Optional[_Union[MissionKind, str]] = ..., state: _Optional[_Union[GoalState, str]] = ..., reason: _Optional[str] = ..., created: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., updated: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., replans: _Optional[int] = ..., proximity_explorations: _Optional[int] = ..., travelled: _Optional[float] = ...) -> None: ...
+    has_goal_theta: bool
+    tolerance_xy: float
+    tolerance_theta: float
+    constraint: _planning_pb2.FeatureConstraint
+    object_ids: _containers.RepeatedScalarFieldContainer[int]
+    cause: MissionCause
+    started: _timestamp_pb2.Timestamp
+    finished: _timestamp_pb2.Timestamp
+    sequence: int
+    queue_position: int
+    frames_lost: int
+    phase: str
+    def __init__(self, id: _Optional[str] = ..., kind: _Optional[_Union[MissionKind, str]] = ..., state: _Optional[_Union[GoalState, str]] = ..., reason: _Optional[str] = ..., created: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., updated: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., replans: _Optional[int] = ..., proximity_explorations: _Optional[int] = ..., travelled: _Optional[float] = ..., has_goal_theta: _Optional[bool] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[_planning_pb2.FeatureConstraint, _Mapping]] = ..., object_ids: _Optional[_Iterable[int]] = ..., cause: _Optional[_Union[MissionCause, str]] = ..., started: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., finished: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., sequence: _Optional[int] = ..., queue_position: _Optional[int] = ..., frames_lost: _Optional[int] = ..., phase: _Optional[str] = ...) -> None: ...
 
 class MissionStatus(_message.Message):
-    __slots__ = ("header", "active_id", "phase", "pose_map_base", "missions", "path", "estop_engaged")
+    __slots__ = ("header", "active_id", "phase", "pose_map_base", "missions", "path", "estop_engaged", "queue_revision", "reason")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ACTIVE_ID_FIELD_NUMBER: _ClassVar[int]
     PHASE_FIELD_NUMBER: _ClassVar[int]
@@ -137,6 +194,8 @@ class MissionStatus(_message.Message):
     MISSIONS_FIELD_NUMBER: _ClassVar[int]
     PATH_FIELD_NUMBER: _ClassVar[int]
     ESTOP_ENGAGED_FIELD_NUMBER: _ClassVar[int]
+    QUEUE_REVISION_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     active_id: str
     phase: str
@@ -144,4 +203,54 @@ class MissionStatus(_message.Message):
     missions: _containers.RepeatedCompositeFieldContainer[MissionRecord]
     path: _planning_pb2.Path
     estop_engaged: bool
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., active_id: _Optional[str] = ..., phase: _Optional[str] = ..., pose_map_base: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., missions: _Optional[_Iterable[_Union[MissionRecord, _Mapping]]] = ..., path: _Optional[_Union[_planning_pb2.Path, _Mapping]] = ..., estop_engaged: _Optional[bool] = ...) -> None: ...
+    queue_revision: int
+    reason: str
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., active_id: _Optional[str] = ..., phase: _Optional[str] = ..., pose_map_base: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., missions: _Optional[_Iterable[_Union[MissionRecord, _Mapping]]] = ..., path: _Optional[_Union[_planning_pb2.Path, _Mapping]] = ..., estop_engaged: _Optional[bool] = ..., queue_revision: _Optional[int] = ..., reason: _Optional[str] = ...) -> None: ...
+
+class MissionQueueRequest(_message.Message):
+    __slots__ = ("header", "include_finished")
+    HEADER_FIELD_NUMBER: _ClassVar[int]
+    INCLUDE_FINISHED_FIELD_NUMBER: _ClassVar[int]
+    header: _common_pb2.Header
+    include_finished: bool
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., include_finished: _Optional[bool] = ...) -> None: ...
+
+class MissionQueue(_message.Message):
+    __slots__ = ("header", "missions", "active_id", "revision", "estop_engaged")
+    HEADER_FIELD_NUMBER: _ClassVar[int]
+    MISSIONS_FIELD_NUMBER: _ClassVar[int]
+    ACTIVE_ID_FIELD_NUMBER: _ClassVar[int]
+    REVISION_FIELD_NUMBER: _ClassVar[int]
+    ESTOP_ENGAGED_FIELD_NUMBER: _ClassVar[int]
+    header: _common_pb2.Header
+    missions: _containers.RepeatedCompositeFieldContainer[MissionRecord]
+    active_id: str
+    revision: int
+    estop_engaged: bool
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., missions: _Optional[_Iterable[_Union[MissionRecord, _Mapping]]] = ..., active_id: _Optional[str] = ..., revision: _Optional[int] = ..., estop_engaged: _Optional[bool] = ...) -> None: ...
+
+class MissionStateRequest(_message.Message):
+    __slots__ = ("header", "id")
+    HEADER_FIELD_NUMBER: _ClassVar[int]
+    ID_FIELD_NUMBER: _ClassVar[int]
+    header: _common_pb2.Header
+    id: str
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ...) -> None: ...
+
+class MissionStateReply(_message.Message):
+    __slots__ = ("header", "id", "found", "mission", "error", "reason", "revision")
+    HEADER_FIELD_NUMBER: _ClassVar[int]
+    ID_FIELD_NUMBER: _ClassVar[int]
+    FOUND_FIELD_NUMBER: _ClassVar[int]
+    MISSION_FIELD_NUMBER: _ClassVar[int]
+    ERROR_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
+    REVISION_FIELD_NUMBER: _ClassVar[int]
+    header: _common_pb2.Header
+    id: str
+    found: bool
+    mission: MissionRecord
+    error: CommandError
+    reason: str
+    revision: int
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., found: _Optional[bool] = ..., mission: _Optional[_Union[MissionRecord, _Mapping]] = ..., error: _Optional[_Union[CommandError, str]] = ..., reason: _Optional[str] = ..., revision: _Optional[int] = ...) -> None: ...
