@@ -1,0 +1,481 @@
+"""Feature-constrained RRT* (paper section V-C) on OMPL's RRTstar over SE(2).
+
+OMPL (PyPI `ompl`, 2.0) grows and rewires the tree; every edge it asks about is checked by our
+motion validator along the differential-drive motion of `planner.motion` (turn in place, straight
+forward or backward, final turn) at (`check_step`, `check_angle_step`), every pose by
+`planner.validity.StateChecker` (footprint + clearance clear of occupied cells, not in unexplored or
+frontier cells, MAM >= lambda). The state space's distance is the translation alone (the rotation
+subspace weighs 0), so RRT* minimises the length the robot drives; turning in place is free.
+
+After the budget (wall time, or an iteration count for deterministic runs) the path is shortened by
+OMPL's PathSimplifier (vertex reduction and shortcuts, each new edge checked by the same validator),
+intermediate headings are dropped where turning straight to the next edge is valid (so the robot
+does not turn to a sampled heading and back), and the result is certified along the motion model at
+(`certify_step`, `certify_angle_step`) (1 cm and 1 degree by default): every pose the robot passes
+through, sampled as `planner.motion.path_samples` defines. A part that fails certification cuts the
+path there, so a returned path never breaks a constraint at the certified resolution.
+
+When the goal cannot be reached (unexplored, or not under the constraints, or not within the
+budget) the tree's state closest to the goal is returned (the paper's "most advanced state"),
+marked PARTIAL, if the request allows it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+
+from planner.motion import (
+    Motion,
+    PathState,
+    edge_motions,
+    edge_poses,
+    edge_states,
+    path_length,
+    path_rotation,
+    path_samples,
+    with_mam,
+    wrap,
+)
+from planner.validity import StateChecker
+
+
+class PlanCode(IntEnum):
+    """Values of robot.planning.v1.PlanError."""
+
+    OK = 1
+    PARTIAL = 2
+    START_OCCUPIED = 3
+    GOAL_OCCUPIED = 4
+    NO_VALID_PATH = 5
+    TIMEOUT = 6
+    INVALID_REQUEST = 7
+    NO_MAP = 8
+    START_LOW_FEATURES = 9
+    INTERNAL_ERROR = 10
+
+
+class PlanFailure(Exception):
+    """A request the planner cannot answer with a path; `code` says why."""
+
+    code = PlanCode.INTERNAL_ERROR
+
+    def __init__(self, message: str, iterations: int = 0, planning_time: float = 0.0):
+        super().__init__(message)
+        self.iterations = iterations
+        self.planning_time = planning_time
+
+
+class InvalidRequest(PlanFailure):
+    code = PlanCode.INVALID_REQUEST
+
+
+class NoMap(PlanFailure):
+    code = PlanCode.NO_MAP
+
+
+class StartOccupied(PlanFailure):
+    code = PlanCode.START_OCCUPIED
+
+
+class StartLowFeatures(PlanFailure):
+    code = PlanCode.START_LOW_FEATURES
+
+
+class GoalOccupied(PlanFailure):
+    code = PlanCode.GOAL_OCCUPIED
+
+
+class NoValidPath(PlanFailure):
+    code = PlanCode.NO_VALID_PATH
+
+
+class Timeout(PlanFailure):
+    code = PlanCode.TIMEOUT
+
+
+@dataclass(frozen=True)
+class RrtConfig:
+    """range [m]: longest edge RRT* adds; goal_bias: probability of sampling the goal; check_step [m],
+    check_angle_step [rad]: the search's motion-check resolution; certify_step, certify_angle_step: the
+    returned path's; mam_stride: the search evaluates the MAM on every mam_stride-th pose of a motion (and
+    its last) and on every turn pose, the grid tests on all; lambda_margin: the search asks for lambda +
+    lambda_margin (certification for lambda), so that fewer paths fail certification; allow_backward: straight parts may be driven in reverse; simplify_time [s]: budget
+    of the shortening after planning (0 = none); rewire_factor: OMPL's k-nearest rewiring factor.
+    """
+
+    range: float = 1.0
+    goal_bias: float = 0.05
+    check_step: float = 0.02
+    check_angle_step: float = math.radians(2.0)
+    mam_stride: int = 3
+    lambda_margin: int = 2
+    certify_step: float = 0.01
+    certify_angle_step: float = math.radians(1.0)
+    allow_backward: bool = True
+    simplify_time: float = 0.25
+    rewire_factor: float = 1.1
+
+    def __post_init__(self) -> None:
+        for name in ("range", "check_step", "check_angle_step", "certify_step", "certify_angle_step"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"RrtConfig.{name} must be finite and > 0, got {v!r}")
+        if not (isinstance(self.mam_stride, int) and self.mam_stride >= 1):
+            raise ValueError(f"RrtConfig.mam_stride must be an integer >= 1, got {self.mam_stride!r}")
+        if not (isinstance(self.lambda_margin, int) and self.lambda_margin >= 0):
+            raise ValueError(f"RrtConfig.lambda_margin must be an integer >= 0, got {self.lambda_margin!r}")
+        if not 0.0 <= self.goal_bias <= 1.0:
+            raise ValueError(f"RrtConfig.goal_bias must be in [0, 1], got {self.goal_bias!r}")
+        if not (math.isfinite(self.simplify_time) and self.simplify_time >= 0):
+            raise ValueError(f"RrtConfig.simplify_time must be finite and >= 0 s, got {self.simplify_time!r}")
+
+
+@dataclass(frozen=True)
+class PlanQuery:
+    """start, goal: (x, y, theta) [m, m, rad] in map. tolerance_theta >= pi: any final heading.
+
+    time_budget [s] (> 0) and/or iteration_budget (> 0, deterministic for a seed): planning stops at
+    whichever comes first; with only an iteration budget, time_budget may be 0.
+    """
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float, float]
+    tolerance_xy: float = 0.15
+    tolerance_theta: float = 0.5
+    time_budget: float = 1.0
+    iteration_budget: int = 0
+    seed: int = 0
+    allow_partial: bool = True
+
+    @property
+    def goal_heading_free(self) -> bool:
+        return self.tolerance_theta >= math.pi
+
+
+@dataclass
+class PlanResult:
+    code: PlanCode
+    states: list[PathState]
+    length: float
+    rotation: float
+    reaches_goal: bool
+    distance_to_goal: float
+    planning_time: float  # [s] wall, search and shortening
+    first_solution_time: float  # [s] wall until the tree first reached the goal, -1 if never
+    iterations: int
+    min_map_points: int
+    check_step: float
+    check_angle_step: float
+    message: str = ""
+    exact: bool = False  # OMPL found an exact solution
+    certified_cut: bool = False  # certification cut the path short
+    stats: dict = field(default_factory=dict)
+
+
+def search_margin_for(config: RrtConfig) -> float:
+    """The StateChecker.search_margin a planner with this config needs [m]."""
+    return 0.5 * config.check_step * (1.0 + 1e-9)
+
+
+def _quiet_ompl():
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
+
+
+def _finite(v) -> bool:
+    return all(math.isfinite(float(a)) for a in v)
+
+
+class FeatureRrtStar:
+    """The planner on one map (a `StateChecker`: grid + MAM model + lambda). Not thread-safe.
+
+    workspace: (x0, y0, x1, y1) [m] goals must lie in (None: the grid's extent).
+    """
+
+    def __init__(self, checker: StateChecker, config: RrtConfig = RrtConfig(),
+                 workspace: tuple[float, float, float, float] | None = None):
+        if checker.search_margin < 0.5 * config.check_step:
+            raise ValueError(f"the checker's search_margin ({checker.search_margin} m) must be at least half the "
+                             f"check step ({config.check_step} m): build it with search_margin_for(config)")
+        self.checker = checker
+        self.config = config
+        self.motion_checks = 0
+        self.workspace = workspace if workspace is not None else checker.grid.extent
+
+    # ---- motion checks -------------------------------------------------------------------------
+    def _edge_valid(self, s0, s1, free_end: bool) -> bool:
+        c = self.config
+        for m in edge_motions(s0, s1, c.allow_backward, free_end):
+            self.motion_checks += 1
+            poses, mask = edge_poses(s0, m, s1[:2], c.check_step, c.check_angle_step, c.mam_stride)
+            if self.checker.valid(poses, mask, c.lambda_margin):
+                return True
+        return False
+
+    def _certify(self, prev: PathState, states: list[PathState]) -> tuple[bool, np.ndarray, np.ndarray]:
+        """Check the motion prev -> states at the certify resolution: (ok, mam per state, segment minima)."""
+        c = self.config
+        poses, seg = path_samples([prev, *states], c.certify_step, c.certify_angle_step)
+        ok, m = self.checker.valid_each(poses)
+        if not ok.all():
+            return False, np.zeros(0), np.zeros(0)
+        n = len(states) + 1
+        seg_min = np.full(n, np.iinfo(np.int64).max, np.int64)
+        np.minimum.at(seg_min, seg, m)
+        # each state's own pose is the last sample of its segment
+        last = np.r_[np.flatnonzero(np.diff(seg)), len(seg) - 1]
+        return True, m[last][1:], seg_min[1:]
+
+    # ---- the request ---------------------------------------------------------------------------
+    def validate(self, q: PlanQuery) -> None:
+        """Raise InvalidRequest, StartOccupied, StartLowFeatures or GoalOccupied; else return."""
+        if not (_finite(q.start) and _finite(q.goal)):
+            raise InvalidRequest(f"start and goal must be finite, got start {q.start}, goal {q.goal}")
+        for name in ("tolerance_xy", "tolerance_theta"):
+            v = getattr(q, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InvalidRequest(f"{name} must be finite and > 0, got {v!r}")
+        if not (q.time_budget > 0 or q.iteration_budget > 0) or not math.isfinite(q.time_budget) or q.time_budget < 0:
+            raise InvalidRequest(f"need a time budget > 0 s or an iteration budget > 0, got {q.time_budget}, {q.iteration_budget}")
+        x0, y0, x1, y1 = self.workspace
+        gx, gy, _ = q.goal
+        if not (x0 <= gx <= x1 and y0 <= gy <= y1):
+            raise InvalidRequest(f"goal ({gx:.3f}, {gy:.3f}) is outside the workspace [{x0}, {x1}] x [{y0}, {y1}]")
+        ch = self.checker
+        s = np.array([q.start], np.float64)
+        if not ch.occupied_clear(s)[0]:
+            raise StartOccupied(f"start ({q.start[0]:.3f}, {q.start[1]:.3f}) is within "
+                                f"{ch.config.occupied_radius:.3f} m of an occupied cell")
+        if not ch.grid_valid(s)[0]:
+            raise StartOccupied(f"start ({q.start[0]:.3f}, {q.start[1]:.3f}) is in unexplored or frontier space")
+        if ch.constrained:
+            m = int(ch.mam(s)[0])
+            if m < ch.config.min_map_points:
+                raise StartLowFeatures(f"start predicts {m} associated map points, below lambda = {ch.config.min_map_points}")
+        if not ch.occupied_clear(np.array([q.goal], np.float64))[0]:
+            raise GoalOccupied(f"goal ({gx:.3f}, {gy:.3f}) is within {ch.config.occupied_radius:.3f} m of an occupied cell")
+
+    def plan(self, q: PlanQuery) -> PlanResult:
+        """Plan from q.start to q.goal; PlanResult (OK or PARTIAL) or a PlanFailure raised."""
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+
+        self.validate(q)
+        _quiet_ompl()
+        c = self.config
+        t_start = time.perf_counter()
+        ou.RNG.setSeed(int(q.seed) % 2_147_483_646 + 1)
+        space = ob.SE2StateSpace()
+        x0, y0, x1, y1 = self.checker.grid.extent
+        xs = [x0, x1, q.start[0], q.goal[0]]
+        ys = [y0, y1, q.start[1], q.goal[1]]
+        b = ob.RealVectorBounds(2)
+        b.setLow(0, min(xs))
+        b.setHigh(0, max(xs))
+        b.setLow(1, min(ys))
+        b.setHigh(1, max(ys))
+        space.setBounds(b)
+        space.setSubspaceWeight(1, 0.0)  # distance = translation: turning in place is free
+        si = ob.SpaceInformation(space)
+        gx, gy, gth = (float(v) for v in q.goal)
+        free_goal = q.goal_heading_free
+        planner_self = self
+
+        def state_valid(s) -> bool:
+            return bool(planner_self.checker.valid(np.array([[s.getX(), s.getY(), s.getYaw()]])))
+
+        class _Validator(ob.MotionValidator):
+            def checkMotion(self, s1, s2, *args):  # noqa: N802 (OMPL's name)
+                a = (s1.getX(), s1.getY(), s1.getYaw())
+                bb = (s2.getX(), s2.getY(), s2.getYaw())
+                free = free_goal and bb[0] == gx and bb[1] == gy
+                return planner_self._edge_valid(a, bb, free)
+
+        si.setStateValidityChecker(state_valid)
+        validator = _Validator(si)
+        si.setMotionValidator(validator)
+        si.setup()
+        ss = og.SimpleSetup(si)
+        st = space.allocState()
+        st.setX(float(q.start[0]))
+        st.setY(float(q.start[1]))
+        st.setYaw(float(q.start[2]))
+        ss.setStartState(st)
+        tol_xy, tol_th = float(q.tolerance_xy), float(q.tolerance_theta)
+
+        class _Goal(ob.GoalSampleableRegion):
+            """Within tol_xy of the goal position and (unless free) tol_theta of its heading."""
+
+            def __init__(self, si_):
+                super().__init__(si_)
+                self.setThreshold(tol_xy)
+
+            def distanceGoal(self, s):  # noqa: N802 (OMPL's names)
+                d = math.hypot(s.getX() - gx, s.getY() - gy)
+                if not free_goal:
+                    d += max(0.0, abs(wrap(s.getYaw() - gth)) - tol_th)
+                return d
+
+            def sampleGoal(self, s):  # noqa: N802
+                s.setX(gx)
+                s.setY(gy)
+                s.setYaw(gth)
+
+            def maxSampleCount(self):  # noqa: N802
+                return 1
+
+        goal_region = _Goal(si)
+        ss.setGoal(goal_region)
+        rrt = og.RRTstar(si)
+        rrt.setRange(c.range)
+        rrt.setGoalBias(c.goal_bias)
+        rrt.setRewireFactor(c.rewire_factor)
+        ss.setPlanner(rrt)
+        ss.setup()
+        first = [-1.0]
+        deadline = t_start + q.time_budget if q.time_budget > 0 else math.inf
+        iters = int(q.iteration_budget)
+
+        def stop() -> bool:
+            if first[0] < 0 and math.isfinite(rrt.bestCost().value()):
+                first[0] = time.perf_counter() - t_start
+            if iters > 0 and rrt.numIterations() >= iters:
+                return True
+            return time.perf_counter() >= deadline
+
+        ss.solve(ob.PlannerTerminationCondition(stop))
+        stop()
+        n_iter = int(rrt.numIterations())
+        pdef = ss.getProblemDefinition()
+        exact = bool(pdef.hasExactSolution())
+        if not pdef.hasSolution():
+            raise NoValidPath("no valid motion from the start", n_iter, time.perf_counter() - t_start)
+        path = ss.getSolutionPath()
+        if c.simplify_time > 0 and path.getStateCount() > 2:
+            ps = og.PathSimplifier(si)
+            t_simp = time.perf_counter() + c.simplify_time
+            ps.reduceVertices(path)
+            if time.perf_counter() < t_simp:
+                ps.partialShortcutPath(path)
+            if time.perf_counter() < t_simp:
+                ps.reduceVertices(path)
+        nodes = [(path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw())
+                 for i in range(path.getStateCount())]
+        states, cut = self._build_path(nodes, q)
+        t_plan = time.perf_counter() - t_start
+        last = states[-1]
+        dist = math.hypot(last.x - gx, last.y - gy)
+        reaches = dist <= q.tolerance_xy and (free_goal or abs(wrap(last.theta - gth)) <= q.tolerance_theta)
+        stats = dict(vars(self.checker.stats))
+        stats["motion_checks"] = self.motion_checks
+        res = PlanResult(
+            code=PlanCode.OK if reaches else PlanCode.PARTIAL,
+            states=states,
+            length=path_length(states),
+            rotation=path_rotation(states),
+            reaches_goal=reaches,
+            distance_to_goal=dist,
+            planning_time=t_plan,
+            first_solution_time=first[0],
+            iterations=n_iter,
+            min_map_points=self.checker.config.min_map_points,
+            check_step=c.certify_step,
+            check_angle_step=c.certify_angle_step,
+            exact=exact,
+            certified_cut=cut,
+            stats=stats,
+        )
+        if reaches:
+            return res
+        d0 = math.hypot(q.start[0] - gx, q.start[1] - gy)
+        if len(states) <= 1 or dist >= d0 - 1e-6:
+            raise NoValidPath(f"no valid motion brings the robot closer to the goal ({d0:.2f} m away)", n_iter, t_plan)
+        res.message = (f"goal not reached: path ends {dist:.2f} m from it"
+                       + (" (the goal is not in valid space)" if not self._goal_state_valid(q) else ""))
+        if q.allow_partial:
+            return res
+        if self._goal_state_valid(q):
+            raise Timeout(f"no path to the goal within the budget ({n_iter} iterations); {res.message}", n_iter, t_plan)
+        raise NoValidPath(res.message, n_iter, t_plan)
+
+    def _goal_state_valid(self, q: PlanQuery) -> bool:
+        return bool(self.checker.valid(np.array([q.goal], np.float64)))
+
+    # ---- from OMPL's vertices to the motion the robot drives -----------------------------------
+    def _build_path(self, nodes: list[tuple[float, float, float]], q: PlanQuery) -> tuple[list[PathState], bool]:
+        """States along the vertices, intermediate headings dropped where valid, certified; (states, cut)."""
+        c = self.config
+        start_mam = int(self.checker.mam(np.array([q.start], np.float64))[0]) if self.checker.model is not None else -1
+        out = [PathState(float(q.start[0]), float(q.start[1]), float(q.start[2]), Motion.START, 0.0, start_mam, start_mam)]
+        gx, gy = float(q.goal[0]), float(q.goal[1])
+        n = len(nodes)
+        begin = [0] * n  # begin[i]: index in out of the first state of edge i (vertex i-1 -> i)
+        arrived_free = [False] * n  # edge i keeps its arrival heading at vertex i
+        i = 1
+        force_fixed = False  # redo edge i with vertex i's own heading
+        while i < n:
+            target = nodes[i]
+            last = i == n - 1
+            at_goal = last and target[0] == gx and target[1] == gy
+            if last:
+                choices = [at_goal and q.goal_heading_free]
+            else:
+                choices = [False] if force_fixed else [True, False]
+            placed = None
+            for free in choices:
+                for em in edge_motions(out[-1].pose, target, c.allow_backward, free):
+                    sts = edge_states(out[-1].pose, em, target[:2])
+                    if not sts:
+                        placed = []
+                        break
+                    good, mams, mins = self._certify(out[-1], sts)
+                    if good:
+                        placed = with_mam(sts, mams, mins)
+                        break
+                if placed is not None:
+                    arrived_free[i] = free
+                    break
+            if placed is None:
+                if i >= 2 and arrived_free[i - 1]:
+                    # the free heading at vertex i-1 left no valid way on: redo edge i-1 with the vertex's own heading
+                    del out[begin[i - 1]:]
+                    force_fixed = True
+                    i -= 1
+                    continue
+                return out, True
+            begin[i] = len(out)
+            out.extend(placed)
+            force_fixed = False
+            i += 1
+        # a final turn to the goal heading when the last vertex is near the goal but not at its heading
+        last = out[-1]
+        if (not q.goal_heading_free and math.hypot(last.x - gx, last.y - gy) <= q.tolerance_xy
+                and abs(wrap(q.goal[2] - last.theta)) > q.tolerance_theta):
+            t = wrap(q.goal[2] - last.theta)
+            turn = PathState(last.x, last.y, wrap(last.theta + t), Motion.TURN, t)
+            good, mams, mins = self._certify(last, [turn])
+            if good:
+                out.extend(with_mam([turn], mams, mins))
+        return self._merge_turns(out), False
+
+    def _merge_turns(self, out: list[PathState]) -> list[PathState]:
+        """Two turns in a row become one (the short way to the second's heading) where that is valid."""
+        i = 1
+        while i + 1 < len(out):
+            a, b, c = out[i - 1], out[i], out[i + 1]
+            if b.motion == Motion.TURN and c.motion == Motion.TURN:
+                t = wrap(c.theta - a.theta)
+                merged = PathState(a.x, a.y, c.theta, Motion.TURN, t)
+                good, mams, mins = self._certify(a, [merged])
+                if good and abs(t) > 1e-9:
+                    out[i : i + 2] = with_mam([merged], mams, mins)
+                    continue
+            i += 1
+        return out

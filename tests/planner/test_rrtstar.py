@@ -1,0 +1,117 @@
+"""Feature-constrained RRT*: every returned path re-checked independently; partial paths; error codes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from planner_helpers import LAMBDA, planner, violations, with_unexplored, world
+
+from planner.motion import Motion
+from planner.rrtstar import (
+    GoalOccupied,
+    InvalidRequest,
+    NoValidPath,
+    PlanCode,
+    PlanQuery,
+    StartLowFeatures,
+    StartOccupied,
+)
+
+START = (1.0, 0.8, 0.0)
+GOAL = (4.0, 0.8, 1.5708)
+
+
+def q(goal=GOAL, start=START, **kw):
+    kw.setdefault("iteration_budget", 1500)
+    kw.setdefault("time_budget", 0.0)
+    return PlanQuery(start, goal, **kw)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_constrained_path_reaches_goal_and_keeps_every_constraint(seed):
+    r = planner().plan(q(seed=seed))
+    assert r.code == PlanCode.OK and r.reaches_goal and r.exact
+    last = r.states[-1]
+    assert math.hypot(last.x - GOAL[0], last.y - GOAL[1]) <= 0.15
+    assert abs(math.remainder(last.theta - GOAL[2], 2 * math.pi)) <= 0.5
+    assert r.states[0].motion == Motion.START
+    assert all(s.mam >= LAMBDA and s.segment_min_mam >= LAMBDA for s in r.states)
+    # around the partial wall (x 2.4..2.5 up to y 1.9): longer than the straight line
+    assert r.length > 3.0 + 0.5
+    assert violations(r) == []
+
+
+def test_naive_path_is_collision_free_and_breaks_the_constraint_the_planner_keeps():
+    naive = planner(lam=0).plan(q(seed=1))
+    assert naive.code == PlanCode.OK
+    assert violations(naive, lam=0) == []
+    # the same path judged under lambda: the naive planner does not care, the constrained one does
+    tight = 24
+    broken = violations(naive, lam=tight)
+    constrained = planner(lam=tight).plan(q(seed=1, iteration_budget=2500))
+    assert violations(constrained, lam=tight) == []
+    assert broken, "the naive path happened to keep lambda = 24; pick a tighter case"
+
+
+def test_same_seed_same_path_with_an_iteration_budget():
+    a = planner().plan(q(seed=7, iteration_budget=600))
+    b = planner().plan(q(seed=7, iteration_budget=600))
+    assert [s.pose for s in a.states] == [s.pose for s in b.states]
+    assert a.iterations == b.iterations == 600
+
+
+def test_goal_in_unexplored_space_gives_the_most_advanced_state():
+    grid = with_unexplored(world()[0], 3.2)
+    p = planner(grid=grid)
+    r = p.plan(q(seed=1))
+    assert r.code == PlanCode.PARTIAL and not r.reaches_goal
+    last = r.states[-1]
+    assert last.x < 3.2 and r.distance_to_goal < math.dist(START[:2], GOAL[:2])
+    assert violations(r, grid=grid) == []
+    with pytest.raises(NoValidPath, match="goal not reached"):
+        p.plan(q(seed=1, allow_partial=False))
+
+
+def test_goal_unreachable_under_the_constraint_is_partial():
+    # without map points beyond x = 2.4 nothing there keeps lambda
+    g, pts, _ = world()
+    keep = pts.positions[:, 0] < 2.3
+    from mam.types import MapPointSet
+
+    few = MapPointSet(pts.ids[keep], pts.positions[keep], pts.normals[keep], pts.d_min[keep], pts.d_max[keep],
+                      pts.n_visible[keep], pts.n_found[keep])
+    r = planner(points=few).plan(q(start=(1.0, 0.8, 1.5708), seed=1, iteration_budget=800))
+    assert r.code == PlanCode.PARTIAL and not r.reaches_goal
+    assert violations(r, points=few) == []
+
+
+def test_bad_requests_give_typed_errors():
+    p = planner()
+    with pytest.raises(InvalidRequest, match="finite"):
+        p.plan(q(goal=(math.nan, 1.0, 0.0)))
+    with pytest.raises(InvalidRequest, match="workspace"):
+        p.plan(q(goal=(40.0, 1.0, 0.0)))
+    with pytest.raises(StartOccupied, match="occupied"):
+        p.plan(q(start=(2.45, 1.0, 0.0)))
+    with pytest.raises(GoalOccupied):
+        p.plan(q(goal=(2.3, 1.0, 0.0)))
+    with pytest.raises(InvalidRequest, match="budget"):
+        p.plan(q(time_budget=0.0, iteration_budget=0))
+    # a start whose camera faces a wall without points (lambda far above what it sees)
+    with pytest.raises(StartLowFeatures, match="lambda"):
+        planner(lam=10_000).plan(q())
+
+
+def test_start_in_unexplored_space_is_refused():
+    grid = with_unexplored(world()[0], 0.0)
+    with pytest.raises(StartOccupied, match="unexplored"):
+        planner(grid=grid).plan(q())
+
+
+def test_cache_changes_nothing():
+    a = planner(cache=True).plan(q(seed=3, iteration_budget=500))
+    b = planner(cache=False).plan(q(seed=3, iteration_budget=500))
+    assert [s.pose for s in a.states] == [s.pose for s in b.states]
+    assert np.all([s.mam for s in a.states] == np.array([s.mam for s in b.states]))
