@@ -30,12 +30,12 @@ RADIUS = 0.213  # footprint radius 0.163 + clearance 0.05 (deploy/robot.yaml)
 LAMBDA = 15
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def camera() -> mam.CameraModel:
     return mam.camera_from_robot_yaml(ROBOT_YAML)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def world(n_points: int = 1200, seed: int = 3):
     """(PlanningGrid, MapPointSet, mam.OccupancyGrid) of the room, everything explored."""
     g = synthetic.wall_grid(RES, WALLS, BOUNDS)

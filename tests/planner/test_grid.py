@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from planner.grid import CELL_FRONTIER, CELL_OCCUPIED, CELL_UNEXPLORED, DiscClearance, PlanningGrid, disc_clear_reference
+from planner.grid import (
+    CELL_FRONTIER,
+    CELL_OCCUPIED,
+    CELL_UNEXPLORED,
+    DiscClearance,
+    PlanningGrid,
+    disc_clear_reference,
+)
 
 
 @pytest.mark.parametrize("radius", [0.0, 0.03, 0.05, 0.213, 0.3])
