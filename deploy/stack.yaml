@@ -12,7 +12,7 @@ services:
   - name: camera_ingest
     module: camera_ingest
     doc: RGB-D device (here the simulator's hw/camera/raw) -> robot/camera/rgbd, robot/camera/info
-    env: {ROBOT_DRIVER: replay, ROBOT_CLOCK: bus}
+    env: {ROBOT_DRIVER: replay, ROBOT_CLOCK: bus, ROBOT_DOWNSAMPLE: "2"}
   - name: motor_bridge
     module: motor_bridge
     doc: >
@@ -20,6 +20,13 @@ services:
       ROBOT_PORT is the Arduino stand-in's pty link, a fixed path unique per user: replay's embedded
       stand-in makes /tmp/robotstack-$USER/arduino (or the standalone `standin` below). On the robot: /dev/ttyACM0.
     env: {ROBOT_PORT: "/tmp/robotstack-${USER}/arduino", ROBOT_CLOCK: bus}
+  - name: vslam
+    module: vslam
+    doc: >
+      RGB-D VSLAM at 320x240 (camera ingest downsamples the 640x480 device by 2): robot/camera/rgbd and
+      robot/drive/odom (motion prior) -> robot/vslam/pose, robot/vslam/tracking, robot/vslam/map_points
+      (versioned deltas, snapshot queryable); ROBOT_LOAD_MAP continues in a map saved by `robotctl vslam save`.
+    env: {ROBOT_CLOCK: bus, ROBOT_WIDTH: "320"}
   - name: standin
     module: replay.standin
     enabled: false

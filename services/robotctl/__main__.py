@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from robotctl import bus_tools, drive, estop, logs, odom, sim_tools, stack
+from robotctl import bus_tools, drive, estop, logs, odom, sim_tools, stack, vslam
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     odom.register(sub)
     drive.register(sub)
     estop.register(sub)
+    vslam.register(sub)
     return p
 
 

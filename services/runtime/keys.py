@@ -60,6 +60,10 @@ REGISTRY: tuple[KeySpec, ...] = (
         "robot/vslam/map_points/snapshot", Kind.QUERYABLE, _S.common.SnapshotRequest, "vslam",
         Qos.RELIABLE, reply_type=_S.slam.MapPoints, doc="full map-point snapshot on a version gap",
     ),
+    KeySpec(
+        "robot/vslam/save", Kind.QUERYABLE, _S.slam.SaveMapRequest, "vslam", Qos.RELIABLE,
+        reply_type=_S.slam.SaveMapReply, operator=True, doc="save the map to a folder (robotctl vslam save)",
+    ),
     # mapper
     KeySpec("robot/map/grid", Kind.TOPIC, _S.map.OccupancyGrid, "mapper", Qos.RELIABLE, doc="versioned layered grid"),
     KeySpec(

@@ -1,0 +1,83 @@
+"""Tracker parameters (ORB-SLAM2's defaults where it has one), validated on construction."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+
+@dataclass(frozen=True)
+class VslamConfig:
+    """What the tracker does, and how strictly. Distances in metres, pixel values at 640x480 (scaled with the image).
+
+    n_features, scale_factor, n_levels: ORB over the pyramid (1000, 1.2, 8 as ORB-SLAM).
+    fast_threshold_min: FAST threshold of the detector (ORB-SLAM's minThFAST, 7).
+    grid_cell_px: cell of the feature distribution at level 0 (30 px, as ORB-SLAM's extractor), scaled per level.
+    lost_threshold: tracking is LOST with fewer associated map points (inliers after pose optimisation) than this (30).
+    init_min_points: features with depth needed to start a map (500 as ORB-SLAM; scaled by image area).
+    depth_min, depth_max: valid depth [m]; th_depth: "close" points for the keyframe test [m] (ORB-SLAM: 40 * baseline).
+    baseline: virtual stereo baseline of the RGB-D residual u_r = u - fx * baseline / z [m] (0.075, as ORB-SLAM's settings).
+    th_high, nn_ratio: descriptor distance limit and ratio test of the searches (100, 0.8 as ORB-SLAM).
+    motion_window_px: search radius around the predicted position for the last frame's points (7 px for RGB-D).
+    local_window: th of the local-map search (1; 3 right after a relocalisation).
+    max_local_keyframes: size of the local map in keyframes (80 in ORB-SLAM; fewer keep Python fast).
+    keyframe_max_frames: a keyframe at least this often (frames; ORB-SLAM: the camera rate).
+    ref_ratio: new keyframe when the inliers fall below this fraction of the reference keyframe's tracked points (0.75).
+    cull_min_ratio, cull_min_obs: map-point culling (found / visible < 0.25, or fewer than 3 keyframes two keyframes on).
+    max_time_gap: a larger gap between frames [s] drops the motion model (the prior widens the search).
+    reloc_min_inliers: inliers a relocalisation needs before and after the local-map check (50, as ORB-SLAM).
+    reloc_min_found_ratio: without odometry, a relocalisation also needs this fraction of the covisible map points
+        predicted in view found (a repeated poster alone does not relocalise).
+    reloc_max_dist, reloc_max_angle: with odometry, a relocalised pose must lie this close to the dead-reckoned one
+        [m] + 5 % of the distance driven while lost, [rad].
+    """
+
+    n_features: int = 1000
+    scale_factor: float = 1.2
+    n_levels: int = 8
+    fast_threshold_min: int = 7
+    grid_cell_px: float = 30.0
+    search_cell_px: float = 16.0
+    lost_threshold: int = 30
+    init_min_points: int = 500
+    depth_min: float = 0.35
+    depth_max: float = 4.5
+    th_depth: float = 3.0
+    baseline: float = 0.075
+    th_high: int = 100
+    nn_ratio: float = 0.8
+    motion_window_px: float = 7.0
+    local_window: float = 1.0
+    max_local_keyframes: int = 30
+    keyframe_max_frames: int = 20
+    ref_ratio: float = 0.75
+    cull_min_ratio: float = 0.25
+    cull_min_obs: int = 3
+    max_time_gap: float = 1.0
+    depth_tol_abs: float = 0.10
+    depth_tol_rel: float = 0.05
+    reloc_min_inliers: int = 50
+    reloc_max_dist: float = 0.5
+    reloc_max_angle: float = math.radians(20)
+    reloc_max_candidates: int = 5
+    reloc_min_found_ratio: float = 0.1
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ValueError(f"VslamConfig.{f.name} must be a finite number, got {v!r}")
+            if v < 0:
+                raise ValueError(f"VslamConfig.{f.name} must be >= 0, got {v!r}")
+        if self.scale_factor <= 1.0:
+            raise ValueError(f"VslamConfig.scale_factor must be > 1, got {self.scale_factor}")
+        if not 1 <= self.n_levels <= 12 or not isinstance(self.n_levels, int):
+            raise ValueError(f"VslamConfig.n_levels must be an integer in [1, 12], got {self.n_levels!r}")
+        if self.n_features < 50:
+            raise ValueError(f"VslamConfig.n_features must be >= 50, got {self.n_features}")
+        if not self.depth_min < self.depth_max:
+            raise ValueError("VslamConfig.depth_min must be < depth_max")
+        if not 0 < self.nn_ratio <= 1:
+            raise ValueError("VslamConfig.nn_ratio must be in (0, 1]")
+        if self.lost_threshold < 1:
+            raise ValueError("VslamConfig.lost_threshold must be >= 1")
