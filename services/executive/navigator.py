@@ -1,0 +1,606 @@
+"""Algorithm 1 of the paper as a state machine: plan, follow, proximity exploration, replan; with recovery.
+
+Pure: one `step(observation, dt)` per control tick returns the velocity command and, when the navigator
+needs a plan, a `PlanAsk`; the caller answers it with `plan_result(...)` (the node queries the planner on
+robot/planner/plan). Time is the observation's robot time; nothing here reads a clock, the bus or ground
+truth.
+
+    waiting_for_pose -> planning -> following -> (goal reached: success)
+                           ^            |  end of a partial path / nothing to follow
+                           |            v
+                           +---- proximity_exploration (rotate toward frontier clusters within r in
+                           |     line of sight while the associated map points stay >= the floor,
+                           |     then rotate back)
+                           +---- recovering (tracking LOST: stop at once, turn back toward the last
+                                 well-tracked heading, then retrace toward the last well-tracked place)
+
+The path is also left for a replan when the mapper's grid shows an obstacle on what remains of it, or when
+the robot is off it. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS (that many iterations
+without getting closer to the goal), TRACKING_LOST (recovery did not bring tracking back), PLAN_FAILED,
+NO_POSE. Frontier clusters that proximity exploration has faced `blacklist_attempts` times without their
+going away are blacklisted (explore_lite style) and published for the mapper to leave out.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+
+import numpy as np
+
+from executive.follow import STOP, Command, FollowerConfig, Motion, PathFollower, Waypoint
+from executive.gridview import GridView
+from executive.missions import Cause
+from executive.pose import Pose2, PoseEstimate, wrap
+
+
+class Phase(StrEnum):
+    WAIT_POSE = "waiting_for_pose"
+    PLANNING = "planning"
+    FOLLOWING = "following"
+    EXPLORING = "proximity_exploration"
+    RECOVERING = "recovering"
+    DONE = "done"
+
+
+class Tracking(StrEnum):
+    NOT_INITIALIZED = "not_initialized"
+    OK = "ok"
+    LOST = "lost"
+    RELOCALIZED = "relocalized"
+
+    @property
+    def tracked(self) -> bool:
+        return self in (Tracking.OK, Tracking.RELOCALIZED)
+
+
+class PlanStatus(StrEnum):
+    OK = "ok"
+    PARTIAL = "partial"
+    NO_VALID_PATH = "no_valid_path"
+    START_LOW_FEATURES = "start_low_features"
+    START_OCCUPIED = "start_occupied"
+    GOAL_OCCUPIED = "goal_occupied"
+    NO_MAP = "no_map"
+    FAILED = "failed"  # timeout, internal error, invalid request, planner not answering
+
+
+@dataclass(frozen=True)
+class Goal:
+    x: float
+    y: float
+    theta: float = 0.0
+    has_theta: bool = False
+    tolerance_xy: float = 0.15
+    tolerance_theta: float = 0.5
+    min_map_points: int = 60  # lambda; 0 = the naive robot (constraint off)
+
+
+@dataclass(frozen=True)
+class NavConfig:
+    proximity_floor: int = 100  # associated map points below which proximity exploration stops
+    exploration_radius: float = 1.5  # r [m]
+    time_limit: float = 240.0  # [s] of robot time per mission
+    no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
+    progress_epsilon: float = 0.10  # [m] closer than the best so far by this much counts as progress
+    pose_timeout: float = 30.0  # [s] without a trusted VSLAM pose at the start: NO_POSE
+    tracking_timeout: float = 1.5  # [s] without a tracking report while moving: treated as lost
+    plan_retries: int = 3  # consecutive failed plan requests before PLAN_FAILED
+    plan_retry_delay: float = 1.0  # [s]
+    well_tracked_points: int = 100  # a pose is "well tracked" with at least this many associated points
+    recovery_settle: float = 1.0  # [s] standing still after LOST before moving (VSLAM may relocalise)
+    recovery_wait: float = 1.5  # [s] standing still after each recovery move
+    max_recoveries: int = 3  # tracking losses recovered from per mission; the next one ends it
+    recovery_overshoot: float = 0.15  # [rad] turn back this much past the last well-tracked heading
+    retrace_distance: float = 0.6  # [m] at most, back toward the last well-tracked place
+    blocked_radius: float = 0.17  # [m] occupied cells this close to the path ahead block it (footprint disc)
+    blocked_skip: float = 0.15  # [m] of path right ahead not checked (the robot's own cells)
+    blocked_check_step: float = 0.05  # [m]
+    blacklist_attempts: int = 2
+    blacklist_radius: float = 0.3  # [m]
+    follower: FollowerConfig = field(default_factory=FollowerConfig)
+
+
+@dataclass(frozen=True)
+class TrackingInfo:
+    state: Tracking
+    associated: int  # associated map points of the last frame
+    stamp: float  # frame time [s]
+
+
+@dataclass(frozen=True)
+class Frontier:
+    centroid: tuple[float, float]
+    target: tuple[float, float]
+    size: int = 0
+
+
+@dataclass(frozen=True)
+class Observation:
+    now: float  # robot time [s]
+    pose: PoseEstimate | None
+    tracking: TrackingInfo | None
+    frontiers: Sequence[Frontier] = ()
+    grid: GridView | None = None
+
+
+@dataclass(frozen=True)
+class PlanAsk:
+    start: Pose2
+    goal: Goal
+    number: int  # 1 for the first plan of the mission
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    status: PlanStatus
+    path: Sequence[Waypoint] = ()
+    reaches_goal: bool = False
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    success: bool
+    cause: Cause
+    reason: str
+
+
+@dataclass(frozen=True)
+class Step:
+    command: Command
+    plan: PlanAsk | None = None
+    outcome: Outcome | None = None
+
+
+def _dist(a, b) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+class Navigator:
+    """One goal mission. `step()` every control period; answer a `PlanAsk` with `plan_result()`."""
+
+    def __init__(self, goal: Goal, cfg: NavConfig | None = None, start_time: float = 0.0):
+        self.goal, self.cfg = goal, cfg or NavConfig()
+        self.start_time = start_time
+        self.phase = Phase.WAIT_POSE
+        self.reason = "waiting for a VSLAM pose"
+        self.outcome: Outcome | None = None
+        # counters (MissionRecord and the scenario runner's JSON)
+        self.plans = 0
+        self.proximity_explorations = 0
+        self.travelled = 0.0
+        self.frames_lost = 0
+        self.blacklist: list[tuple[float, float]] = []
+        self.blacklist_changed = False
+        self.path: list[Waypoint] = []
+        self.planned_paths: list[list[Waypoint]] = []
+        # internals
+        self._follower: PathFollower | None = None
+        self._plan_pending = False
+        self._plan_failures = 0
+        self._retry_at = 0.0
+        self._best = math.inf
+        self._stall = 0
+        self._last_pose: Pose2 | None = None
+        self._last_lost_stamp = -math.inf
+        self._well: Pose2 | None = None  # last well-tracked pose
+        self._trail: list[Pose2] = []  # well-tracked poses, >= 5 cm apart, newest last (to retrace)
+        self._attempts: list[list] = []  # [x, y, attempts] per frontier faced
+        self._explore: _Exploration | None = None
+        self._recovery: _Recovery | None = None
+        self.recoveries = 0
+
+    # ---- public ---------------------------------------------------------------------------------
+    @property
+    def replans(self) -> int:
+        return max(0, self.plans - 1)
+
+    def step(self, obs: Observation, dt: float) -> Step:
+        if self.outcome is not None:
+            return Step(STOP, outcome=self.outcome)
+        self._account(obs)
+        if obs.now - self.start_time > self.cfg.time_limit:
+            return self._finish(False, Cause.TIME_LIMIT, f"time limit of {self.cfg.time_limit:g} s reached, "
+                                f"{self._goal_distance(obs):.2f} m from the goal")
+        # safety first: tracking lost (or silent) while moving -> stop at once, recover
+        if self.phase in (Phase.FOLLOWING, Phase.EXPLORING, Phase.PLANNING) and self._lost(obs):
+            self._start_recovery(obs)
+            return Step(STOP, outcome=self.outcome)
+        handler = {Phase.WAIT_POSE: self._wait_pose, Phase.PLANNING: self._planning,
+                   Phase.FOLLOWING: self._following, Phase.EXPLORING: self._exploring,
+                   Phase.RECOVERING: self._recovering}[self.phase]
+        return handler(obs, dt)
+
+    def plan_result(self, res: PlanResult, obs: Observation) -> None:
+        """The planner's answer to the last PlanAsk."""
+        self._plan_pending = False
+        if self.outcome is not None or self.phase is not Phase.PLANNING:
+            return
+        if res.status in (PlanStatus.OK, PlanStatus.PARTIAL):
+            self._plan_failures = 0
+            self.path = list(res.path)
+            self.planned_paths.append(self.path)
+            f = PathFollower(self.path, self.cfg.follower)
+            if not f.segments:  # the robot stands on the most advanced state already
+                self._iteration_end(obs, "the plan does not move the robot")
+                return
+            self._follower = f
+            self._set(Phase.FOLLOWING, f"following a {'' if res.reaches_goal else 'partial '}path of "
+                      f"{len(f.segments)} motions")
+        elif res.status in (PlanStatus.NO_VALID_PATH, PlanStatus.START_LOW_FEATURES):
+            self._plan_failures = 0
+            self._iteration_end(obs, f"planner: {res.status.value}: {res.message}")
+        elif res.status is PlanStatus.NO_MAP:
+            self._retry_at = obs.now + self.cfg.plan_retry_delay
+            self.reason = f"waiting for the map ({res.message})"
+        else:
+            self._plan_failures += 1
+            if self._plan_failures >= self.cfg.plan_retries:
+                self._finish(False, Cause.PLAN_FAILED, f"planning failed {self._plan_failures} times in a row: "
+                             f"{res.status.value}: {res.message}")
+                return
+            self._retry_at = obs.now + self.cfg.plan_retry_delay
+            self.reason = f"planner: {res.status.value}: {res.message}; retrying"
+
+    def take_blacklist(self) -> list[tuple[float, float]] | None:
+        """The blacklist if it changed since the last call (to publish), else None."""
+        if not self.blacklist_changed:
+            return None
+        self.blacklist_changed = False
+        return list(self.blacklist)
+
+    # ---- phases -----------------------------------------------------------------------------------
+    def _wait_pose(self, obs: Observation, dt: float) -> Step:
+        if obs.pose is not None and not obs.pose.dead_reckoning and obs.tracking is not None \
+                and obs.tracking.state.tracked:
+            self._best = self._goal_distance(obs)
+            self._set(Phase.PLANNING, "planning toward the goal")
+            return self._planning(obs, dt)
+        if obs.now - self.start_time > self.cfg.pose_timeout:
+            state = obs.tracking.state.value if obs.tracking else "no tracking report"
+            return self._finish(False, Cause.NO_POSE, f"no trusted VSLAM pose within {self.cfg.pose_timeout:g} s "
+                                f"(tracking: {state})")
+        return Step(STOP)
+
+    def _planning(self, obs: Observation, dt: float) -> Step:
+        if self._reached(obs):
+            return self._finish(True, Cause.REACHED, self._reached_words(obs))
+        if self._plan_pending or obs.now < self._retry_at or obs.pose is None:
+            return Step(STOP)
+        self._plan_pending = True
+        self.plans += 1
+        return Step(STOP, plan=PlanAsk(obs.pose.pose, self.goal, self.plans))
+
+    def _following(self, obs: Observation, dt: float) -> Step:
+        f = self._follower
+        assert f is not None and obs.pose is not None
+        blocked = self._path_blocked(obs, f)
+        if blocked:
+            self._set(Phase.PLANNING, f"replanning: {blocked}")
+            return Step(STOP)
+        cmd = f.step(obs.pose.pose, dt)
+        if cmd.off_path:
+            self._set(Phase.PLANNING, f"replanning: {cmd.off_path}")
+            return Step(STOP)
+        if cmd.done:
+            if self._reached(obs):
+                return self._finish(True, Cause.REACHED, self._reached_words(obs))
+            self._iteration_end(obs, "end of a partial path")
+            return Step(STOP)
+        return Step(cmd)
+
+    def _exploring(self, obs: Observation, dt: float) -> Step:
+        ex = self._explore
+        assert ex is not None and obs.pose is not None
+        cmd = ex.step(obs, dt)
+        if cmd is None:
+            self._explore = None
+            self._set(Phase.PLANNING, f"replanning after proximity exploration ({ex.summary()})")
+            return Step(STOP)
+        return Step(cmd)
+
+    def _recovering(self, obs: Observation, dt: float) -> Step:
+        rec = self._recovery
+        assert rec is not None
+        if self._tracking_back(obs):
+            self._recovery = None
+            self.recoveries += 1
+            self._set(Phase.PLANNING, f"tracking back ({rec.summary()}); replanning")
+            return Step(STOP)
+        cmd = rec.step(obs, dt)
+        if cmd is None:
+            return self._finish(False, Cause.TRACKING_LOST, rec.give_up_reason())
+        return Step(cmd)
+
+    # ---- helpers ----------------------------------------------------------------------------------
+    def _iteration_end(self, obs: Observation, why: str) -> None:
+        """A round of Algorithm 1 ended short of the goal: check progress, then proximity exploration."""
+        d = self._goal_distance(obs)
+        if d < self._best - self.cfg.progress_epsilon:
+            self._best, self._stall = d, 0
+        else:
+            self._stall += 1
+            if self._stall >= self.cfg.no_progress_iterations:
+                self._finish(False, Cause.NO_PROGRESS, f"{self._stall} rounds without getting closer than "
+                             f"{self._best:.2f} m to the goal (last: {why})")
+                return
+        assert obs.pose is not None
+        targets = self._exploration_targets(obs)
+        self.proximity_explorations += 1
+        floor = self.cfg.proximity_floor
+        if obs.tracking is not None and obs.tracking.associated < floor:
+            # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
+            floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
+        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, self.cfg.follower)
+        self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
+
+    def _exploration_targets(self, obs: Observation) -> list[float]:
+        """Headings toward the frontier clusters within r that are in line of sight and not blacklisted."""
+        p = obs.pose.pose
+        r = self.cfg.exploration_radius
+        out: list[tuple[float, float]] = []
+        for fr in obs.frontiers:
+            c = fr.centroid
+            if _dist(p, c) >= r or _dist(p, c) < 1e-3:
+                continue
+            if any(_dist(c, b) < self.cfg.blacklist_radius for b in self.blacklist):
+                continue
+            if obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), fr.target):
+                continue
+            self._count_attempt(c)
+            out.append((abs(wrap(math.atan2(c[1] - p[1], c[0] - p[0]) - p[2])),
+                        math.atan2(c[1] - p[1], c[0] - p[0])))
+        out.sort()
+        return [h for _, h in out]
+
+    def _count_attempt(self, c: tuple[float, float]) -> None:
+        for a in self._attempts:
+            if _dist(c, a) < self.cfg.blacklist_radius:
+                a[2] += 1
+                if a[2] >= self.cfg.blacklist_attempts and not any(_dist(c, b) < 1e-6 for b in self.blacklist):
+                    self.blacklist.append((a[0], a[1]))
+                    self.blacklist_changed = True
+                return
+        self._attempts.append([c[0], c[1], 1])
+
+    def _path_blocked(self, obs: Observation, f: PathFollower) -> str:
+        if obs.grid is None:
+            return ""
+        pts = _sample_ahead(f, obs.pose.pose, self.cfg.blocked_skip, self.cfg.blocked_check_step)
+        if pts.size == 0:
+            return ""
+        hit, where = obs.grid.blocked(pts[:, 0], pts[:, 1], self.cfg.blocked_radius)
+        return f"path blocked by an obstacle at ({where[0]:.2f}, {where[1]:.2f})" if hit else ""
+
+    def _lost(self, obs: Observation) -> bool:
+        t = obs.tracking
+        if t is None:
+            return False
+        if t.state is Tracking.LOST:
+            return True
+        return obs.now - t.stamp > self.cfg.tracking_timeout and self.phase is not Phase.PLANNING
+
+    def _tracking_back(self, obs: Observation) -> bool:
+        t = obs.tracking
+        return (t is not None and t.state.tracked and obs.now - t.stamp <= self.cfg.tracking_timeout
+                and obs.pose is not None and not obs.pose.dead_reckoning and t.stamp > self._last_lost_stamp)
+
+    def _start_recovery(self, obs: Observation) -> None:
+        t = obs.tracking
+        silent = t is not None and t.state is not Tracking.LOST
+        why = f"no tracking report for {obs.now - t.stamp:.1f} s" if silent else "tracking LOST"
+        assert obs.pose is not None or self._last_pose is not None
+        here = obs.pose.pose if obs.pose is not None else self._last_pose
+        if self.recoveries >= self.cfg.max_recoveries:
+            self._finish(False, Cause.TRACKING_LOST, f"{why} at ({here[0]:.2f}, {here[1]:.2f}) for the "
+                         f"{self.recoveries + 1}th time in this mission: giving up")
+            return
+        self._follower = None
+        self._explore = None
+        self._recovery = _Recovery(here, self._well, self._retrace_target(here), obs.now, self.cfg, why, obs.grid)
+        self._set(Phase.RECOVERING, f"{why} at ({here[0]:.2f}, {here[1]:.2f}): stopped, recovering")
+
+    def _retrace_target(self, here: Pose2) -> Pose2 | None:
+        """The well-tracked pose `retrace_distance` back along the way the robot came (or the oldest one)."""
+        d = 0.0
+        prev = here
+        for p in reversed(self._trail):
+            d += _dist(prev, p)
+            prev = p
+            if d >= self.cfg.retrace_distance:
+                return p
+        return self._trail[0] if self._trail else None
+
+    def _account(self, obs: Observation) -> None:
+        t = obs.tracking
+        if t is not None and t.state is Tracking.LOST and t.stamp > self._last_lost_stamp:
+            self._last_lost_stamp = t.stamp
+            self.frames_lost += 1
+        if obs.pose is None:
+            return
+        p = obs.pose.pose
+        if self._last_pose is not None:
+            self.travelled += _dist(p, self._last_pose)
+        self._last_pose = p
+        if t is not None and t.state.tracked and t.associated >= self.cfg.well_tracked_points \
+                and not obs.pose.dead_reckoning:
+            self._well = p
+            if not self._trail or _dist(self._trail[-1], p) >= 0.05:
+                self._trail.append(p)
+                if len(self._trail) > 100:
+                    del self._trail[:50]
+
+    def _goal_distance(self, obs: Observation) -> float:
+        if obs.pose is None:
+            return math.inf
+        return _dist(obs.pose.pose, (self.goal.x, self.goal.y))
+
+    def _reached(self, obs: Observation) -> bool:
+        if obs.pose is None or obs.pose.dead_reckoning:
+            return False
+        g = self.goal
+        if self._goal_distance(obs) > g.tolerance_xy:
+            return False
+        return not g.has_theta or abs(wrap(obs.pose.pose[2] - g.theta)) <= g.tolerance_theta
+
+    def _reached_words(self, obs: Observation) -> str:
+        p = obs.pose.pose
+        return (f"goal reached: {self._goal_distance(obs):.3f} m"
+                + (f", {abs(wrap(p[2] - self.goal.theta)):.2f} rad" if self.goal.has_theta else "") + " from it")
+
+    def _set(self, phase: Phase, reason: str) -> None:
+        self.phase, self.reason = phase, reason
+
+    def _finish(self, success: bool, cause: Cause, reason: str) -> Step:
+        self.outcome = Outcome(success, cause, reason)
+        self._set(Phase.DONE, reason)
+        self._follower = self._explore = self._recovery = None
+        return Step(STOP, outcome=self.outcome)
+
+
+def _sample_ahead(f: PathFollower, pose: Pose2, skip: float, step: float) -> np.ndarray:
+    """Points of the straight motions still to drive, from `skip` metres ahead of the robot on."""
+    pts: list[tuple[float, float]] = []
+    travelled = 0.0
+    for k, seg in enumerate(f.remaining_path()):
+        if seg.motion is Motion.TURN:
+            continue
+        a = seg.start
+        if k == 0:  # the segment being driven: from the robot's projection on it
+            ux, uy = seg.end[0] - a[0], seg.end[1] - a[1]
+            L = math.hypot(ux, uy)
+            s = max(0.0, min(L, ((pose[0] - a[0]) * ux + (pose[1] - a[1]) * uy) / L)) if L > 0 else 0.0
+            a = (a[0] + ux / L * s, a[1] + uy / L * s, a[2]) if L > 0 else a
+        L = math.hypot(seg.end[0] - a[0], seg.end[1] - a[1])
+        n = max(1, int(math.ceil(L / step)))
+        for i in range(n + 1):
+            d = travelled + L * i / n
+            if d >= skip:
+                pts.append((a[0] + (seg.end[0] - a[0]) * i / n, a[1] + (seg.end[1] - a[1]) * i / n))
+        travelled += L
+    return np.array(pts, float).reshape(-1, 2)
+
+
+class _Exploration:
+    """Proximity exploration at one pose: face each target heading in turn while the associated map points
+    stay at or above the floor, then rotate back (retracing the rotation) to the heading it started at."""
+
+    def __init__(self, start: Pose2, headings: list[float], floor: int, now: float, fcfg: FollowerConfig):
+        self.start, self.floor, self.fcfg = start, floor, fcfg
+        self.todo = list(headings)
+        self.faced = 0
+        self.stopped_by_floor = False
+        self._turn: PathFollower | None = None
+        self._turn_started = now
+        self._returning = False
+        self._net = 0.0  # rotation so far [rad], unwrapped
+        self._last_theta = start[2]
+
+    def summary(self) -> str:
+        s = f"faced {self.faced} of {self.faced + len(self.todo) + (1 if self._turn and not self._returning else 0)}"
+        return s + (", stopped at the map-point floor" if self.stopped_by_floor else "")
+
+    def step(self, obs: Observation, dt: float) -> Command | None:
+        pose = obs.pose.pose
+        self._net += wrap(pose[2] - self._last_theta)
+        self._last_theta = pose[2]
+        t = obs.tracking
+        if not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
+                and t.associated < self.floor:
+            self.stopped_by_floor = True
+            self._begin_return(pose, obs.now)
+        if self._turn is None:
+            if not self._returning and self.todo:
+                h = self.todo.pop(0)
+                self._turn = _turn_path(pose, wrap(h - pose[2]), self.fcfg)
+                self._turn_started = obs.now
+            elif not self._returning:
+                self._begin_return(pose, obs.now)
+            if self._turn is None:
+                return None
+        cmd = self._turn.step(pose, dt)
+        if cmd.done:
+            self._turn = None
+            if self._returning:
+                return None
+            self.faced += 1
+            return self.step(obs, dt)
+        return cmd
+
+    def _begin_return(self, pose: Pose2, now: float) -> None:
+        self._returning = True
+        self._turn = _turn_path(pose, -self._net, self.fcfg) if abs(self._net) > self.fcfg.angle_tolerance else None
+        self._turn_started = now
+
+
+def _turn_path(pose: Pose2, turn: float, fcfg: FollowerConfig) -> PathFollower:
+    x, y, th = pose
+    return PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(x, y, wrap(th + turn), Motion.TURN, turn)], fcfg)
+
+
+class _Recovery:
+    """After LOST: stand still (VSLAM may relocalise by itself), turn back toward the last well-tracked heading,
+    stand still, retrace (straight) toward the last well-tracked place, stand still; then give up."""
+
+    def __init__(self, here: Pose2, well: Pose2 | None, back: Pose2 | None, now: float, cfg: NavConfig, why: str,
+                 grid: GridView | None):
+        self.cfg, self.why, self.here, self.well, self.back, self.grid = cfg, why, here, well, back, grid
+        self.stage = "settle"
+        self._until = now + cfg.recovery_settle
+        self._move: PathFollower | None = None
+        self.done_moves: list[str] = []
+
+    def summary(self) -> str:
+        return "after " + (", ".join(self.done_moves) if self.done_moves else "standing still")
+
+    def give_up_reason(self) -> str:
+        where = f"at ({self.here[0]:.2f}, {self.here[1]:.2f})"
+        tried = ", ".join(self.done_moves) if self.done_moves else (
+            "no recovery move possible: " + ("no well-tracked pose yet" if self.well is None else
+                                             "already at the last well-tracked pose, no clear way back"))
+        return f"{self.why} {where}; not recovered after standing still, {tried}"
+
+    def step(self, obs: Observation, dt: float) -> Command | None:
+        pose = obs.pose.pose if obs.pose is not None else self.here
+        if self._move is not None:
+            cmd = self._move.step(pose, dt)
+            if not (cmd.done or cmd.off_path):
+                return cmd
+            self._move = None
+            self._until = obs.now + self.cfg.recovery_wait
+        if obs.now < self._until:
+            return STOP
+        if self.stage == "settle":
+            self.stage = "turn_back"
+            if self.well is not None:
+                turn = wrap(self.well[2] - pose[2])
+                # a little past it: where tracking degraded is not a sharp line
+                turn += math.copysign(self.cfg.recovery_overshoot, turn)
+                if abs(turn) > self.cfg.recovery_overshoot + self.cfg.follower.angle_tolerance:
+                    self._move = _turn_path(pose, turn, self.cfg.follower)
+                    self.done_moves.append(f"turning back {turn:+.2f} rad to the last well-tracked heading "
+                                           f"{self.well[2]:+.2f}")
+                    return self.step(obs, dt)
+        if self.stage == "turn_back":
+            self.stage = "retrace"
+            b = self.back
+            if b is not None:
+                d = _dist(pose, b)
+                if d > 0.05 and (self.grid is None or self.grid.line_of_sight(pose[:2], b[:2])):
+                    f = min(1.0, self.cfg.retrace_distance / d)
+                    tx, ty = pose[0] + f * (b[0] - pose[0]), pose[1] + f * (b[1] - pose[1])
+                    heading = math.atan2(ty - pose[1], tx - pose[0])
+                    # keep facing the way it faced there: drive backward when the place is behind that heading
+                    back = abs(wrap(heading - b[2])) > math.pi / 2
+                    th = wrap(heading + math.pi) if back else heading
+                    path = [Waypoint(*pose, Motion.START), Waypoint(pose[0], pose[1], th, Motion.TURN,
+                                                                     wrap(th - pose[2])),
+                            Waypoint(tx, ty, th, Motion.BACKWARD if back else Motion.FORWARD)]
+                    self._move = PathFollower(path, replace(self.cfg.follower, max_cross_track=0.5))
+                    self.done_moves.append(f"retracing {f * d:.2f} m {'backward ' if back else ''}the way it came, "
+                                           f"to ({tx:.2f}, {ty:.2f})")
+                    return self.step(obs, dt)
+        return None

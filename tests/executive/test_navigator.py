@@ -1,0 +1,262 @@
+"""Algorithm 1 as a state machine, against a kinematic robot, a scripted planner and a scripted VSLAM."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from executive.follow import Motion, Waypoint
+from executive.gridview import FREE, OCCUPIED, GridView
+from executive.missions import Cause
+from executive.navigator import (
+    Frontier,
+    Goal,
+    NavConfig,
+    Navigator,
+    Observation,
+    Phase,
+    PlanResult,
+    PlanStatus,
+    Tracking,
+    TrackingInfo,
+)
+from executive.pose import PoseEstimate, wrap
+
+DT = 0.05
+
+
+def tft(start, x1, y1, th1=None):
+    x0, y0, th0 = start
+    d = math.atan2(y1 - y0, x1 - x0)
+    path = [Waypoint(x0, y0, th0, Motion.START), Waypoint(x0, y0, d, Motion.TURN, wrap(d - th0)),
+            Waypoint(x1, y1, d, Motion.FORWARD)]
+    if th1 is not None:
+        path.append(Waypoint(x1, y1, th1, Motion.TURN, wrap(th1 - d)))
+    return path
+
+
+class World:
+    """Kinematic robot; tracking from `points(pose)`; the planner is a function of (world, start, goal)."""
+
+    def __init__(self, planner, points=lambda p: 300, start=(0.0, 0.0, 0.0), frontiers=(), grid=None):
+        self.pose = start
+        self.t = 0.0
+        self.planner, self.points = planner, points
+        self.frontiers, self.grid = list(frontiers), grid
+        self.log: list[tuple] = []
+        self.plans: list = []
+        self.lost_pose = None
+
+    def observe(self) -> Observation:
+        n = self.points(self.pose)
+        state = Tracking.LOST if n < 30 else Tracking.OK
+        if state is Tracking.LOST and self.lost_pose is None:
+            self.lost_pose = self.pose
+        if state is Tracking.OK:
+            self.lost_pose = None
+        pose = PoseEstimate(self.pose if state is Tracking.OK else self.pose, self.t, self.t,
+                            state is Tracking.LOST)
+        return Observation(self.t, pose, TrackingInfo(state, n, self.t), self.frontiers, self.grid)
+
+    def run(self, nav: Navigator, seconds=200.0):
+        while self.t < seconds:
+            obs = self.observe()
+            s = nav.step(obs, DT)
+            if s.plan is not None:
+                self.plans.append(s.plan)
+                nav.plan_result(self.planner(self, s.plan.start, s.plan.goal), obs)
+            if s.outcome is not None:
+                return s.outcome
+            c = s.command
+            self.log.append((self.t, self.pose, c.linear, c.angular, nav.phase))
+            x, y, th = self.pose
+            self.pose = (x + c.linear * math.cos(th) * DT, y + c.linear * math.sin(th) * DT,
+                         wrap(th + c.angular * DT))
+            self.t += DT
+        raise AssertionError("navigator did not finish")
+
+
+def direct(world, start, goal):
+    return PlanResult(PlanStatus.OK, tft(start, goal.x, goal.y, goal.theta if goal.has_theta else None), True)
+
+
+def test_direct_path_reaches_the_goal_with_heading():
+    w = World(direct)
+    nav = Navigator(Goal(2.0, 1.0, 1.0, has_theta=True))
+    out = w.run(nav)
+    assert out.success and out.cause is Cause.REACHED and "goal reached" in out.reason
+    assert math.hypot(w.pose[0] - 2, w.pose[1] - 1) < 0.15 and abs(wrap(w.pose[2] - 1.0)) < 0.5
+    assert nav.replans == 0 and nav.proximity_explorations == 0
+    assert nav.travelled == pytest.approx(math.hypot(2, 1), abs=0.1)
+
+
+def test_partial_paths_proximity_exploration_and_replanning_until_success():
+    """The planner only sees past the corner once the robot has faced the frontier there (new map points)."""
+    state = {"seen": False}
+
+    def planner(world, start, goal):
+        if not state["seen"]:
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False, "most advanced state")
+        return direct(world, start, goal)
+
+    frontier = Frontier((1.0, 1.0), (1.0, 0.6))
+
+    def points(p):  # facing the frontier (north) at the corner reveals it
+        if math.hypot(p[0] - 1, p[1]) < 0.2 and abs(wrap(p[2] - math.pi / 2)) < 0.2:
+            state["seen"] = True
+        return 300
+
+    w = World(planner, points, frontiers=[frontier])
+    nav = Navigator(Goal(1.0, 2.0))
+    out = w.run(nav)
+    assert out.success, out
+    assert nav.proximity_explorations == 1 and nav.replans >= 1
+    phases = [e[4] for e in w.log]
+    assert Phase.EXPLORING in phases and phases.index(Phase.EXPLORING) > phases.index(Phase.FOLLOWING)
+
+
+def test_proximity_exploration_stops_at_the_floor_and_rotates_back():
+    """Facing a frontier at +90 degrees, but associated points drop under 100 beyond +40 degrees."""
+    calls = {"n": 0}
+
+    def planner(world, start, goal):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
+        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
+
+    points = lambda p: 80 if wrap(p[2]) > math.radians(40) else 400  # noqa: E731
+    w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS
+    headings = [e[1][2] for e in w.log if e[4] is Phase.EXPLORING]
+    assert max(headings) < math.radians(40) + 0.25  # stopped close after the floor was crossed
+    explore_end = [e for e in w.log if e[4] is Phase.EXPLORING][-1][1]
+    assert abs(wrap(explore_end[2] - 0.0)) < 0.1  # rotated back to where it started
+
+
+def test_lost_stops_at_once_then_turning_back_recovers_and_the_mission_goes_on():
+    """The final turn to +90 degrees loses tracking beyond +60 degrees, the first time only (VSLAM then knows
+    more of the scene): the executive stops at once, turns back, tracking comes back, it replans and succeeds."""
+    zone = {"entered": False, "left": False}
+
+    def points(p):
+        inside = p[0] > 0.5 and wrap(p[2]) > math.radians(60)
+        if inside and not zone["left"]:
+            zone["entered"] = True
+            return 10
+        if zone["entered"] and not inside:
+            zone["left"] = True
+        return 300
+
+    w = World(direct, points)
+    nav = Navigator(Goal(1.0, 0.0, math.pi / 2, has_theta=True))
+    out = w.run(nav)
+    assert out.success, out
+    assert nav.frames_lost >= 1 and nav.replans >= 1 and nav.recoveries == 1
+    first = next(i for i, e in enumerate(w.log) if e[4] is Phase.RECOVERING)
+    assert w.log[first][2] == 0.0 and w.log[first][3] == 0.0  # stopped at once
+    assert any(e[4] is Phase.RECOVERING and e[3] < 0 for e in w.log)  # turned back (clockwise)
+
+
+def test_unrecoverable_loss_gives_up_with_a_clear_reason():
+    lost = {"v": False}
+
+    def points(p):  # once lost, never relocalised
+        lost["v"] = lost["v"] or p[0] > 0.8
+        return 10 if lost["v"] else 300
+
+    w = World(direct, points)
+    nav = Navigator(Goal(2.0, 0.0))
+    out = w.run(nav)
+    assert not out.success and out.cause is Cause.TRACKING_LOST
+    assert "tracking LOST" in out.reason and "retracing 0.60 m backward" in out.reason, out.reason
+    back = [e for e in w.log if e[4] is Phase.RECOVERING and e[2] < 0]
+    assert back and min(e[1][0] for e in w.log[-5:]) < 0.3  # it did drive back the way it came
+
+
+def test_a_path_blocked_by_a_new_obstacle_is_left_for_a_replan():
+    occ = np.full((40, 60), FREE, np.uint8)
+    grid = GridView(occ, 0.05, (-0.5, -1.0))
+    blocked_grid = GridView(occ.copy(), 0.05, (-0.5, -1.0))
+    blocked_grid.occupancy[20:22, 40:42] = OCCUPIED  # around (1.5, 0.05)
+
+    def planner(world, start, goal):
+        if world.grid is blocked_grid:  # around the obstacle
+            return PlanResult(PlanStatus.OK, tft(start, 1.5, -0.6) + tft((1.5, -0.6, 0.0), 2.0, -0.6)[1:]
+                              + tft((2.0, -0.6, 0.0), 2.0, 0.0)[1:], True)
+        return direct(world, start, goal)
+
+    w = World(planner, grid=grid)
+    nav = Navigator(Goal(2.0, 0.0))
+    orig = nav.step
+
+    def step(obs, dt):
+        if w.pose[0] > 0.5:
+            w.grid = blocked_grid
+        return orig(obs, dt)
+
+    nav.step = step
+    reasons = []
+    orig_set = nav._set
+    nav._set = lambda ph, r: (reasons.append(r), orig_set(ph, r))
+    out = w.run(nav)
+    assert out.success, out
+    assert nav.replans == 1 and any("blocked" in r for r in reasons)
+    assert all(not (1.35 < e[1][0] < 1.75 and abs(e[1][1]) < 0.2) for e in w.log)  # never drove through it
+
+
+def test_no_progress_when_the_planner_never_moves_the_robot():
+    w = World(lambda *a: PlanResult(PlanStatus.PARTIAL, [Waypoint(0, 0, 0, Motion.START)], False))
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=3))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS and nav.proximity_explorations == 2
+
+
+def test_time_limit():
+    w = World(lambda *a: PlanResult(PlanStatus.NO_MAP, message="no grid yet"))
+    out = w.run(Navigator(Goal(3.0, 0.0), NavConfig(time_limit=5.0)))
+    assert out.cause is Cause.TIME_LIMIT and "5 s" in out.reason
+
+
+def test_plan_failures_in_a_row():
+    w = World(lambda *a: PlanResult(PlanStatus.FAILED, message="no reply on robot/planner/plan"))
+    out = w.run(Navigator(Goal(3.0, 0.0)))
+    assert out.cause is Cause.PLAN_FAILED and "3 times" in out.reason and "no reply" in out.reason
+    assert w.t == pytest.approx(2.0, abs=0.2)  # retried after 1 s each
+
+
+def test_no_pose():
+    w = World(direct, points=lambda p: 0)
+    out = w.run(Navigator(Goal(3.0, 0.0), NavConfig(pose_timeout=2.0)))
+    assert out.cause is Cause.NO_POSE and "lost" in out.reason
+
+
+def test_frontiers_faced_again_and_again_are_blacklisted():
+    w = World(lambda *a: PlanResult(PlanStatus.NO_VALID_PATH), frontiers=[Frontier((0.0, 1.0), (0.0, 0.5))])
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=4))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS
+    assert nav.blacklist == [(0.0, 1.0)] and nav.take_blacklist() == [(0.0, 1.0)] and nav.take_blacklist() is None
+    assert nav.proximity_explorations == 3
+
+
+def test_frontiers_out_of_reach_or_sight_are_not_faced():
+    occ = np.full((40, 40), FREE, np.uint8)
+    occ[24, :] = OCCUPIED  # a wall at y ~ 0.2
+    grid = GridView(occ, 0.05, (-1.0, -1.0))
+    fr = [Frontier((0.0, 0.8), (0.0, 0.6)),  # behind the wall
+          Frontier((3.0, 0.0), (2.8, 0.0)),  # beyond r
+          Frontier((0.0, -0.8), (0.0, -0.6))]  # visible
+    w = World(lambda *a: PlanResult(PlanStatus.NO_VALID_PATH), frontiers=fr, grid=grid)
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2))
+    reasons = []
+    orig_set = nav._set
+    nav._set = lambda ph, r: (reasons.append(r), orig_set(ph, r))
+    w.run(nav)
+    assert any("toward 1 frontier clusters" in r for r in reasons), reasons
+    headings = [e[1][2] for e in w.log if e[4] is Phase.EXPLORING]
+    assert min(headings) < -1.4 and max(headings) < 0.05  # faced -90 degrees only
