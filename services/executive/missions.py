@@ -99,6 +99,7 @@ class MissionSpec:
     tolerance_theta: float = 0.0  # 0: default
     min_map_points: int | None = None
     object_ids: tuple[int, ...] = ()
+    time_limit: float = 0.0  # [s]; 0: the executive's default
 
 
 @dataclass
@@ -134,7 +135,7 @@ def validate(spec: MissionSpec, limits: QueueLimits) -> MissionSpec:
     if spec.kind not in limits.supported_kinds:
         raise Rejected(CommandError.UNSUPPORTED, f"mission kind {spec.kind.value!r} is not carried out by this "
                        f"executive (supported: {', '.join(k.value for k in limits.supported_kinds)})")
-    for name in ("x", "y", "theta", "tolerance_xy", "tolerance_theta"):
+    for name in ("x", "y", "theta", "tolerance_xy", "tolerance_theta", "time_limit"):
         v = getattr(spec, name)
         if not math.isfinite(v):
             raise Rejected(CommandError.INVALID, f"{name} must be finite (got {v})")
@@ -148,6 +149,8 @@ def validate(spec: MissionSpec, limits: QueueLimits) -> MissionSpec:
                        f"(got {spec.tolerance_xy:g})")
     if not 0 < tol_th <= math.pi:
         raise Rejected(CommandError.INVALID, f"tolerance_theta must be in (0, pi] rad (got {spec.tolerance_theta:g})")
+    if spec.time_limit < 0:
+        raise Rejected(CommandError.INVALID, f"time_limit must be >= 0 s (got {spec.time_limit:g})")
     if spec.min_map_points is not None and spec.min_map_points < 0:
         raise Rejected(CommandError.INVALID, f"min_map_points must be >= 0 (got {spec.min_map_points})")
     theta = math.remainder(spec.theta, 2 * math.pi) if spec.has_theta else 0.0

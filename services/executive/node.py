@@ -1,30 +1,47 @@
-"""Executive node: the mission queue on the bus.
+"""Executive node: the mission queue and Algorithm 1 on the bus.
 
 In: robot/mission/command (queryable: submit, cancel), robot/mission/queue and robot/mission/state
-(queryables: the whole queue, one mission), robot/safety/estop. Out: robot/mission/status (on change
-and every `status_period`). The queue is persisted in `state_dir` after every change; a restarted
-executive fails the mission that was active and cancels the queued ones (it never drives on by
-itself) and says so in its status.
+(queryables: the whole queue, one mission), robot/safety/estop, robot/vslam/pose and robot/vslam/tracking
+(the pose and its quality), robot/drive/odom (between frames), robot/map/grid (versioned; snapshot query
+on a gap) and robot/map/frontiers. Out: robot/drive/cmd_vel, robot/mission/status (on change and every
+`status_period`), robot/map/frontier_blacklist; plans from robot/planner/plan.
+
+Every `control_period` of robot time the active mission's `Navigator` (navigator.py) gets the latest
+observation and returns a velocity command; when it asks for a plan, the planner is queried right there
+(the robot is stopped meanwhile; the motor bridge's e-stop and command timeout do not depend on this
+process). The queue is persisted in `state_dir` after every change; a restarted executive fails the
+mission that was active and cancels the queued ones (it never drives on by itself) and says so in its
+status.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import os
+from dataclasses import replace
 from pathlib import Path
 
 from pydantic import Field
 
 from executive import convert
+from executive.follow import FollowerConfig
+from executive.gridview import GridGap, GridState
 from executive.missions import (
     CommandError,
+    Mission,
     MissionQueue,
+    MissionState,
     QueueLimits,
     Rejected,
 )
+from executive.navigator import Goal, NavConfig, Navigator, Observation, PlanResult, PlanStatus, Tracking
+from executive.pose import PoseEstimator
 from executive.store import StateStore
-from runtime.bus import Qos
-from runtime.msgs import drive, mission, system
+from runtime import codec
+from runtime.bus import Qos, QueryError
+from runtime.msgs import common, drive, mission, planning, slam, system
+from runtime.msgs import map as map_pb
 from runtime.node import Node
 from runtime.settings import ServiceSettings
 
@@ -46,6 +63,23 @@ class ExecutiveSettings(ServiceSettings):
     max_queued: int = Field(100, ge=1, description="queued missions beyond this are refused (BUSY)")
     history: int = Field(200, ge=0, description="finished missions kept in the queue's history")
     min_map_points: int = Field(60, ge=0, description="default feature threshold lambda of a goal (0: off)")
+    control_period: float = Field(0.05, gt=0, le=0.2, description="control loop period [s] of robot time")
+    time_limit: float = Field(600.0, gt=0, description="default time limit of a mission [s] of robot time")
+    proximity_floor: int = Field(100, ge=0, description="proximity exploration stops below this many associated points")
+    exploration_radius: float = Field(1.5, gt=0, description="r: frontier clusters closer than this are faced [m]")
+    no_progress_iterations: int = Field(8, ge=1, description="rounds without getting closer before NO_PROGRESS")
+    pose_timeout: float = Field(30.0, gt=0, description="no trusted VSLAM pose this long after a start: NO_POSE [s]")
+    tracking_timeout: float = Field(1.5, gt=0, description="no tracking report this long while moving: stop [s]")
+    max_recoveries: int = Field(3, ge=0, description="tracking losses recovered from per mission")
+    retrace_distance: float = Field(0.6, ge=0, description="recovery drives back at most this far [m]")
+    max_linear: float = Field(0.0, ge=0, description="speed limit [m/s]; 0: the robot description's")
+    max_angular: float = Field(0.0, ge=0, description="yaw rate limit [rad/s]; 0: the robot description's")
+    turn_speed: float = Field(0.6, gt=0, description="cruising yaw rate of turns in place [rad/s]")
+    planner: str = Field("", description="planner name in plan requests (empty: the planner's default)")
+    plan_time_budget: float = Field(0.0, ge=0, description="planning time per request [s] (0: the planner's default)")
+    plan_iterations: int = Field(0, ge=0, description="RRT* iterations per request (deterministic runs); 0: time")
+    plan_timeout: float = Field(15.0, gt=0, description="wait this long for the planner's reply [s]")
+    blacklist_radius: float = Field(0.3, gt=0, description="frontier blacklist radius [m]")
 
 
 class ExecutiveNode(Node):
@@ -69,8 +103,25 @@ class ExecutiveNode(Node):
                 if ended:
                     self.reason = "restarted: " + "; ".join(f"mission {m.id} {m.state.value}" for m in ended)
                     self.log.warning("%s", self.reason)
+        self.nav_cfg = self._nav_config()
+        self.nav: Navigator | None = None
+        self.estimator = PoseEstimator()
+        self.tracking_info = None
+        self.frontier_list: list = []
+        self.grid = GridState()
+        self._grid_gap = False
+        self._lost_frames = 0
+        self._idle_zeros = 0
+        self.n.update({k: 0 for k in ("plans", "plan_errors", "cmd_vel", "grid_gaps", "bad_inputs", "missions_done")})
         self.pub_status = self.bus.publisher("robot/mission/status", mission.MissionStatus)
+        self.pub_cmd = self.bus.publisher("robot/drive/cmd_vel", drive.VelocityCommand)
+        self.pub_blacklist = self.bus.publisher("robot/map/frontier_blacklist", map_pb.FrontierBlacklist)
         self.bus.subscribe("robot/safety/estop", drive.EStop, self.on_estop, qos=Qos.RELIABLE)
+        self.bus.subscribe("robot/drive/odom", drive.Odometry, self.on_odom, qos=Qos.RELIABLE)
+        self.bus.subscribe("robot/vslam/pose", slam.VslamPose, self.on_vslam_pose, qos=Qos.RELIABLE)
+        self.bus.subscribe("robot/vslam/tracking", slam.TrackingState, self.on_tracking, qos=Qos.RELIABLE)
+        self.bus.subscribe("robot/map/grid", map_pb.OccupancyGrid, self.on_grid, qos=Qos.RELIABLE)
+        self.bus.subscribe("robot/map/frontiers", map_pb.FrontierClusters, self.on_frontiers)
         self.bus.queryable("robot/mission/command", mission.MissionCommand, mission.MissionCommandReply,
                            self.on_command)
         self.bus.queryable("robot/mission/queue", mission.MissionQueueRequest, mission.MissionQueue, self.on_queue)
@@ -78,7 +129,20 @@ class ExecutiveNode(Node):
                            self.on_state)
         self._save()
         self.every(s.status_period, self.publish_status)
+        self.every(s.control_period, self.control)
         self.publish_status()
+
+    def _nav_config(self) -> NavConfig:
+        s: ExecutiveSettings = self.settings  # type: ignore[assignment]
+        fol = FollowerConfig.from_robot(self.robot, turn_speed=s.turn_speed,
+                                        **({"max_linear": s.max_linear} if s.max_linear else {}),
+                                        **({"max_angular": s.max_angular} if s.max_angular else {}))
+        return NavConfig(proximity_floor=s.proximity_floor, exploration_radius=s.exploration_radius,
+                         time_limit=s.time_limit, no_progress_iterations=s.no_progress_iterations,
+                         pose_timeout=s.pose_timeout, tracking_timeout=s.tracking_timeout,
+                         well_tracked_points=s.proximity_floor, max_recoveries=s.max_recoveries,
+                         retrace_distance=s.retrace_distance, blocked_radius=self.robot.footprint.radius,
+                         blacklist_radius=s.blacklist_radius, follower=fol)
 
     def counters(self) -> dict[str, int]:
         return dict(self.n)
@@ -156,10 +220,143 @@ class ExecutiveNode(Node):
 
     def on_active_ended(self, m) -> None:
         """The active mission ended from outside (cancel, e-stop): stop what drives it."""
+        self.nav = None
+        self._stop_robot()
+
+    # ---- inputs -----------------------------------------------------------------------------------
+    def on_odom(self, m: drive.Odometry) -> None:
+        t, p = convert.odometry(m)
+        self.estimator.add_odom(t, p)
+
+    def on_vslam_pose(self, m: slam.VslamPose) -> None:
+        t, p, trusted = convert.vslam_pose(m)
+        if not all(map(math.isfinite, p)):
+            self.n["bad_inputs"] += 1
+            return
+        self.estimator.add_vslam(t, p, trusted)
+
+    def on_tracking(self, m: slam.TrackingState) -> None:
+        self.tracking_info = convert.tracking(m)
+        if self.tracking_info.state is Tracking.LOST and self.nav is not None:
+            self._lost_frames += 1
+
+    def on_frontiers(self, m: map_pb.FrontierClusters) -> None:
+        self.frontier_list = convert.frontiers(m)
+
+    def on_grid(self, m: map_pb.OccupancyGrid) -> None:
+        try:
+            convert.apply_grid(self.grid, m)
+        except GridGap as e:
+            self.n["grid_gaps"] += 1
+            self.log.info("grid: %s; asking for a snapshot", e)
+            self._grid_snapshot(m.version.map_id)
+        except (ValueError, codec.DecodeError) as e:
+            self.n["bad_inputs"] += 1
+            self.log.warning("grid message dropped: %s", e)
+
+    def _grid_snapshot(self, map_id: str) -> None:
+        try:
+            snap = self.bus.query("robot/map/grid/snapshot", common.SnapshotRequest(map_id=map_id),
+                                  map_pb.OccupancyGrid, timeout=2.0)
+            convert.apply_grid(self.grid, snap)
+        except (QueryError, ValueError, GridGap, codec.DecodeError) as e:
+            self.log.warning("grid snapshot failed: %s (the next snapshot or delta will tell)", e)
+
+    # ---- the control loop -------------------------------------------------------------------------
+    def observation(self) -> Observation:
+        return Observation(self.clock.now(), self.estimator.estimate(), self.tracking_info, self.frontier_list,
+                           self.grid.view)
+
+    def control(self) -> None:
+        s: ExecutiveSettings = self.settings  # type: ignore[assignment]
+        now = self.clock.now()
+        if self.nav is None:
+            m = self.queue.start_next(now)
+            if m is None:
+                if self._idle_zeros < 3:  # a few stops after a mission ends, then silence
+                    self._idle_zeros += 1
+                    self._send(0.0, 0.0)
+                return
+            self._start(m, now)
+        active = self.queue.active
+        nav = self.nav
+        obs = self.observation()
+        step = nav.step(obs, s.control_period)
+        if step.plan is not None:
+            nav.plan_result(self._plan(step.plan, active), obs)
+        self._send(step.command.linear, step.command.angular)
+        bl = nav.take_blacklist()
+        if bl is not None:
+            msg = map_pb.FrontierBlacklist(header=self.header("map"), radius=s.blacklist_radius)
+            for x, y in bl:
+                msg.points.add(x=x, y=y)
+            self.pub_blacklist.put(msg)
+        if nav.outcome is not None:
+            self._end(active, nav, now)
+            return
+        if self.queue.progress(active.id, now, phase=nav.phase.value, reason=nav.reason, replans=nav.replans,
+                               proximity_explorations=nav.proximity_explorations, frames_lost=self._lost_frames):
+            self.queue.progress(active.id, now, travelled=round(nav.travelled, 2))
+            self._changed()
+
+    def _start(self, m: Mission, now: float) -> None:
+        s: ExecutiveSettings = self.settings  # type: ignore[assignment]
+        sp = m.spec
+        lam = s.min_map_points if sp.min_map_points is None else sp.min_map_points
+        goal = Goal(sp.x, sp.y, sp.theta, sp.has_theta, sp.tolerance_xy, sp.tolerance_theta, lam)
+        cfg = replace(self.nav_cfg, time_limit=sp.time_limit or s.time_limit)
+        self.nav = Navigator(goal, cfg, now)
+        self._lost_frames = 0
+        self._idle_zeros = 0
+        self.reason = f"mission {m.id} active"
+        self.log.info("mission %s started: goal (%.2f, %.2f) in map, lambda %d, time limit %g s", m.id, sp.x, sp.y,
+                      lam, cfg.time_limit)
+        self._changed()
+
+    def _end(self, m: Mission, nav: Navigator, now: float) -> None:
+        out = nav.outcome
+        self.queue.progress(m.id, now, replans=nav.replans, proximity_explorations=nav.proximity_explorations,
+                            travelled=round(nav.travelled, 3), frames_lost=self._lost_frames)
+        self.queue.finish(m.id, MissionState.SUCCEEDED if out.success else MissionState.FAILED, out.cause,
+                          out.reason, now)
+        self.nav = None
+        self.n["missions_done"] += 1
+        self.reason = f"idle: mission {m.id} {'succeeded' if out.success else 'failed'}: {out.reason}"
+        self.log.log(logging.INFO if out.success else logging.WARNING, "mission %s %s: %s (%d replans, %d proximity "
+                     "explorations, %.2f m)", m.id, "succeeded" if out.success else "failed", out.reason,
+                     nav.replans, nav.proximity_explorations, nav.travelled)
+        self._stop_robot()
+        self._changed()
+
+    def _plan(self, ask, m: Mission) -> PlanResult:
+        s: ExecutiveSettings = self.settings  # type: ignore[assignment]
+        seed = (s.seed * 1_000_003 + m.sequence * 1_009 + ask.number) % (2**63)
+        req = convert.plan_request(ask, self.header("map"), m.id, s.planner, s.plan_time_budget, s.plan_iterations,
+                                   seed, self.grid.version)
+        self.n["plans"] += 1
+        self.queue.progress(m.id, self.clock.now(), phase="planning", reason=f"planning (request {ask.number})")
+        try:
+            rep = self.bus.query("robot/planner/plan", req, planning.PlanReply, timeout=s.plan_timeout)
+        except QueryError as e:
+            self.n["plan_errors"] += 1
+            return PlanResult(PlanStatus.FAILED, message=f"robot/planner/plan: {e}")
+        res = convert.plan_result(rep)
+        self.log.info("plan %s: %s, %d states, %.2f m%s", req.id, res.message, len(res.path), rep.path.length,
+                      ", reaches the goal" if res.reaches_goal else "")
+        return res
+
+    def _send(self, v: float, w: float) -> None:
+        self.pub_cmd.put(drive.VelocityCommand(header=self.header("base_link"), linear=v, angular=w,
+                                               source="executive"))
+        self.n["cmd_vel"] += 1
+
+    def _stop_robot(self) -> None:
+        self._idle_zeros = 0
+        self._send(0.0, 0.0)
 
     # ---- status and persistence -------------------------------------------------------------------
     def _record(self, m) -> mission.MissionRecord:
-        return convert.record(m, self.queue, self.settings.min_map_points)
+        return convert.record(m, self.queue, self.settings.min_map_points, self.settings.time_limit)
 
     def status(self) -> mission.MissionStatus:
         q = self.queue
@@ -167,6 +364,11 @@ class ExecutiveNode(Node):
         st = mission.MissionStatus(header=self.header("map"), active_id=active.id if active else "",
                                    phase=active.phase if active else "idle", estop_engaged=q.estop_engaged,
                                    queue_revision=q.revision, reason=active.reason if active else self.reason)
+        est = self.estimator.estimate()
+        if est is not None:
+            st.pose_map_base.x, st.pose_map_base.y, st.pose_map_base.theta = est.pose
+        if self.nav is not None and self.nav.path:
+            st.path.CopyFrom(convert.path_msg(self.nav.path, self.header("map")))
         shown = q.missions(include_finished=False)
         done = q.finished()
         k = self.settings.status_history

@@ -11,14 +11,19 @@ from executive.missions import MissionQueue, MissionSpec
 from executive.node import ExecutiveNode, ExecutiveSettings
 from executive.store import StateStore
 from runtime.bus import Hub, InProcBus, Qos, Role
+from runtime.clock import ManualClock
 from runtime.msgs import drive, mission, system
 
 
 class Rig:
+    """The executive on the in-process bus. Its clock is manual and never moved here, so the control loop
+    never runs: these tests are about the queue alone (missions stay queued)."""
+
     def __init__(self, state_dir, **settings):
         self.hub = Hub()
         self.settings = ExecutiveSettings(state_dir=state_dir, health_period=0.2, status_period=0.2, **settings)
-        self.node = ExecutiveNode(InProcBus("executive", self.hub), self.settings)
+        self.clock = ManualClock(100.0)
+        self.node = ExecutiveNode(InProcBus("executive", self.hub), self.settings, clock=self.clock)
         self.tool = InProcBus("gateway", self.hub, Role.TOOL)
         self.status, self.health = Collector(), Collector()
         self.tool.subscribe("robot/mission/status", mission.MissionStatus, self.status, qos=Qos.RELIABLE)

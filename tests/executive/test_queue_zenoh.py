@@ -54,12 +54,17 @@ def test_queue_over_zenoh_survives_a_crash(stack, tmp_path):
                                                                 goal=dict(x=float("inf"))), mission.MissionCommandReply)
     assert not bad.accepted and bad.error == mission.COMMAND_INVALID and "finite" in bad.reason
 
+    # it becomes active and waits for a VSLAM pose (there is none in this test)
+    active = wait_for(lambda: (r := _state(gw, "new")) and r.mission.state == mission.GOAL_ACTIVE and r,
+                      timeout=10, what="the mission to start")
+    assert active.mission.phase == "waiting_for_pose"
     proc.popen.send_signal(signal.SIGKILL)  # a crash: no clean shutdown
     proc.popen.wait(5)
     start_executive(stack, d)
     st = wait_for(lambda: _state(gw, "new"), timeout=10, what="the restarted executive")
     assert st.found and st.mission.goal.x == 3.0
-    assert st.mission.state == mission.GOAL_CANCELED and st.mission.cause == mission.CAUSE_RESTARTED
+    assert st.mission.state == mission.GOAL_FAILED and st.mission.cause == mission.CAUSE_RESTARTED
+    assert "waiting_for_pose" in st.mission.reason
 
 
 def _state(bus, mid):

@@ -96,7 +96,7 @@ CAUSE_NO_POSE: MissionCause
 CAUSE_INTERNAL: MissionCause
 
 class MissionCommand(_message.Message):
-    __slots__ = ("header", "id", "action", "kind", "goal", "has_goal_theta", "tolerance_xy", "tolerance_theta", "constraint", "object_ids")
+    __slots__ = ("header", "id", "action", "kind", "goal", "has_goal_theta", "tolerance_xy", "tolerance_theta", "constraint", "object_ids", "time_limit")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ID_FIELD_NUMBER: _ClassVar[int]
     ACTION_FIELD_NUMBER: _ClassVar[int]
@@ -107,6 +107,7 @@ class MissionCommand(_message.Message):
     TOLERANCE_THETA_FIELD_NUMBER: _ClassVar[int]
     CONSTRAINT_FIELD_NUMBER: _ClassVar[int]
     OBJECT_IDS_FIELD_NUMBER: _ClassVar[int]
+    TIME_LIMIT_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     id: str
     action: CommandAction
@@ -117,7 +118,8 @@ class MissionCommand(_message.Message):
     tolerance_theta: float
     constraint: _planning_pb2.FeatureConstraint
     object_ids: _containers.RepeatedScalarFieldContainer[int]
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., action: _Optional[_Union[CommandAction, str]] = ..., kind: _Optional[_Union[MissionKind, str]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., has_goal_theta: _Optional[bool] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[_planning_pb2.FeatureConstraint, _Mapping]] = ..., object_ids: _Optional[_Iterable[int]] = ...) -> None: ...
+    time_limit: float
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., action: _Optional[_Union[CommandAction, str]] = ..., kind: _Optional[_Union[MissionKind, str]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., has_goal_theta: _Optional[bool] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[_planning_pb2.FeatureConstraint, _Mapping]] = ..., object_ids: _Optional[_Iterable[int]] = ..., time_limit: _Optional[float] = ...) -> None: ...
 
 class MissionCommandReply(_message.Message):
     __slots__ = ("header", "id", "accepted", "error", "reason", "state", "mission")
@@ -138,7 +140,7 @@ class MissionCommandReply(_message.Message):
     def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., accepted: _Optional[bool] = ..., error: _Optional[_Union[CommandError, str]] = ..., reason: _Optional[str] = ..., state: _Optional[_Union[GoalState, str]] = ..., mission: _Optional[_Union[MissionRecord, _Mapping]] = ...) -> None: ...
 
 class MissionRecord(_message.Message):
-    __slots__ = ("id", "kind", "state", "reason", "created", "updated", "goal", "replans", "proximity_explorations", "travelled", "has_goal_theta", "tolerance_xy", "tolerance_theta", "constraint", "object_ids", "cause", "started", "finished", "sequence", "queue_position", "frames_lost", "phase")
+    __slots__ = ("id", "kind", "state", "reason", "created", "updated", "goal", "replans", "proximity_explorations", "travelled", "has_goal_theta", "tolerance_xy", "tolerance_theta", "constraint", "object_ids", "cause", "started", "finished", "sequence", "queue_position", "frames_lost", "phase", "time_limit")
     ID_FIELD_NUMBER: _ClassVar[int]
     KIND_FIELD_NUMBER: _ClassVar[int]
     STATE_FIELD_NUMBER: _ClassVar[int]
@@ -161,6 +163,7 @@ class MissionRecord(_message.Message):
     QUEUE_POSITION_FIELD_NUMBER: _ClassVar[int]
     FRAMES_LOST_FIELD_NUMBER: _ClassVar[int]
     PHASE_FIELD_NUMBER: _ClassVar[int]
+    TIME_LIMIT_FIELD_NUMBER: _ClassVar[int]
     id: str
     kind: MissionKind
     state: GoalState
@@ -183,7 +186,8 @@ class MissionRecord(_message.Message):
     queue_position: int
     frames_lost: int
     phase: str
-    def __init__(self, id: _Optional[str] = ..., kind: _Optional[_Union[MissionKind, str]] = ..., state: _Optional[_Union[GoalState, str]] = ..., reason: _Optional[str] = ..., created: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., updated: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., replans: _Optional[int] = ..., proximity_explorations: _Optional[int] = ..., travelled: _Optional[float] = ..., has_goal_theta: _Optional[bool] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[_planning_pb2.FeatureConstraint, _Mapping]] = ..., object_ids: _Optional[_Iterable[int]] = ..., cause: _Optional[_Union[MissionCause, str]] = ..., started: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., finished: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., sequence: _Optional[int] = ..., queue_position: _Optional[int] = ..., frames_lost: _Optional[int] = ..., phase: _Optional[str] = ...) -> None: ...
+    time_limit: float
+    def __init__(self, id: _Optional[str] = ..., kind: _Optional[_Union[MissionKind, str]] = ..., state: _Optional[_Union[GoalState, str]] = ..., reason: _Optional[str] = ..., created: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., updated: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., replans: _Optional[int] = ..., proximity_explorations: _Optional[int] = ..., travelled: _Optional[float] = ..., has_goal_theta: _Optional[bool] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[_planning_pb2.FeatureConstraint, _Mapping]] = ..., object_ids: _Optional[_Iterable[int]] = ..., cause: _Optional[_Union[MissionCause, str]] = ..., started: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., finished: _Optional[_Union[datetime.datetime, _timestamp_pb2.Timestamp, _Mapping]] = ..., sequence: _Optional[int] = ..., queue_position: _Optional[int] = ..., frames_lost: _Optional[int] = ..., phase: _Optional[str] = ..., time_limit: _Optional[float] = ...) -> None: ...
 
 class MissionStatus(_message.Message):
     __slots__ = ("header", "active_id", "phase", "pose_map_base", "missions", "path", "estop_engaged", "queue_revision", "reason")
