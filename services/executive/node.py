@@ -336,7 +336,8 @@ class ExecutiveNode(Node):
         self.n["plans"] += 1
         self.queue.progress(m.id, self.clock.now(), phase="planning", reason=f"planning (request {ask.number})")
         try:
-            rep = self.bus.query("robot/planner/plan", req, planning.PlanReply, timeout=s.plan_timeout)
+            rep = self.bus.query("robot/planner/plan", request=req, reply_type=planning.PlanReply,
+                                 timeout=s.plan_timeout)
         except QueryError as e:
             self.n["plan_errors"] += 1
             return PlanResult(PlanStatus.FAILED, message=f"robot/planner/plan: {e}")
