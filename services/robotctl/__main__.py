@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from robotctl import bus_tools, drive, estop, logs, odom, sim_tools, stack, vslam
+from robotctl import bus_tools, drive, estop, logs, odom, sim_tools, stack, tsp, vslam
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -19,6 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     drive.register(sub)
     estop.register(sub)
     vslam.register(sub)
+    tsp.register(sub)
     return p
 
 
