@@ -27,6 +27,12 @@ services:
       robot/drive/odom (motion prior) -> robot/vslam/pose, robot/vslam/tracking, robot/vslam/map_points
       (versioned deltas, snapshot queryable); ROBOT_LOAD_MAP continues in a map saved by `robotctl vslam save`.
     env: {ROBOT_CLOCK: bus, ROBOT_WIDTH: "320"}
+  - name: mapper
+    module: mapper
+    doc: >
+      depth + pose (robot/vslam/pose; ROBOT_POSE_SOURCE=odom maps on wheel odometry) + IR -> OctoMap ->
+      robot/map/grid (layers occupancy, raw, thick, cost; versioned snapshots and deltas) and robot/map/frontiers
+    env: {ROBOT_POSE_SOURCE: vslam, ROBOT_CLOCK: bus}
   - name: standin
     module: replay.standin
     enabled: false

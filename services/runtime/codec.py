@@ -67,21 +67,34 @@ def decode(data: bytes, msg_type: type[M], encoding: str | None = None) -> M:
     return msg
 
 
-def to_ndarray(arr: np.ndarray, out: common_pb2.NdArray | None = None) -> common_pb2.NdArray:
-    """Pack a numpy array as raw bytes with dtype and shape (C order)."""
+COMPRESSIONS = ("", "zstd")
+
+
+def to_ndarray(arr: np.ndarray, out: common_pb2.NdArray | None = None, compression: str = "",
+               level: int = 3) -> common_pb2.NdArray:
+    """Pack a numpy array as bytes with dtype and shape (C order), raw or compressed ("zstd" at `level`)."""
     arr = np.asarray(arr)
     if arr.dtype.str not in ALLOWED_DTYPES:  # e.g. "|b1" for bool, "<f4"
         raise ValueError(f"dtype {arr.dtype.str} is not allowed on the bus")
+    if compression not in COMPRESSIONS:
+        raise ValueError(f"compression {compression!r} is not one of {COMPRESSIONS}")
     nd = out if out is not None else common_pb2.NdArray()
     nd.dtype = arr.dtype.str
     del nd.shape[:]
     nd.shape.extend(arr.shape)
-    nd.data = np.ascontiguousarray(arr).tobytes()
+    raw = np.ascontiguousarray(arr).tobytes()
+    if compression == "zstd":
+        import zstandard
+
+        raw = zstandard.ZstdCompressor(level=level).compress(raw)
+    nd.data = raw
+    nd.compression = compression
     return nd
 
 
 def from_ndarray(nd: common_pb2.NdArray) -> np.ndarray:
-    """Unpack an NdArray (read-only view on the message bytes); DecodeError if inconsistent."""
+    """Unpack an NdArray (read-only; a view on the message bytes when uncompressed); DecodeError if
+    inconsistent (dtype, size, unknown compression, a compressed payload that does not expand to the size)."""
     if nd.dtype not in ALLOWED_DTYPES:
         raise DecodeError(f"array dtype {nd.dtype!r} is not allowed")
     dt = np.dtype(nd.dtype)
@@ -89,9 +102,20 @@ def from_ndarray(nd: common_pb2.NdArray) -> np.ndarray:
     n = 1
     for s in shape:
         n *= s
-    if n * dt.itemsize != len(nd.data):
-        raise DecodeError(f"array of shape {shape} and dtype {nd.dtype} needs {n * dt.itemsize} bytes, got {len(nd.data)}")
-    return np.frombuffer(nd.data, dtype=dt).reshape(shape)
+    data = nd.data
+    if nd.compression == "zstd":
+        import zstandard
+
+        try:  # max_output_size bounds what a hostile frame can make us allocate
+            data = zstandard.ZstdDecompressor().decompress(data, max_output_size=n * dt.itemsize)
+        except zstandard.ZstdError as e:
+            raise DecodeError(f"zstd array does not decompress to {n * dt.itemsize} bytes: {e}") from None
+    elif nd.compression:
+        raise DecodeError(f"array compression {nd.compression!r} is not one of {COMPRESSIONS}")
+    if n * dt.itemsize != len(data):
+        raise DecodeError(f"array of shape {shape} and dtype {nd.dtype} needs {n * dt.itemsize} bytes, got {len(data)}")
+    a = np.frombuffer(data, dtype=dt).reshape(shape)
+    return a
 
 
 def message_types() -> dict[str, type[Message]]:

@@ -25,7 +25,7 @@ _sym_db = _symbol_database.Default()
 from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1crobot/common/v1/common.proto\x12\x0frobot.common.v1\x1a\x1fgoogle/protobuf/timestamp.proto\"R\n\x06Header\x12)\n\x05stamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x10\n\x08\x66rame_id\x18\x02 \x01(\t\x12\x0b\n\x03seq\x18\x03 \x01(\x04\"5\n\x07NdArray\x12\r\n\x05\x64type\x18\x01 \x01(\t\x12\r\n\x05shape\x18\x02 \x03(\r\x12\x0c\n\x04\x64\x61ta\x18\x03 \x01(\x0c\"*\n\x07Vector3\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\"8\n\nQuaternion\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\x12\t\n\x01w\x18\x04 \x01(\x01\"d\n\x04Pose\x12*\n\x08position\x18\x01 \x01(\x0b\x32\x18.robot.common.v1.Vector3\x12\x30\n\x0borientation\x18\x02 \x01(\x0b\x32\x1b.robot.common.v1.Quaternion\"-\n\x06Pose2D\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\r\n\x05theta\x18\x03 \x01(\x01\"\x1f\n\x07Point2D\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\"o\n\nMapVersion\x12\x0e\n\x06map_id\x18\x01 \x01(\t\x12\x0f\n\x07version\x18\x02 \x01(\x04\x12\x15\n\rfull_snapshot\x18\x03 \x01(\x08\x12\x14\n\x0c\x62\x61se_version\x18\x04 \x01(\x04\x12\x13\n\x0bremoved_ids\x18\x05 \x03(\x04\"!\n\x0fSnapshotRequest\x12\x0e\n\x06map_id\x18\x01 \x01(\t\"2\n\x07Stamped\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Headerb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1crobot/common/v1/common.proto\x12\x0frobot.common.v1\x1a\x1fgoogle/protobuf/timestamp.proto\"R\n\x06Header\x12)\n\x05stamp\x18\x01 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x10\n\x08\x66rame_id\x18\x02 \x01(\t\x12\x0b\n\x03seq\x18\x03 \x01(\x04\"J\n\x07NdArray\x12\r\n\x05\x64type\x18\x01 \x01(\t\x12\r\n\x05shape\x18\x02 \x03(\r\x12\x0c\n\x04\x64\x61ta\x18\x03 \x01(\x0c\x12\x13\n\x0b\x63ompression\x18\x04 \x01(\t\"*\n\x07Vector3\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\"8\n\nQuaternion\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\t\n\x01z\x18\x03 \x01(\x01\x12\t\n\x01w\x18\x04 \x01(\x01\"d\n\x04Pose\x12*\n\x08position\x18\x01 \x01(\x0b\x32\x18.robot.common.v1.Vector3\x12\x30\n\x0borientation\x18\x02 \x01(\x0b\x32\x1b.robot.common.v1.Quaternion\"-\n\x06Pose2D\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\x12\r\n\x05theta\x18\x03 \x01(\x01\"\x1f\n\x07Point2D\x12\t\n\x01x\x18\x01 \x01(\x01\x12\t\n\x01y\x18\x02 \x01(\x01\"o\n\nMapVersion\x12\x0e\n\x06map_id\x18\x01 \x01(\t\x12\x0f\n\x07version\x18\x02 \x01(\x04\x12\x15\n\rfull_snapshot\x18\x03 \x01(\x08\x12\x14\n\x0c\x62\x61se_version\x18\x04 \x01(\x04\x12\x13\n\x0bremoved_ids\x18\x05 \x03(\x04\"!\n\x0fSnapshotRequest\x12\x0e\n\x06map_id\x18\x01 \x01(\t\"2\n\x07Stamped\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Headerb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -35,21 +35,21 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_HEADER']._serialized_start=82
   _globals['_HEADER']._serialized_end=164
   _globals['_NDARRAY']._serialized_start=166
-  _globals['_NDARRAY']._serialized_end=219
-  _globals['_VECTOR3']._serialized_start=221
-  _globals['_VECTOR3']._serialized_end=263
-  _globals['_QUATERNION']._serialized_start=265
-  _globals['_QUATERNION']._serialized_end=321
-  _globals['_POSE']._serialized_start=323
-  _globals['_POSE']._serialized_end=423
-  _globals['_POSE2D']._serialized_start=425
-  _globals['_POSE2D']._serialized_end=470
-  _globals['_POINT2D']._serialized_start=472
-  _globals['_POINT2D']._serialized_end=503
-  _globals['_MAPVERSION']._serialized_start=505
-  _globals['_MAPVERSION']._serialized_end=616
-  _globals['_SNAPSHOTREQUEST']._serialized_start=618
-  _globals['_SNAPSHOTREQUEST']._serialized_end=651
-  _globals['_STAMPED']._serialized_start=653
-  _globals['_STAMPED']._serialized_end=703
+  _globals['_NDARRAY']._serialized_end=240
+  _globals['_VECTOR3']._serialized_start=242
+  _globals['_VECTOR3']._serialized_end=284
+  _globals['_QUATERNION']._serialized_start=286
+  _globals['_QUATERNION']._serialized_end=342
+  _globals['_POSE']._serialized_start=344
+  _globals['_POSE']._serialized_end=444
+  _globals['_POSE2D']._serialized_start=446
+  _globals['_POSE2D']._serialized_end=491
+  _globals['_POINT2D']._serialized_start=493
+  _globals['_POINT2D']._serialized_end=524
+  _globals['_MAPVERSION']._serialized_start=526
+  _globals['_MAPVERSION']._serialized_end=637
+  _globals['_SNAPSHOTREQUEST']._serialized_start=639
+  _globals['_SNAPSHOTREQUEST']._serialized_end=672
+  _globals['_STAMPED']._serialized_start=674
+  _globals['_STAMPED']._serialized_end=724
 # @@protoc_insertion_point(module_scope)

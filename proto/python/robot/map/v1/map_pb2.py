@@ -25,25 +25,27 @@ _sym_db = _symbol_database.Default()
 from robot.common.v1 import common_pb2 as robot_dot_common_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x16robot/map/v1/map.proto\x12\x0crobot.map.v1\x1a\x1crobot/common/v1/common.proto\"A\n\tGridLayer\x12\x0c\n\x04name\x18\x01 \x01(\t\x12&\n\x04\x64\x61ta\x18\x02 \x01(\x0b\x32\x18.robot.common.v1.NdArray\"\\\n\tGridPatch\x12\r\n\x05layer\x18\x01 \x01(\t\x12\x0b\n\x03row\x18\x02 \x01(\r\x12\x0b\n\x03\x63ol\x18\x03 \x01(\r\x12&\n\x04\x64\x61ta\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.NdArray\"\x95\x02\n\rOccupancyGrid\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12,\n\x07version\x18\x02 \x01(\x0b\x32\x1b.robot.common.v1.MapVersion\x12\x12\n\nresolution\x18\x03 \x01(\x01\x12\r\n\x05width\x18\x04 \x01(\r\x12\x0e\n\x06height\x18\x05 \x01(\r\x12\'\n\x06origin\x18\x06 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\'\n\x06layers\x18\x07 \x03(\x0b\x32\x17.robot.map.v1.GridLayer\x12(\n\x07patches\x18\x08 \x03(\x0b\x32\x17.robot.map.v1.GridPatch\"\xb0\x01\n\x0f\x46rontierCluster\x12\n\n\x02id\x18\x01 \x01(\r\x12*\n\x08\x63\x65ntroid\x18\x02 \x01(\x0b\x32\x18.robot.common.v1.Point2D\x12\x12\n\nsize_cells\x18\x03 \x01(\r\x12\'\n\x05\x63\x65lls\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.NdArray\x12(\n\x06target\x18\x05 \x01(\x0b\x32\x18.robot.common.v1.Point2D\"\x82\x01\n\x10\x46rontierClusters\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\x14\n\x0cgrid_version\x18\x02 \x01(\x04\x12/\n\x08\x63lusters\x18\x03 \x03(\x0b\x32\x1d.robot.map.v1.FrontierCluster\"v\n\x11\x46rontierBlacklist\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12(\n\x06points\x18\x02 \x03(\x0b\x32\x18.robot.common.v1.Point2D\x12\x0e\n\x06radius\x18\x03 \x01(\x01*U\n\tCellState\x12\x13\n\x0f\x43\x45LL_UNEXPLORED\x10\x00\x12\r\n\tCELL_FREE\x10\x01\x12\x11\n\rCELL_OCCUPIED\x10\x02\x12\x11\n\rCELL_FRONTIER\x10\x03\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x16robot/map/v1/map.proto\x12\x0crobot.map.v1\x1a\x1crobot/common/v1/common.proto\"A\n\tGridLayer\x12\x0c\n\x04name\x18\x01 \x01(\t\x12&\n\x04\x64\x61ta\x18\x02 \x01(\x0b\x32\x18.robot.common.v1.NdArray\"\\\n\tGridPatch\x12\r\n\x05layer\x18\x01 \x01(\t\x12\x0b\n\x03row\x18\x02 \x01(\r\x12\x0b\n\x03\x63ol\x18\x03 \x01(\r\x12&\n\x04\x64\x61ta\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.NdArray\"\xdb\x02\n\rOccupancyGrid\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12,\n\x07version\x18\x02 \x01(\x0b\x32\x1b.robot.common.v1.MapVersion\x12\x12\n\nresolution\x18\x03 \x01(\x01\x12\r\n\x05width\x18\x04 \x01(\r\x12\x0e\n\x06height\x18\x05 \x01(\r\x12\'\n\x06origin\x18\x06 \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\'\n\x06layers\x18\x07 \x03(\x0b\x32\x17.robot.map.v1.GridLayer\x12(\n\x07patches\x18\x08 \x03(\x0b\x32\x17.robot.map.v1.GridPatch\x12\x19\n\x11thick_occupied_at\x18\t \x01(\r\x12\x12\n\ncost_model\x18\n \x01(\t\x12\x15\n\rsource_map_id\x18\x0b \x01(\t\"\xc3\x01\n\x0f\x46rontierCluster\x12\n\n\x02id\x18\x01 \x01(\r\x12*\n\x08\x63\x65ntroid\x18\x02 \x01(\x0b\x32\x18.robot.common.v1.Point2D\x12\x12\n\nsize_cells\x18\x03 \x01(\r\x12\'\n\x05\x63\x65lls\x18\x04 \x01(\x0b\x32\x18.robot.common.v1.NdArray\x12(\n\x06target\x18\x05 \x01(\x0b\x32\x18.robot.common.v1.Point2D\x12\x11\n\treachable\x18\x06 \x01(\x08\"\xa7\x01\n\x10\x46rontierClusters\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\x14\n\x0cgrid_version\x18\x02 \x01(\x04\x12/\n\x08\x63lusters\x18\x03 \x03(\x0b\x32\x1d.robot.map.v1.FrontierCluster\x12\x0e\n\x06map_id\x18\x04 \x01(\t\x12\x13\n\x0b\x62lacklisted\x18\x05 \x01(\r\"v\n\x11\x46rontierBlacklist\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12(\n\x06points\x18\x02 \x03(\x0b\x32\x18.robot.common.v1.Point2D\x12\x0e\n\x06radius\x18\x03 \x01(\x01*U\n\tCellState\x12\x13\n\x0f\x43\x45LL_UNEXPLORED\x10\x00\x12\r\n\tCELL_FREE\x10\x01\x12\x11\n\rCELL_OCCUPIED\x10\x02\x12\x11\n\rCELL_FRONTIER\x10\x03*\xb8\x01\n\x0bRawEvidence\x12\x0c\n\x08RAW_NONE\x10\x00\x12\x16\n\x12RAW_DEPTH_OCCUPIED\x10\x01\x12\x13\n\x0fRAW_IR_OCCUPIED\x10\x02\x12\x16\n\x12RAW_SLICE_OCCUPIED\x10\x04\x12\x12\n\x0eRAW_DEPTH_FREE\x10\x08\x12\x0f\n\x0bRAW_IR_FREE\x10\x10\x12\x12\n\x0eRAW_SLICE_FREE\x10 \x12\r\n\tRAW_SWEPT\x10@\x12\x0e\n\tRAW_PRIOR\x10\x80\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'robot.map.v1.map_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_CELLSTATE']._serialized_start=943
-  _globals['_CELLSTATE']._serialized_end=1028
+  _globals['_CELLSTATE']._serialized_start=1069
+  _globals['_CELLSTATE']._serialized_end=1154
+  _globals['_RAWEVIDENCE']._serialized_start=1157
+  _globals['_RAWEVIDENCE']._serialized_end=1341
   _globals['_GRIDLAYER']._serialized_start=70
   _globals['_GRIDLAYER']._serialized_end=135
   _globals['_GRIDPATCH']._serialized_start=137
   _globals['_GRIDPATCH']._serialized_end=229
   _globals['_OCCUPANCYGRID']._serialized_start=232
-  _globals['_OCCUPANCYGRID']._serialized_end=509
-  _globals['_FRONTIERCLUSTER']._serialized_start=512
-  _globals['_FRONTIERCLUSTER']._serialized_end=688
-  _globals['_FRONTIERCLUSTERS']._serialized_start=691
-  _globals['_FRONTIERCLUSTERS']._serialized_end=821
-  _globals['_FRONTIERBLACKLIST']._serialized_start=823
-  _globals['_FRONTIERBLACKLIST']._serialized_end=941
+  _globals['_OCCUPANCYGRID']._serialized_end=579
+  _globals['_FRONTIERCLUSTER']._serialized_start=582
+  _globals['_FRONTIERCLUSTER']._serialized_end=777
+  _globals['_FRONTIERCLUSTERS']._serialized_start=780
+  _globals['_FRONTIERCLUSTERS']._serialized_end=947
+  _globals['_FRONTIERBLACKLIST']._serialized_start=949
+  _globals['_FRONTIERBLACKLIST']._serialized_end=1067
 # @@protoc_insertion_point(module_scope)

@@ -14,10 +14,31 @@ class CellState(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     CELL_FREE: _ClassVar[CellState]
     CELL_OCCUPIED: _ClassVar[CellState]
     CELL_FRONTIER: _ClassVar[CellState]
+
+class RawEvidence(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+    __slots__ = ()
+    RAW_NONE: _ClassVar[RawEvidence]
+    RAW_DEPTH_OCCUPIED: _ClassVar[RawEvidence]
+    RAW_IR_OCCUPIED: _ClassVar[RawEvidence]
+    RAW_SLICE_OCCUPIED: _ClassVar[RawEvidence]
+    RAW_DEPTH_FREE: _ClassVar[RawEvidence]
+    RAW_IR_FREE: _ClassVar[RawEvidence]
+    RAW_SLICE_FREE: _ClassVar[RawEvidence]
+    RAW_SWEPT: _ClassVar[RawEvidence]
+    RAW_PRIOR: _ClassVar[RawEvidence]
 CELL_UNEXPLORED: CellState
 CELL_FREE: CellState
 CELL_OCCUPIED: CellState
 CELL_FRONTIER: CellState
+RAW_NONE: RawEvidence
+RAW_DEPTH_OCCUPIED: RawEvidence
+RAW_IR_OCCUPIED: RawEvidence
+RAW_SLICE_OCCUPIED: RawEvidence
+RAW_DEPTH_FREE: RawEvidence
+RAW_IR_FREE: RawEvidence
+RAW_SLICE_FREE: RawEvidence
+RAW_SWEPT: RawEvidence
+RAW_PRIOR: RawEvidence
 
 class GridLayer(_message.Message):
     __slots__ = ("name", "data")
@@ -40,7 +61,7 @@ class GridPatch(_message.Message):
     def __init__(self, layer: _Optional[str] = ..., row: _Optional[int] = ..., col: _Optional[int] = ..., data: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ...) -> None: ...
 
 class OccupancyGrid(_message.Message):
-    __slots__ = ("header", "version", "resolution", "width", "height", "origin", "layers", "patches")
+    __slots__ = ("header", "version", "resolution", "width", "height", "origin", "layers", "patches", "thick_occupied_at", "cost_model", "source_map_id")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     VERSION_FIELD_NUMBER: _ClassVar[int]
     RESOLUTION_FIELD_NUMBER: _ClassVar[int]
@@ -49,6 +70,9 @@ class OccupancyGrid(_message.Message):
     ORIGIN_FIELD_NUMBER: _ClassVar[int]
     LAYERS_FIELD_NUMBER: _ClassVar[int]
     PATCHES_FIELD_NUMBER: _ClassVar[int]
+    THICK_OCCUPIED_AT_FIELD_NUMBER: _ClassVar[int]
+    COST_MODEL_FIELD_NUMBER: _ClassVar[int]
+    SOURCE_MAP_ID_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     version: _common_pb2.MapVersion
     resolution: float
@@ -57,31 +81,40 @@ class OccupancyGrid(_message.Message):
     origin: _common_pb2.Pose2D
     layers: _containers.RepeatedCompositeFieldContainer[GridLayer]
     patches: _containers.RepeatedCompositeFieldContainer[GridPatch]
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., version: _Optional[_Union[_common_pb2.MapVersion, _Mapping]] = ..., resolution: _Optional[float] = ..., width: _Optional[int] = ..., height: _Optional[int] = ..., origin: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., layers: _Optional[_Iterable[_Union[GridLayer, _Mapping]]] = ..., patches: _Optional[_Iterable[_Union[GridPatch, _Mapping]]] = ...) -> None: ...
+    thick_occupied_at: int
+    cost_model: str
+    source_map_id: str
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., version: _Optional[_Union[_common_pb2.MapVersion, _Mapping]] = ..., resolution: _Optional[float] = ..., width: _Optional[int] = ..., height: _Optional[int] = ..., origin: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., layers: _Optional[_Iterable[_Union[GridLayer, _Mapping]]] = ..., patches: _Optional[_Iterable[_Union[GridPatch, _Mapping]]] = ..., thick_occupied_at: _Optional[int] = ..., cost_model: _Optional[str] = ..., source_map_id: _Optional[str] = ...) -> None: ...
 
 class FrontierCluster(_message.Message):
-    __slots__ = ("id", "centroid", "size_cells", "cells", "target")
+    __slots__ = ("id", "centroid", "size_cells", "cells", "target", "reachable")
     ID_FIELD_NUMBER: _ClassVar[int]
     CENTROID_FIELD_NUMBER: _ClassVar[int]
     SIZE_CELLS_FIELD_NUMBER: _ClassVar[int]
     CELLS_FIELD_NUMBER: _ClassVar[int]
     TARGET_FIELD_NUMBER: _ClassVar[int]
+    REACHABLE_FIELD_NUMBER: _ClassVar[int]
     id: int
     centroid: _common_pb2.Point2D
     size_cells: int
     cells: _common_pb2.NdArray
     target: _common_pb2.Point2D
-    def __init__(self, id: _Optional[int] = ..., centroid: _Optional[_Union[_common_pb2.Point2D, _Mapping]] = ..., size_cells: _Optional[int] = ..., cells: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2D, _Mapping]] = ...) -> None: ...
+    reachable: bool
+    def __init__(self, id: _Optional[int] = ..., centroid: _Optional[_Union[_common_pb2.Point2D, _Mapping]] = ..., size_cells: _Optional[int] = ..., cells: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2D, _Mapping]] = ..., reachable: _Optional[bool] = ...) -> None: ...
 
 class FrontierClusters(_message.Message):
-    __slots__ = ("header", "grid_version", "clusters")
+    __slots__ = ("header", "grid_version", "clusters", "map_id", "blacklisted")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     GRID_VERSION_FIELD_NUMBER: _ClassVar[int]
     CLUSTERS_FIELD_NUMBER: _ClassVar[int]
+    MAP_ID_FIELD_NUMBER: _ClassVar[int]
+    BLACKLISTED_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     grid_version: int
     clusters: _containers.RepeatedCompositeFieldContainer[FrontierCluster]
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., grid_version: _Optional[int] = ..., clusters: _Optional[_Iterable[_Union[FrontierCluster, _Mapping]]] = ...) -> None: ...
+    map_id: str
+    blacklisted: int
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., grid_version: _Optional[int] = ..., clusters: _Optional[_Iterable[_Union[FrontierCluster, _Mapping]]] = ..., map_id: _Optional[str] = ..., blacklisted: _Optional[int] = ...) -> None: ...
 
 class FrontierBlacklist(_message.Message):
     __slots__ = ("header", "points", "radius")

@@ -1,0 +1,11 @@
+"""Mapper tests. This folder is a plain directory (a package tests/mapper would shadow the `mapper`
+service in importlib mode), so its helper module is put on the path here."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+_HERE = str(Path(__file__).resolve().parent)
+if _HERE not in sys.path:
+    sys.path.insert(0, _HERE)
