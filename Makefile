@@ -8,7 +8,8 @@ STAMP := $(VENV)/.installed
 export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: help native setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
-        bench-bus bench-mam bench-sim bench-physics bench-bridge
+        bench-bus bench-mam bench-sim bench-physics bench-bridge images image-flash up down compose-test \
+        clean-images
 
 help:
 	@echo "make setup       create .venv and install pinned dependencies (idempotent)"
@@ -16,6 +17,9 @@ help:
 	@echo "make test        run every test (lint, generated-code check, firmware host tests, pytest)"
 	@echo "make bench-NAME  benchmarks: bus mam sim bridge (last output line is JSON)"
 	@echo "make firmware    build the ATmega2560 firmware and print its size"
+	@echo "make images      build the container images offline (base, wheelhouse, robotstack:<git revision>)"
+	@echo "make up / down   the stack in containers (PROFILE=sim, the default, or robot); docs/deploy.md"
+	@echo "make compose-test  build, start, drive, kill -9 and restart, second host, down (needs Docker)"
 
 system-deps:
 	@bash deploy/install-system-deps.sh
@@ -85,3 +89,32 @@ bench-bridge: native
 
 clean:
 	rm -rf $(VENV) build firmware/build .pytest_cache .ruff_cache
+
+# ---- containers (docs/deploy.md). None of this is needed by `make test`. ----------------------------------------
+COMPOSE ?= $(shell docker compose version >/dev/null 2>&1 && echo "docker compose" || echo docker-compose)
+REV := $(shell git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)
+PROFILE ?=
+COMPOSE_ENV = ROBOT_TAG=$(REV) $(if $(PROFILE),COMPOSE_PROFILES=$(PROFILE))
+
+images:
+	@bash deploy/docker/build-images.sh
+
+image-flash:
+	@TARGET=flash bash deploy/docker/build-images.sh
+
+up: images
+	$(COMPOSE_ENV) $(COMPOSE) up -d
+	@$(COMPOSE_ENV) $(COMPOSE) ps
+	@echo "up: \`$(COMPOSE) ps\` shows health; \`$(COMPOSE) exec router robotctl health\`; \`make down\` stops"
+
+down:
+	$(COMPOSE_ENV) $(COMPOSE) down
+
+# the CI step of its own (.ci/run): cold build, all healthy, drive, kill -9 + restart, second host, nothing left;
+# under CI (CI=true) it also removes the images it built (the Docker engine is shared)
+compose-test: setup
+	$(PY) deploy/docker/compose_test.py --rebuild-probe $(if $(filter true,$(CI)),--clean-images)
+
+# remove every image `make images` made (all revisions and stages), the base image and the build folder
+clean-images:
+	@bash deploy/docker/clean-images.sh

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Install the Debian packages listed in deploy/system-packages.txt that are missing.
-# Shared by `make system-deps` and .ci/run; a no-op when everything is present.
+# Install the Debian packages listed in deploy/system-packages.txt (or the list file given) that are missing.
+# Shared by `make system-deps`, `make images` and .ci/run; a no-op when everything is present.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
-mapfile -t wanted < <(grep -vE '^\s*(#|$)' "$here/system-packages.txt" | awk '{print $1}')
+list=${1:-$here/system-packages.txt}
+mapfile -t wanted < <(grep -vE '^\s*(#|$)' "$list" | awk '{print $1}')
 missing=()
 for p in "${wanted[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

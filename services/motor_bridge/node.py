@@ -1,14 +1,15 @@
 """Motor bridge node: robot/drive/cmd_vel and robot/safety/estop in, WHEEL_CMD frames out on a serial
 port; board telemetry in, robot/drive/odom, robot/drive/ir and robot/drive/imu out.
 
-The port (`port` / ROBOT_PORT: /dev/ttyACM0, the stand-in's pty link, the simavr harness's pty) is
-opened with pyserial; a missing device degrades health ("no serial device at X") and is retried every
-`reconnect_period`, and a port that goes away (read or write error, or no telemetry for
-`stale_reopen` s) is closed and reopened. Safety, all in the bridge and none of it needing the
-executive: wheels stop when cmd_vel stops arriving for `cmd_timeout` s, at once on an engaged
-e-stop (motion refused until it is released and a new command arrives), and forward motion is refused
-while the front IR sensor sees an obstacle closer than `ir_stop_distance` (backward and turning in
-place stay allowed). The board's own watchdog (150 ms) stops the motors if this process dies.
+The port (`port` / ROBOT_PORT: /dev/ttyACM0, the stand-in's pty link, the simavr harness's pty, or
+`socket://HOST:PORT`, the stand-in's line over TCP from another container) is opened with pyserial; a
+missing device degrades health ("no serial device at X") and is retried every `reconnect_period`, and a
+port that goes away (read or write error, or no telemetry for `stale_reopen` s) is closed and reopened.
+Safety, all in the bridge and none of it needing the executive: wheels stop when cmd_vel stops arriving
+for `cmd_timeout` s, at once on an engaged e-stop (motion refused until it is released and a new command
+arrives), and forward motion is refused while the front IR sensor sees an obstacle closer than
+`ir_stop_distance` (backward and turning in place stay allowed). The board's own watchdog (150 ms) stops
+the motors if this process dies.
 """
 
 from __future__ import annotations
@@ -51,7 +52,8 @@ def expand_path(path: str) -> str:
 
 class MotorBridgeSettings(ServiceSettings):
     service: str = "motor_bridge"
-    port: str = Field("/dev/ttyACM0", description="serial device: /dev/ttyACM*, a stand-in or simavr pty")
+    port: str = Field("/dev/ttyACM0", description="serial device: /dev/ttyACM*, a stand-in or simavr pty, or a "
+                      "pyserial URL such as socket://replay:5760 (the stand-in's line over TCP)")
     baud: int = Field(0, ge=0, description="0: the robot description's serial.baud")
     cmd_timeout: float = Field(0.5, gt=0, description="stop the wheels this long after the last cmd_vel [s]")
     send_period: float = Field(0.05, gt=0, le=0.12, description="WHEEL_CMD period [s]; below the board watchdog")
@@ -94,15 +96,52 @@ class NoDevice(OSError):
 
 
 def open_serial(path: str, baud: int) -> Port:
-    """pyserial on a device or pty: raw 8N1, short read timeout; NoDevice when nothing is there."""
+    """pyserial on a device or pty: raw 8N1, short read timeout; NoDevice when nothing is there.
+
+    A URL (`socket://HOST:PORT`: the stand-in's line served over TCP from another container) goes through
+    pyserial's URL handlers instead; those take no `exclusive` (a TCP server has one client at a time anyway).
+    """
     import serial
 
+    if "://" in path:
+        return _open_url(path, baud)
     try:
         return serial.Serial(path, baud, timeout=0.02, write_timeout=0.2, exclusive=True)
     except serial.SerialException as e:
         if getattr(e, "errno", None) in (errno.ENOENT, errno.ENXIO, errno.ENODEV) or not Path(path).exists():
             raise NoDevice(f"no serial device at {path}") from None
         raise OSError(f"cannot open {path}: {e}") from None
+
+
+def _open_url(url: str, baud: int) -> Port:
+    import serial
+    from serial.urlhandler import protocol_socket
+
+    class SocketSerial(protocol_socket.Serial):
+        """pyserial's socket:// port whose `in_waiting` is the byte count (pyserial's says only 0 or 1), so the
+        reader takes what has arrived in one call, as from a tty."""
+
+        @property
+        def in_waiting(self) -> int:
+            import array
+            import fcntl
+            import termios
+
+            if not self.is_open or self._socket is None:
+                raise serial.PortNotOpenError()
+            buf = array.array("i", [0])
+            fcntl.ioctl(self._socket.fileno(), termios.FIONREAD, buf)
+            return buf[0]
+
+    try:
+        if url.startswith("socket://"):
+            return SocketSerial(url, baud, timeout=0.02, write_timeout=0.2)
+        return serial.serial_for_url(url, baud, timeout=0.02, write_timeout=0.2)
+    except serial.SerialException as e:
+        # nothing listening (yet), or the name does not resolve (the container is not up): retried
+        raise NoDevice(f"no serial device at {url} ({str(e).removeprefix(f'Could not open port {url}: ')})") from None
+    except ValueError as e:
+        raise OSError(f"cannot open {url}: {e}") from None
 
 
 class MotorBridgeNode(Node):

@@ -13,7 +13,7 @@ import threading
 import time
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from replay.sim import SimConfig, Simulator
 from replay.world import WorldError, load_world
@@ -40,6 +40,17 @@ class ReplaySettings(ServiceSettings):
     deviations: dict = Field(default_factory=dict, description="true robot deviations from robot.yaml")
     standin: bool = Field(True, description="run the Arduino stand-in on a pty")
     pty_link: str = Field("", description="symlink to the stand-in's pty (default /tmp/robotstack-$USER/arduino)")
+    serial_tcp: str = Field("", description="also serve the stand-in's serial line on TCP at HOST:PORT (compose: "
+                            "0.0.0.0:5760; the motor bridge then opens socket://replay:5760)")
+
+    @field_validator("serial_tcp")
+    @classmethod
+    def _hostport(cls, v: str) -> str:
+        if v.strip():
+            from replay.serial_tcp import parse_hostport
+
+            parse_hostport(v)
+        return v.strip()
 
 
 class ReplayNode(Node):
@@ -55,6 +66,7 @@ class ReplayNode(Node):
                              self.rng, deviations=s.deviations or None)
         self.frames = self.collisions = self.lockstep_timeouts = self.frames_dropped = 0  # health counters
         self.standin = None
+        self.frames = self.collisions = self.lockstep_timeouts = self.frames_dropped = 0  # before any set_health
         if s.standin:
             self.standin = _make_standin(self, s)
         self.pub_raw = self.bus.publisher("hw/camera/raw", sensors.RawRgbdFrame)
@@ -257,15 +269,17 @@ class ReplayNode(Node):
             self.standin.close()
 
     def counters(self) -> dict[str, int]:
-        return {"frames": self.frames, "frames_dropped": self.frames_dropped, "collisions": self.collisions,
-                "lockstep_timeouts": self.lockstep_timeouts,
-                "sim_time_ms": int(self.sim.t * 1000)}
+        out = {"frames": self.frames, "frames_dropped": self.frames_dropped, "collisions": self.collisions,
+               "lockstep_timeouts": self.lockstep_timeouts, "sim_time_ms": int(self.sim.t * 1000)}
+        if self.standin is not None and self.standin.tcp is not None:
+            out.update(self.standin.tcp.counters)
+        return out
 
 
 class _AttachedStandIn:
     """The Arduino stand-in (replay/standin.py) inside the simulator, on the simulator's physics."""
 
-    def __init__(self, sim_: Simulator, link: str | None, log):
+    def __init__(self, sim_: Simulator, link: str | None, log, serial_tcp: str = ""):
         import os
         from pathlib import Path
 
@@ -287,10 +301,21 @@ class _AttachedStandIn:
         sim_.driver = self.standin
         log.info("Arduino stand-in on %s (link %s), %d baud paced", self.standin.path, self.link,
                  sim_.robot.serial.baud)
+        self.tcp = None
+        if serial_tcp:
+            from replay.serial_tcp import SerialTcpServer, parse_hostport
+
+            try:
+                self.tcp = SerialTcpServer(self.standin.path, *parse_hostport(serial_tcp), log=log)
+            except OSError:
+                self.close()
+                raise
 
     def close(self) -> None:
         import os
 
+        if getattr(self, "tcp", None) is not None:
+            self.tcp.close()
         try:
             if os.readlink(self.link) == self.standin.path:
                 self.link.unlink()
@@ -301,7 +326,7 @@ class _AttachedStandIn:
 
 def _make_standin(node: ReplayNode, s: ReplaySettings):
     try:
-        return _AttachedStandIn(node.sim, s.pty_link or None, node.log)
+        return _AttachedStandIn(node.sim, s.pty_link or None, node.log, s.serial_tcp)
     except (ImportError, OSError) as e:
         node.set_health(system.SERVICE_DEGRADED, f"no Arduino stand-in: {e}")
         return None

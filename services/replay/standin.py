@@ -1,7 +1,7 @@
 """Arduino stand-in: the firmware's own core (libboardcore.so) against the simulator physics, on a pty.
 
-    python -m replay.standin --world W [--pty-link PATH] [--rtf X] [--seed S] [--fault-rate P]
-                             [--truth-out FILE.csv] [--ideal]
+    python -m replay.standin --world W [--pty-link PATH] [--tcp HOST:PORT] [--rtf X] [--seed S]
+                             [--fault-rate P] [--truth-out FILE.csv] [--ideal]
 
 One implementation of PID, dead-band feed-forward, watchdog and protocol: the firmware's
 hardware-independent core through `boardproto.boardcore`, stepped every 10 ms of simulated time
@@ -14,7 +14,8 @@ hangs up between clients). Both directions are paced like a 115200-baud 8N1 line
 it, so a host sees the same byte timing as from the simavr harness or a real board. Like the
 harness, the stand-in prints exactly one line on stdout, ``PTY /dev/pts/N``; `--pty-link` also
 points a symlink at it (replaced atomically, removed on exit; ``${USER}`` in it is expanded, falling
-back to the login name). The stack's link is ``/tmp/robotstack-${USER}/arduino``.
+back to the login name). The stack's link is ``/tmp/robotstack-${USER}/arduino``. `--tcp HOST:PORT` also
+serves the line on TCP (`replay.serial_tcp`; a host opens ``socket://HOST:PORT``), for another container.
 
 Real time by default; `--rtf X` runs X simulated seconds per wall second (0: as fast as possible,
 useful only without a host). `--fault-rate P` corrupts each board frame with probability P (a
@@ -236,6 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m replay.standin", description=__doc__.split("\n\n")[0])
     p.add_argument("--world", required=True, help="shipped world name or path to a world YAML")
     p.add_argument("--pty-link", type=Path, default=None, help="also make PATH a symlink to the pty")
+    p.add_argument("--tcp", default="", metavar="HOST:PORT", help="also serve the serial line on TCP (socket://)")
     p.add_argument("--rtf", type=float, default=1.0, help="real-time factor (sim s per wall s; 0: unthrottled)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--robot", type=Path, default=None, help="robot description (default deploy/robot.yaml)")
@@ -255,6 +257,15 @@ def main(argv: list[str] | None = None) -> int:
     if not 0.0 <= args.fault_rate <= 1.0:
         print("standin: --fault-rate must be in [0, 1]", file=sys.stderr)
         return 2
+    tcp_at = None
+    if args.tcp:
+        from replay.serial_tcp import parse_hostport
+
+        try:
+            tcp_at = parse_hostport(args.tcp)
+        except ValueError as e:
+            print(f"standin: --tcp: {e}", file=sys.stderr)
+            return 2
     lib_path = args.lib or Path(os.environ.get("BOARDCORE_LIB", DEFAULT_LIB))
     if not lib_path.exists():
         print(f"standin: {lib_path} missing: run `make -C firmware standin`", file=sys.stderr)
@@ -281,6 +292,20 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
+    tcp = None
+    if tcp_at is not None:
+        import logging
+
+        from replay.serial_tcp import SerialTcpServer
+
+        logging.basicConfig(level=logging.INFO, format="standin: %(message)s", stream=sys.stderr)
+        try:
+            tcp = SerialTcpServer(sim.path, *tcp_at)
+        except OSError as e:
+            print(f"standin: --tcp {args.tcp}: {e}", file=sys.stderr)
+            sim.close()
+            core.close()
+            return 1
     if args.pty_link:
         args.pty_link = Path(_expand_user(str(args.pty_link)))
         _link(args.pty_link, sim.path)
@@ -319,6 +344,8 @@ def main(argv: list[str] | None = None) -> int:
                 pl, pr = core.pwm()
                 truth.write(f"{sim.t:.3f},{time.time():.4f},{x:.6f},{y:.6f},{th:.6f},{collisions},{pl},{pr}\n")
     finally:
+        if tcp is not None:
+            tcp.close()
         if args.pty_link:
             _unlink_if_ours(args.pty_link, sim.path)
         x, y, th = physics.true_pose()

@@ -16,7 +16,9 @@ def default_endpoint() -> str:
     if env:
         try:
             v = json.loads(env)
-            return v[0] if isinstance(v, list) else str(v)
+            if isinstance(v, list):
+                return str(v[0]) if v else DEFAULT_ROUTER  # an empty list (the router's own settings)
+            return str(v)
         except json.JSONDecodeError:
             return env
     return DEFAULT_ROUTER

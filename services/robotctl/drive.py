@@ -3,6 +3,10 @@
 w / s: faster forward / backward, a / d: turn left / right (counter-clockwise positive), space: stop,
 q: quit (sends a stop first). The command is re-sent at --rate Hz, so the motor bridge's command
 timeout stops the robot if this tool dies. Needs an interactive terminal.
+
+Without a terminal (scripts, `docker compose exec`): `robotctl drive --linear V --angular W --duration S`
+sends that one command at --rate Hz for S seconds, then a stop; speeds beyond the robot description's
+limits are refused.
 """
 
 from __future__ import annotations
@@ -27,6 +31,10 @@ def register(sub) -> None:
     p.add_argument("--linear-step", type=float, default=0.05, help="m/s per key press")
     p.add_argument("--angular-step", type=float, default=0.2, help="rad/s per key press")
     p.add_argument("--rate", type=float, default=10.0, help="Hz at which the command is re-sent")
+    p.add_argument("--linear", type=float, default=None, metavar="V",
+                   help="no keyboard: send V m/s (with --angular, --duration) instead")
+    p.add_argument("--angular", type=float, default=0.0, metavar="W", help="with --linear: rad/s, CCW positive")
+    p.add_argument("--duration", type=float, default=1.0, metavar="S", help="with --linear: seconds, then stop")
     add_connect_arg(p)
     p.set_defaults(func=cmd_drive)
 
@@ -52,13 +60,45 @@ def apply_key(key: str, v: float, w: float, lin_step: float, ang_step: float, v_
     return v, w, False
 
 
-def cmd_drive(args) -> int:
-    if not (sys.stdin.isatty() and sys.stdout.isatty()):
-        print("robotctl drive: needs an interactive terminal (stdin/stdout is not a tty); "
-              "use `robotctl estop` or publish robot/drive/cmd_vel from a program instead", file=sys.stderr)
+def cmd_drive_for(args) -> int:
+    """Non-interactive: one (v, w) at --rate Hz for --duration s, then a stop."""
+    limits = load_robot().limits
+    v, w = args.linear, args.angular
+    if abs(v) > limits.linear_velocity or abs(w) > limits.angular_velocity:
+        print(f"robotctl drive: ({v}, {w}) is beyond the robot's limits ({limits.linear_velocity} m/s, "
+              f"{limits.angular_velocity} rad/s)", file=sys.stderr)
         return 2
+    if not args.duration > 0:
+        print("robotctl drive: --duration must be > 0", file=sys.stderr)
+        return 2
+    bus = open_tool_bus(args, Role.TOOL)
+    pub = bus.publisher("robot/drive/cmd_vel", drive.VelocityCommand)
+    n = 0
+    try:
+        end = time.monotonic() + args.duration
+        while time.monotonic() < end:
+            pub.put(drive.VelocityCommand(linear=v, angular=w, source="robotctl"))
+            n += 1
+            time.sleep(1.0 / args.rate)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        pub.put(drive.VelocityCommand(linear=0.0, angular=0.0, source="robotctl"))
+        time.sleep(0.1)
+        bus.close()
+    print(f"sent ({v:+.3f} m/s, {w:+.3f} rad/s) {n} times over {args.duration:.1f} s, then a stop")
+    return 0
+
+
+def cmd_drive(args) -> int:
     if not args.rate > 0:
         print("robotctl drive: --rate must be > 0", file=sys.stderr)
+        return 2
+    if args.linear is not None:
+        return cmd_drive_for(args)
+    if not (sys.stdin.isatty() and sys.stdout.isatty()):
+        print("robotctl drive: needs an interactive terminal (stdin/stdout is not a tty); "
+              "use `robotctl drive --linear V --angular W --duration S` instead", file=sys.stderr)
         return 2
     limits = load_robot().limits
     bus = open_tool_bus(args, Role.TOOL)

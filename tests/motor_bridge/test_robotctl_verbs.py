@@ -87,3 +87,46 @@ def test_drive_keys_and_limits():
 def test_drive_outside_a_terminal_says_so(capsys):
     assert run(["drive"]) == 2  # pytest's stdin is not a tty
     assert "needs an interactive terminal" in capsys.readouterr().err
+
+
+def test_drive_without_a_terminal_refuses_bad_commands(capsys):
+    assert run(["drive", "--linear", "0.5", "--duration", "1"]) == 2  # the description allows 0.3 m/s
+    assert "beyond the robot's limits" in capsys.readouterr().err
+    assert run(["drive", "--linear", "0.1", "--duration", "0"]) == 2
+    assert "--duration must be > 0" in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_drive_without_a_terminal_sends_the_command_then_a_stop(stack):
+    import subprocess
+    import sys
+    import threading
+    import time
+
+    from runtime.bus import Qos
+    from runtime.msgs import drive as drive_msgs
+
+    got: list[tuple[float, float]] = []
+    lock = threading.Lock()
+    bus = stack.bus("motor_bridge")
+
+    def on_cmd(m) -> None:
+        with lock:
+            got.append((round(m.linear, 6), round(m.angular, 6)))
+
+    bus.subscribe("robot/drive/cmd_vel", drive_msgs.VelocityCommand, on_cmd, qos=Qos.RELIABLE)
+    r = subprocess.run([sys.executable, "-m", "robotctl", "drive", "--linear", "0.1", "--angular", "-0.2",
+                        "--duration", "1", "--rate", "20", "--connect", stack.endpoint],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0, r.stderr
+    assert "then a stop" in r.stdout
+    end = time.monotonic() + 5
+    while time.monotonic() < end:
+        with lock:
+            if got and got[-1] == (0.0, 0.0):
+                break
+        time.sleep(0.02)
+    with lock:
+        assert got and got[-1] == (0.0, 0.0), got
+        assert got.count((0.1, -0.2)) >= 5, got  # ~20 in 1 s at 20 Hz; the first may precede the match
+        assert set(got) == {(0.1, -0.2), (0.0, 0.0)}

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# `make images`: the base image (offline, debootstrap), the wheelhouse (host-built) and the stack's image,
+# tagged with the git revision and `latest`. Cached layers: after a code change only the last layers rebuild.
+#   BASE=robotstack-base:bookworm (default; built here) or any Debian bookworm image where a registry is reachable
+#   IMAGE=robotstack  NO_CACHE=1 (rebuild every layer)  TARGET=flash (the firmware-flashing image instead)
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+cd "$root"
+base=${BASE:-robotstack-base:bookworm}
+image=${IMAGE:-robotstack}
+rev=$(git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)
+now() { date +%s.%N; }
+t0=$(now)
+if [ "$base" = robotstack-base:bookworm ]; then
+  bash "$here/build-base.sh" "$base"
+fi
+bash "$here/build-wheelhouse.sh"
+t1=$(now)
+target=()
+name=$image
+if [ -n "${TARGET:-}" ]; then
+  target=(--target "$TARGET")
+  name=$image-$TARGET
+fi
+cache=()
+[ "${NO_CACHE:-0}" = 1 ] && cache=(--no-cache)
+echo "image: building $name:$rev FROM $base"
+DOCKER_BUILDKIT=0 docker build -q -f deploy/docker/Dockerfile --build-arg BASE="$base" --build-arg REVISION="$rev" \
+  "${target[@]}" "${cache[@]}" -t "$name:$rev" -t "$name:latest" --label org.opencontainers.image.created="$(date -u +%FT%TZ)" \
+  . > build/docker/build.log 2>&1 || { tail -40 build/docker/build.log; echo "image: docker build failed (build/docker/build.log)"; exit 1; }
+t2=$(now)
+size=$(docker image inspect -f '{{.Size}}' "$name:$rev")
+python3 -c 'import sys; n, r, s, a, b, c = sys.argv[1:]; a, b, c = map(float, (a, b, c))
+print(f"image: {n}:{r}  {int(s) / 1e6:.0f} MB  (base + wheelhouse {b - a:.1f} s, docker build {c - b:.1f} s, total {c - a:.1f} s)")' \
+  "$name" "$rev" "$size" "$t0" "$t1" "$t2"

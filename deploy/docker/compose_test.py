@@ -1,0 +1,347 @@
+"""`make compose-test`: the container deployment as a user runs it, end to end, on this machine's Docker.
+
+1. builds the images (`make images`: base, wheelhouse, image; from scratch on a clean machine), and with
+   --rebuild-probe times a rebuild after a one-line code change (a probe file, removed again);
+2. starts the `sim` profile as its own compose project (unique name, the router published on a free port)
+   and waits until every container of the profile is healthy (their health checks ask the bus);
+3. drives with `robotctl drive` over the bus and sees the odometry move (once the gateway exists: a goal
+   through the REST gateway);
+4. kills one service's main process with `kill -9` (its pid from `docker inspect`; a `docker kill` would
+   count as a manual stop and not be restarted), sees Docker restart it and the stack healthy again;
+5. a second project on its own network runs one service that joins through the first project's published
+   router port only (deploy/compose.second-host.yml), and the first project sees it work;
+6. takes everything down and checks that no container, volume or network of either project is left.
+Everything it created is removed however it ends. The last line is one JSON object with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+COMPOSE_FILE = ROOT / "docker-compose.yml"
+SECOND_FILE = ROOT / "deploy" / "compose.second-host.yml"
+PROFILE = "sim"
+
+
+class Failed(AssertionError):
+    pass
+
+
+def log(msg: str) -> None:
+    print(f"compose-test {time.strftime('%H:%M:%S')} | {msg}", flush=True)
+
+
+def run(argv: list[str], *, env: dict | None = None, timeout: float = 600, check: bool = True,
+        quiet: bool = False) -> subprocess.CompletedProcess:
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
+    if check and r.returncode != 0:
+        raise Failed(f"{' '.join(argv)} exited {r.returncode}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
+    if not quiet and r.stdout.strip():
+        for line in r.stdout.strip().splitlines()[-5:]:
+            log(f"  {line}")
+    return r
+
+
+def compose_cmd() -> list[str]:
+    if subprocess.run(["docker", "compose", "version"], capture_output=True).returncode == 0:
+        return ["docker", "compose"]
+    if shutil.which("docker-compose"):
+        return ["docker-compose"]
+    raise Failed("neither `docker compose` nor `docker-compose` is installed")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("", 0))
+        return s.getsockname()[1]
+
+
+def git_rev() -> str:
+    r = subprocess.run(["git", "describe", "--always", "--dirty", "--abbrev=12"], capture_output=True, text=True,
+                       cwd=ROOT)
+    return r.stdout.strip() or "unknown"
+
+
+def profile_services(path: Path, profile: str) -> list[str]:
+    """The compose services that `--profile profile` starts: those with no profiles, or with it."""
+    data = yaml.safe_load(path.read_text())
+    return sorted(n for n, s in data["services"].items() if not s.get("profiles") or profile in s["profiles"])
+
+
+class Project:
+    """One compose project: its name, files, environment; `docker inspect` of its containers."""
+
+    def __init__(self, name: str, files: list[Path], env: dict[str, str]):
+        self.name, self.files = name, files
+        self.env = {**os.environ, **env}
+        self.compose = compose_cmd()
+
+    def __call__(self, *args: str, timeout: float = 600, check: bool = True, quiet: bool = False):
+        argv = [*self.compose, "-p", self.name]
+        for f in self.files:
+            argv += ["-f", str(f)]
+        return run([*argv, *args], env=self.env, timeout=timeout, check=check, quiet=quiet)
+
+    def containers(self) -> dict[str, dict]:
+        """service name -> docker inspect of its container (all states)."""
+        ids = run(["docker", "ps", "-aq", "--filter", f"label=com.docker.compose.project={self.name}"],
+                  quiet=True).stdout.split()
+        if not ids:
+            return {}
+        out = {}
+        for c in json.loads(run(["docker", "inspect", *ids], quiet=True).stdout):
+            out[c["Config"]["Labels"]["com.docker.compose.service"]] = c
+        return out
+
+    def container(self, service: str) -> dict:
+        c = self.containers().get(service)
+        if c is None:
+            raise Failed(f"{self.name}: no container for service {service}")
+        return c
+
+    def leftovers(self) -> dict[str, list[str]]:
+        label = f"label=com.docker.compose.project={self.name}"
+        return {
+            "containers": run(["docker", "ps", "-aq", "--filter", label], quiet=True).stdout.split(),
+            "volumes": run(["docker", "volume", "ls", "-q", "--filter", label], quiet=True).stdout.split(),
+            "networks": run(["docker", "network", "ls", "-q", "--filter", label], quiet=True).stdout.split(),
+        }
+
+    def down(self) -> None:
+        self("down", "-v", "--remove-orphans", "--timeout", "10", check=False, quiet=True, timeout=180)
+
+    def logs(self, tail: int = 40) -> str:
+        return self("logs", "--no-color", "--tail", str(tail), check=False, quiet=True, timeout=60).stdout
+
+
+def health_of(c: dict) -> str:
+    st = c["State"]
+    if st.get("Health"):
+        return st["Health"]["Status"]
+    return st["Status"]
+
+
+def last_health_output(c: dict) -> str:
+    h = c["State"].get("Health") or {}
+    logs = h.get("Log") or []
+    return logs[-1]["Output"].strip() if logs else ""
+
+
+def wait_healthy(p: Project, services: list[str], timeout: float, what: str) -> float:
+    t0 = time.monotonic()
+    last = ""
+    while time.monotonic() - t0 < timeout:
+        cs = p.containers()
+        states = {s: (health_of(cs[s]) if s in cs else "absent") for s in services}
+        line = ", ".join(f"{s}={v}" for s, v in states.items())
+        if line != last:
+            log(f"  {time.monotonic() - t0:5.1f} s: {line}")
+            last = line
+        if all(v == "healthy" for v in states.values()):
+            return time.monotonic() - t0
+        time.sleep(1.0)
+    cs = p.containers()
+    detail = "\n".join(f"  {s}: {health_of(cs[s]) if s in cs else 'absent'}: "
+                       f"{last_health_output(cs[s]) if s in cs else ''}" for s in services)
+    raise Failed(f"{what}: not every service healthy within {timeout:.0f} s:\n{detail}\n{p.logs()}")
+
+
+def odom(p: Project, service: str) -> dict:
+    r = p("exec", "-T", service, "robotctl", "echo", "robot/drive/odom", "-n", "1", "--timeout", "10", "--json",
+          quiet=True, timeout=60)
+    msg = json.loads(r.stdout.strip().splitlines()[-1])["msg"]
+    pose = msg.get("pose_odom_base", {})
+    return {"x": pose.get("x", 0.0), "y": pose.get("y", 0.0), "theta": pose.get("theta", 0.0),
+            "stamp": msg["header"]["stamp"]}
+
+
+def step_drive(p: Project) -> float:
+    """robotctl over the bus (inside the stack's network), odometry must move; returns metres moved."""
+    before = odom(p, "router")
+    p("exec", "-T", "router", "robotctl", "drive", "--linear", "0.15", "--angular", "0.0", "--duration", "2",
+      timeout=60)
+    deadline = time.monotonic() + 20
+    moved = 0.0
+    while time.monotonic() < deadline:
+        after = odom(p, "router")
+        moved = math.hypot(after["x"] - before["x"], after["y"] - before["y"])
+        if moved > 0.15:
+            break
+        time.sleep(0.5)
+    log(f"  odometry moved {moved:.3f} m (0.15 m/s for 2 s commanded: ~0.3 m less the ramp)")
+    if not 0.15 < moved < 0.6:
+        raise Failed(f"odometry moved {moved:.3f} m after driving 0.15 m/s for 2 s (expected 0.15-0.6 m)")
+    return moved
+
+
+def step_kill(p: Project, service: str, everyone: list[str]) -> float:
+    c = p.container(service)
+    pid, restarts, started = c["State"]["Pid"], c["RestartCount"], c["State"]["StartedAt"]
+    if not pid:
+        raise Failed(f"{service} has no main process")
+    log(f"  kill -9 {pid} ({service}'s main process, from docker inspect; restart count {restarts})")
+    t0 = time.monotonic()
+    os.kill(pid, signal.SIGKILL)
+    deadline = t0 + 120
+    while time.monotonic() < deadline:
+        c = p.container(service)
+        if c["RestartCount"] > restarts and c["State"]["StartedAt"] != started and c["State"]["Running"]:
+            break
+        time.sleep(0.5)
+    else:
+        raise Failed(f"{service} was not restarted within 120 s after kill -9:\n{p.logs()}")
+    log(f"  restarted by Docker after {time.monotonic() - t0:.1f} s (restart count {c['RestartCount']}), "
+        f"new pid {c['State']['Pid']}")
+    # it must go through a real health check again (a restarted container's status is `starting` until then)
+    wait_healthy(p, everyone, 300, f"after kill -9 of {service}")
+    return time.monotonic() - t0
+
+
+def step_second_host(p: Project, second: Project, router_port: int) -> None:
+    """camera_ingest in the second project (own network), joining through the published port only: the first
+    project's own camera ingest is stopped, so the camera frames the first one sees come from the second."""
+    p("stop", "camera_ingest_sim", timeout=120)
+    second("up", "-d", "camera_ingest", timeout=300)
+    c = second.container("camera_ingest")
+    nets = set(c["NetworkSettings"]["Networks"])
+    first_nets = {n for fc in p.containers().values() for n in fc["NetworkSettings"]["Networks"]}
+    if nets & first_nets:
+        raise Failed(f"the second project shares a network with the first: {sorted(nets & first_nets)}")
+    r = second("exec", "-T", "camera_ingest", "python", "-c",
+               "import socket\ntry:\n socket.gethostbyname('router'); print('resolved')\nexcept OSError: print('no')",
+               quiet=True, timeout=60)
+    if r.stdout.strip() != "no":
+        raise Failed("the second project can resolve the first project's `router`: not isolated")
+    log(f"  second project on network {', '.join(sorted(nets))}, the first's router reached only at host port "
+        f"{router_port}")
+    wait_healthy(second, ["camera_ingest"], 300, "second project")
+    # the first project sees the second's camera ingest: alive from another host, and its frames arriving
+    r = p("exec", "-T", "router", "robotctl", "health", "--json", quiet=True, timeout=60)
+    rows = {row["service"]: row for row in json.loads(r.stdout)["services"]}
+    cam = rows.get("camera_ingest")
+    if not cam or not cam["alive"] or cam["state"] != "ok":
+        raise Failed(f"the first project does not see the second's camera_ingest as ok: {cam}")
+    r = p("exec", "-T", "router", "robotctl", "hz", "robot/camera/rgbd", "--duration", "4", "--json", quiet=True,
+          timeout=60)
+    reports = [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")]
+    rate = max(rep.get("hz", 0.0) for rep in reports) if reports else 0.0
+    log(f"  first project receives robot/camera/rgbd from the second at {rate:.1f} Hz")
+    if not rate > 1.0:
+        raise Failed(f"no camera frames from the second project on the first's bus: {r.stdout[-500:]}")
+    second.down()
+    p("start", "camera_ingest_sim", timeout=120)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--no-build", action="store_true", help="use the images as they are (robotstack:latest)")
+    ap.add_argument("--rebuild-probe", action="store_true", help="also time a rebuild after a one-line change")
+    ap.add_argument("--keep", action="store_true", help="leave the stack up at the end (debugging)")
+    ap.add_argument("--clean-images", action="store_true", help="remove the images at the end (make clean-images)")
+    args = ap.parse_args(argv)
+    t_start = time.monotonic()
+    figures: dict[str, object] = {"profile": PROFILE}
+    run(["docker", "info", "--format", "{{.ServerVersion}}"], quiet=True)
+    compose = compose_cmd()
+    figures["compose"] = run([*compose, "version", "--short"], check=False, quiet=True).stdout.strip()
+    tag = "latest"
+    if not args.no_build:
+        log("building the images (make images)")
+        t0 = time.monotonic()
+        run(["make", "--no-print-directory", "images"], timeout=1800)
+        figures["build_s"] = round(time.monotonic() - t0, 1)
+        tag = git_rev()
+        if args.rebuild_probe:
+            probe = ROOT / "services" / "runtime" / "_rebuild_probe.py"
+            try:
+                probe.write_text(f"# a one-line change, timed by compose-test ({time.time()})\n")
+                t0 = time.monotonic()
+                run(["bash", "deploy/docker/build-images.sh"], env={**os.environ, "IMAGE": "robotstack-probe"},
+                    timeout=1800)
+                figures["rebuild_after_one_line_change_s"] = round(time.monotonic() - t0, 1)
+            finally:
+                probe.unlink(missing_ok=True)
+                for t in ("latest", git_rev()):
+                    run(["docker", "rmi", "-f", f"robotstack-probe:{t}"], check=False, quiet=True)
+    image = f"robotstack:{tag}"
+    figures["image"] = image
+    figures["image_size_mb"] = round(int(run(["docker", "image", "inspect", "-f", "{{.Size}}", image],
+                                             quiet=True).stdout) / 1e6)
+    name = f"robotstack-ci{os.getpid()}"
+    router_port = free_port()
+    env = {"ROBOT_TAG": tag, "ROBOT_ROUTER_PUBLISH": str(router_port), "COMPOSE_PROFILES": PROFILE}
+    first = Project(name, [COMPOSE_FILE], env)
+    second = Project(f"{name}-second", [SECOND_FILE],
+                     {"ROBOT_TAG": tag, "ROBOT_ROUTER": f"tcp/host.docker.internal:{router_port}"})
+    services = profile_services(COMPOSE_FILE, PROFILE)
+    ok = False
+    try:
+        log(f"up: project {name}, profile {PROFILE}, services {', '.join(services)}, router on host port {router_port}")
+        t0 = time.monotonic()
+        first("--profile", PROFILE, "up", "-d", timeout=600, quiet=True)
+        up_returned = time.monotonic() - t0
+        figures["up_to_healthy_s"] = round(up_returned + wait_healthy(first, services, 600, "up"), 1)
+        log(f"all {len(services)} services healthy {figures['up_to_healthy_s']} s after `up`")
+        created = set(first.containers())
+        if created != set(services):
+            raise Failed(f"the profile's services {services} but containers for {sorted(created)}")
+        for s, c in first.containers().items():
+            user = c["Config"]["User"] or "root"
+            if user in ("root", "0"):
+                raise Failed(f"{s} runs as root")
+            ports = {k: v for k, v in (c["HostConfig"]["PortBindings"] or {}).items() if v}
+            if s != "router" and s != "gateway" and ports:
+                raise Failed(f"{s} publishes ports {ports}: only the router and the gateway may")
+            if c["HostConfig"]["RestartPolicy"]["Name"] != "unless-stopped":
+                raise Failed(f"{s}: restart policy {c['HostConfig']['RestartPolicy']}")
+
+        log("drive: robotctl over the bus")
+        figures["drive_moved_m"] = round(step_drive(first), 3)
+
+        log("kill -9 of motor_bridge_sim's main process")
+        figures["kill_to_healthy_s"] = round(step_kill(first, "motor_bridge_sim", services), 1)
+        step_drive(first)  # and it drives again
+
+        log("second project: a service on another network joins through the published router port")
+        step_second_host(first, second, router_port)
+        wait_healthy(first, services, 300, "after the second project left")
+        ok = True
+    finally:
+        if args.keep and ok:
+            log(f"--keep: project {name} left up; `{' '.join(compose)} -p {name} down -v` removes it")
+        else:
+            log("down")
+            second.down()
+            first.down()
+            left = {k: v for p in (first, second) for k, v in p.leftovers().items() if v}
+            if left:
+                raise Failed(f"left behind after down: {left}")
+            log("nothing left behind (containers, volumes, networks of both projects)")
+            if args.clean_images:
+                run(["bash", "deploy/docker/clean-images.sh"], timeout=300)
+    figures["total_s"] = round(time.monotonic() - t_start, 1)
+    print("compose-test: 1 passed, 0 failed")
+    print(json.dumps(figures))
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except Failed as e:
+        print(f"compose-test: FAILED: {e}", file=sys.stderr)
+        print("compose-test: 0 passed, 1 failed")
+        sys.exit(1)

@@ -1,0 +1,102 @@
+# The stack in containers: `docker compose up -d` (Compose v2) or `docker-compose up -d` (1.29); see docs/deploy.md.
+#   profile sim   (the default, from .env): the replay service stands in for the camera and the Arduino
+#   profile robot (on the NUC: COMPOSE_PROFILES=robot): camera ingest on the USB camera, the motor bridge on the
+#                 Arduino's serial device, no replay
+# One image for every Python service (deploy/docker/Dockerfile, `make images`), each service a different command.
+# Every service is a client of the Zenoh router (the only bus port published, for a second machine to join),
+# has a health check that asks the bus for its liveliness token and health status (runtime.healthcheck: fails
+# unless the service reports ok), restarts unless stopped, starts once what it needs is healthy, runs as the
+# image's non-root user and logs to the container's output.
+#
+# Adding a service: a few lines, e.g.
+#   planner:
+#     <<: *service
+#     command: [python, -m, planner]
+#     environment: {<<: *env, ROBOT_SERVICE: planner}
+# (and `profiles: [sim]` or `[robot]` if it runs in one of them only).
+
+x-env: &env
+  ROBOT_BUS__MODE: client
+  ROBOT_BUS__CONNECT: '["tcp/router:7447"]'
+  ROBOT_BUS__LISTEN: "[]"
+  ROBOT_LOG_FORMAT: ${ROBOT_LOG_FORMAT:-text}
+  ROBOT_LOG_LEVEL: ${ROBOT_LOG_LEVEL:-INFO}
+
+x-sim-env: &sim-env
+  <<: *env
+  ROBOT_CLOCK: bus  # in simulation every service follows the simulator's clock
+
+x-service: &service
+  image: ${ROBOT_IMAGE:-robotstack}:${ROBOT_TAG:-latest}
+  restart: unless-stopped
+  stop_grace_period: 10s
+  healthcheck:
+    test: [CMD, python, -m, runtime.healthcheck]
+    interval: ${ROBOT_HEALTH_INTERVAL:-10s}
+    timeout: 10s
+    retries: 3
+    start_period: 120s
+  logging:
+    driver: json-file
+    options: {max-size: 10m, max-file: "3"}
+  depends_on:
+    router: {condition: service_healthy}
+
+services:
+  router:
+    <<: *service
+    command: [python, -m, router]
+    environment:
+      ROBOT_SERVICE: router
+      ROBOT_BUS__MODE: router
+      ROBOT_BUS__LISTEN: '["tcp/0.0.0.0:7447"]'
+      ROBOT_BUS__ZENOH_CONFIG: /opt/robotstack/deploy/zenoh/router.json5
+    ports: ["${ROBOT_ROUTER_PUBLISH:-7447}:7447"]
+    depends_on: {}
+
+  # ---- simulation (profile sim) ----------------------------------------------------------------------------------
+  replay:
+    <<: *service
+    profiles: [sim]
+    command: [python, -m, replay]
+    environment:
+      <<: *env
+      ROBOT_SERVICE: replay
+      ROBOT_WORLD: ${ROBOT_WORLD:-paper_env1}
+      ROBOT_SERIAL_TCP: 0.0.0.0:5760  # the Arduino stand-in's line, for motor_bridge_sim (never published)
+    expose: ["5760"]
+
+  camera_ingest_sim:
+    <<: *service
+    profiles: [sim]
+    command: [python, -m, camera_ingest]
+    environment: {<<: *sim-env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: replay}
+    depends_on:
+      router: {condition: service_healthy}
+      replay: {condition: service_healthy}
+
+  motor_bridge_sim:
+    <<: *service
+    profiles: [sim]
+    command: [python, -m, motor_bridge]
+    environment: {<<: *sim-env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: "socket://replay:5760"}
+    depends_on:
+      router: {condition: service_healthy}
+      replay: {condition: service_healthy}
+
+  # ---- the robot's hardware (profile robot; device names from the udev rules of docs/deploy.md) ----------------
+  camera_ingest:
+    <<: *service
+    profiles: [robot]
+    command: [python, -m, camera_ingest]
+    environment: {<<: *env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: "${ROBOT_CAMERA_DRIVER:-openni2}"}
+    # the camera is a USB device opened through libusb: the bus, hot-plug included (USB character major 189)
+    volumes: ["/dev/bus/usb:/dev/bus/usb"]
+    device_cgroup_rules: ["c 189:* rmw"]
+
+  motor_bridge:
+    <<: *service
+    profiles: [robot]
+    command: [python, -m, motor_bridge]
+    environment: {<<: *env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: /dev/arduino}
+    devices: ["${ROBOT_ARDUINO:-/dev/arduino}:/dev/arduino"]

@@ -1,0 +1,88 @@
+"""The compose files as data (no Docker needed): every service healthy-checked, restarted, non-root, only the
+router and the gateway published, and in step with deploy/stack.yaml. `make compose-test` runs them for real."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from robotctl.stack import load_stack
+
+ROOT = Path(__file__).resolve().parents[2]
+COMPOSE = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+SECOND = yaml.safe_load((ROOT / "deploy" / "compose.second-host.yml").read_text())
+PUBLISHING = {"router", "gateway"}
+HOW_TO_ADD = """
+    <<: *service
+    command: [python, -m, {module}]
+    environment: {{<<: *sim-env, ROBOT_SERVICE: {name}}}"""
+
+
+def services(doc: dict) -> dict[str, dict]:
+    return doc["services"]
+
+
+def in_profile(svc: dict, profile: str) -> bool:
+    return not svc.get("profiles") or profile in svc["profiles"]
+
+
+def test_every_service_is_checked_restarted_and_named():
+    for doc in (COMPOSE, SECOND):
+        for name, s in services(doc).items():
+            assert s["restart"] == "unless-stopped", name
+            assert s["healthcheck"]["test"] == ["CMD", "python", "-m", "runtime.healthcheck"], name
+            assert s["environment"].get("ROBOT_SERVICE"), f"{name}: ROBOT_SERVICE names it on the bus"
+            cmd = s["command"]
+            assert cmd[:2] == ["python", "-m"] and importlib.util.find_spec(cmd[2]) is not None, (name, cmd)
+            assert "user" not in s, f"{name}: the image's non-root user, not another"
+            assert s["logging"]["driver"] == "json-file" and s["logging"]["options"]["max-size"], name
+
+
+def test_only_the_router_and_the_gateway_publish_ports():
+    for name, s in services(COMPOSE).items():
+        if name in PUBLISHING:
+            assert len(s["ports"]) == 1, name
+        else:
+            assert "ports" not in s, f"{name} publishes {s['ports']}: only {sorted(PUBLISHING)} may"
+    assert all("ports" not in s for s in services(SECOND).values())
+
+
+def test_everything_but_the_router_is_a_client_that_waits_for_it():
+    for name, s in services(COMPOSE).items():
+        env = s["environment"]
+        if name == "router":
+            assert env["ROBOT_BUS__MODE"] == "router" and not s.get("depends_on")
+            continue
+        assert env["ROBOT_BUS__MODE"] == "client", name
+        assert json.loads(env["ROBOT_BUS__CONNECT"]) == ["tcp/router:7447"], name
+        assert s["depends_on"]["router"] == {"condition": "service_healthy"}, name
+        for dep in s["depends_on"]:  # a dependency must exist in every profile the service runs in
+            for prof in s.get("profiles") or ["sim", "robot"]:
+                assert in_profile(services(COMPOSE)[dep], prof), f"{name} needs {dep}, absent in profile {prof}"
+
+
+def test_sim_has_replay_and_the_robot_has_the_hardware_not_replay():
+    sim = {n for n, s in services(COMPOSE).items() if in_profile(s, "sim")}
+    robot = {n for n, s in services(COMPOSE).items() if in_profile(s, "robot")}
+    assert "replay" in sim and "replay" not in robot
+    hw = services(COMPOSE)
+    assert hw["motor_bridge"]["environment"]["ROBOT_PORT"] == "/dev/arduino" and hw["motor_bridge"]["devices"]
+    assert hw["motor_bridge_sim"]["environment"]["ROBOT_PORT"] == "socket://replay:5760"
+    assert hw["replay"]["environment"]["ROBOT_SERIAL_TCP"].endswith(":5760")
+    assert "/dev/bus/usb:/dev/bus/usb" in hw["camera_ingest"]["volumes"]
+
+
+@pytest.mark.parametrize("profile", ["sim", "robot"])
+def test_every_service_of_the_stack_file_is_in_compose(profile):
+    """deploy/stack.yaml (`make run`) and docker-compose.yml list the same services: adding one to the stack file
+    means adding it to compose too (a few lines; see the head of docker-compose.yml)."""
+    in_compose = {s["environment"]["ROBOT_SERVICE"] for s in services(COMPOSE).values() if in_profile(s, profile)}
+    stack = load_stack(ROOT / "deploy" / "stack.yaml")
+    hardware_only = {"replay"} if profile == "robot" else set()
+    missing = [s for s in stack.services if s.enabled and s.name not in in_compose and s.name not in hardware_only]
+    assert not missing, "add to docker-compose.yml under services:\n" + "\n".join(
+        f"  {s.name}:{HOW_TO_ADD.format(module=s.module, name=s.name)}" for s in missing)
