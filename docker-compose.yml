@@ -1,7 +1,8 @@
 # The stack in containers: `docker compose up -d` (Compose v2) or `docker-compose up -d` (1.29); see docs/deploy.md.
-#   profile sim   (the default, from .env): the replay service stands in for the camera and the Arduino
-#   profile robot (on the NUC: COMPOSE_PROFILES=robot): camera ingest on the USB camera, the motor bridge on the
-#                 Arduino's serial device, no replay
+#   profile sim   (the default, from .env): the replay service stands in for the camera and the Arduino, and
+#                 every service follows the simulator's clock
+#   profile robot (on the NUC: `docker compose --env-file deploy/robot.env up -d`): camera ingest on the USB
+#                 camera, the motor bridge on the Arduino's serial device, no replay, the wall clock
 # One image for every Python service (deploy/docker/Dockerfile, `make images`), each service a different command.
 # Every service is a client of the Zenoh router (the only bus port published, for a second machine to join),
 # has a health check that asks the bus for its liveliness token and health status (runtime.healthcheck: fails
@@ -13,18 +14,15 @@
 #     <<: *service
 #     command: [python, -m, planner]
 #     environment: {<<: *env, ROBOT_SERVICE: planner}
-# (and `profiles: [sim]` or `[robot]` if it runs in one of them only).
+# (and `profiles: [sim]` or `[robot]` if it runs in one of them only; `volumes:` for what it keeps).
 
 x-env: &env
   ROBOT_BUS__MODE: client
   ROBOT_BUS__CONNECT: '["tcp/router:7447"]'
   ROBOT_BUS__LISTEN: "[]"
+  ROBOT_CLOCK: ${ROBOT_CLOCK:-bus}  # bus: the simulator's clock (.env); wall on the robot (deploy/robot.env)
   ROBOT_LOG_FORMAT: ${ROBOT_LOG_FORMAT:-text}
   ROBOT_LOG_LEVEL: ${ROBOT_LOG_LEVEL:-INFO}
-
-x-sim-env: &sim-env
-  <<: *env
-  ROBOT_CLOCK: bus  # in simulation every service follows the simulator's clock
 
 x-service: &service
   image: ${ROBOT_IMAGE:-robotstack}:${ROBOT_TAG:-latest}
@@ -54,6 +52,13 @@ services:
     ports: ["${ROBOT_ROUTER_PUBLISH:-7447}:7447"]
     depends_on: {}
 
+  # ---- in both profiles ----------------------------------------------------------------------------------------
+  executive:
+    <<: *service
+    command: [python, -m, executive]
+    environment: {<<: *env, ROBOT_SERVICE: executive, ROBOT_STATE_DIR: /var/lib/robot/missions}
+    volumes: ["missions:/var/lib/robot/missions"]  # the mission queue, kept across restarts and upgrades
+
   # ---- simulation (profile sim) ----------------------------------------------------------------------------------
   replay:
     <<: *service
@@ -62,6 +67,7 @@ services:
     environment:
       <<: *env
       ROBOT_SERVICE: replay
+      ROBOT_CLOCK: wall  # the simulator is the clock (robot/clock), paced by the wall clock
       ROBOT_WORLD: ${ROBOT_WORLD:-paper_env1}
       ROBOT_SERIAL_TCP: 0.0.0.0:5760  # the Arduino stand-in's line, for motor_bridge_sim (never published)
     expose: ["5760"]
@@ -70,7 +76,7 @@ services:
     <<: *service
     profiles: [sim]
     command: [python, -m, camera_ingest]
-    environment: {<<: *sim-env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: replay}
+    environment: {<<: *env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: replay}
     depends_on:
       router: {condition: service_healthy}
       replay: {condition: service_healthy}
@@ -79,7 +85,7 @@ services:
     <<: *service
     profiles: [sim]
     command: [python, -m, motor_bridge]
-    environment: {<<: *sim-env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: "socket://replay:5760"}
+    environment: {<<: *env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: "socket://replay:5760"}
     depends_on:
       router: {condition: service_healthy}
       replay: {condition: service_healthy}
@@ -100,3 +106,6 @@ services:
     command: [python, -m, motor_bridge]
     environment: {<<: *env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: /dev/arduino}
     devices: ["${ROBOT_ARDUINO:-/dev/arduino}:/dev/arduino"]
+
+volumes:
+  missions: {}  # executive: the mission queue

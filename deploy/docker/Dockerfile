@@ -67,8 +67,9 @@ COPY proto/python/ /opt/robotstack/proto/python/
 COPY services/ /opt/robotstack/services/
 RUN python -m compileall -q -j 0 /opt/robotstack/services /opt/robotstack/proto/python
 USER robot
-# every service module imports (a missing shared library of a wheel fails the build, not the robot)
-RUN python -c 'import robotctl.__main__, router, replay.node, camera_ingest.node, motor_bridge.node, runtime.healthcheck'
+# every service's node module imports (a missing shared library of a wheel fails the build, not the robot)
+RUN python -c 'import importlib, pathlib, robotctl.__main__, runtime.healthcheck, router; \
+[importlib.import_module(p.parent.name + ".node") for p in pathlib.Path("/opt/robotstack/services").glob("*/node.py")]'
 ARG REVISION=unknown
 LABEL org.opencontainers.image.title="robotstack" org.opencontainers.image.revision="$REVISION"
 ENV ROBOT_REVISION=$REVISION

@@ -26,9 +26,14 @@ fi
 cache=()
 [ "${NO_CACHE:-0}" = 1 ] && cache=(--no-cache)
 echo "image: building $name:$rev FROM $base"
-DOCKER_BUILDKIT=0 docker build -q -f deploy/docker/Dockerfile --build-arg BASE="$base" --build-arg REVISION="$rev" \
-  "${target[@]}" "${cache[@]}" -t "$name:$rev" -t "$name:latest" --label org.opencontainers.image.created="$(date -u +%FT%TZ)" \
-  . > build/docker/build.log 2>&1 || { tail -40 build/docker/build.log; echo "image: docker build failed (build/docker/build.log)"; exit 1; }
+# the build's steps, each line stamped with the time, in build/docker/build.log
+set +e
+DOCKER_BUILDKIT=0 docker build -f deploy/docker/Dockerfile --build-arg BASE="$base" --build-arg REVISION="$rev" \
+  "${target[@]}" "${cache[@]}" -t "$name:$rev" -t "$name:latest" . 2>&1 \
+  | while IFS= read -r line; do printf '%s %s\n' "$(date +%T)" "$line"; done > build/docker/build.log
+rc=${PIPESTATUS[0]}
+set -e
+if [ "$rc" != 0 ]; then tail -40 build/docker/build.log; echo "image: docker build failed (build/docker/build.log)"; exit 1; fi
 t2=$(now)
 size=$(docker image inspect -f '{{.Size}}' "$name:$rev")
 python3 -c 'import sys; n, r, s, a, b, c = sys.argv[1:]; a, b, c = map(float, (a, b, c))

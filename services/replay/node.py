@@ -66,7 +66,6 @@ class ReplayNode(Node):
                              self.rng, deviations=s.deviations or None)
         self.frames = self.collisions = self.lockstep_timeouts = self.frames_dropped = 0  # health counters
         self.standin = None
-        self.frames = self.collisions = self.lockstep_timeouts = self.frames_dropped = 0  # before any set_health
         if s.standin:
             self.standin = _make_standin(self, s)
         self.pub_raw = self.bus.publisher("hw/camera/raw", sensors.RawRgbdFrame)

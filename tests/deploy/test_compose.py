@@ -19,7 +19,7 @@ PUBLISHING = {"router", "gateway"}
 HOW_TO_ADD = """
     <<: *service
     command: [python, -m, {module}]
-    environment: {{<<: *sim-env, ROBOT_SERVICE: {name}}}"""
+    environment: {{<<: *env, ROBOT_SERVICE: {name}}}"""
 
 
 def services(doc: dict) -> dict[str, dict]:
