@@ -59,6 +59,12 @@ services:
     environment: {<<: *env, ROBOT_SERVICE: executive, ROBOT_STATE_DIR: /var/lib/robot/missions}
     volumes: ["missions:/var/lib/robot/missions"]  # the mission queue, kept across restarts and upgrades
 
+  vslam:
+    <<: *service
+    command: [python, -m, vslam]
+    environment: {<<: *env, ROBOT_SERVICE: vslam, ROBOT_WIDTH: "320"}
+    volumes: ["maps:/var/lib/robot/maps"]  # `robotctl vslam save /var/lib/robot/maps/NAME`; ROBOT_LOAD_MAP
+
   # ---- simulation (profile sim) ----------------------------------------------------------------------------------
   replay:
     <<: *service
@@ -76,7 +82,7 @@ services:
     <<: *service
     profiles: [sim]
     command: [python, -m, camera_ingest]
-    environment: {<<: *env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: replay}
+    environment: {<<: *env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: replay, ROBOT_DOWNSAMPLE: "2"}
     depends_on:
       router: {condition: service_healthy}
       replay: {condition: service_healthy}
@@ -95,7 +101,11 @@ services:
     <<: *service
     profiles: [robot]
     command: [python, -m, camera_ingest]
-    environment: {<<: *env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: "${ROBOT_CAMERA_DRIVER:-openni2}"}
+    environment:
+      <<: *env
+      ROBOT_SERVICE: camera_ingest
+      ROBOT_DRIVER: ${ROBOT_CAMERA_DRIVER:-openni2}
+      ROBOT_DOWNSAMPLE: "2"  # 640x480 -> 320x240, what vslam takes
     # the camera is a USB device opened through libusb: the bus, hot-plug included (USB character major 189)
     volumes: ["/dev/bus/usb:/dev/bus/usb"]
     device_cgroup_rules: ["c 189:* rmw"]
@@ -109,3 +119,4 @@ services:
 
 volumes:
   missions: {}  # executive: the mission queue
+  maps: {}  # vslam (and the mapper): saved maps

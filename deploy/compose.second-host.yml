@@ -32,4 +32,4 @@ services:
   camera_ingest:
     <<: *remote
     command: [python, -m, camera_ingest]
-    environment: {<<: *env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: replay, ROBOT_CLOCK: bus}
+    environment: {<<: *env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: replay, ROBOT_DOWNSAMPLE: "2", ROBOT_CLOCK: bus}

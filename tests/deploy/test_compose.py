@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -86,3 +87,23 @@ def test_every_service_of_the_stack_file_is_in_compose(profile):
     missing = [s for s in stack.services if s.enabled and s.name not in in_compose and s.name not in hardware_only]
     assert not missing, "add to docker-compose.yml under services:\n" + "\n".join(
         f"  {s.name}:{HOW_TO_ADD.format(module=s.module, name=s.name)}" for s in missing)
+
+
+def compose_default(value: str) -> str:
+    """`${VAR:-default}` -> default (what compose gives when VAR is unset); anything else as it is."""
+    m = re.fullmatch(r"\$\{\w+:-(.*)\}", value)
+    return m.group(1) if m else value
+
+
+def test_the_stack_files_settings_are_the_sims():
+    """Each setting deploy/stack.yaml gives a service is the same in its sim container, but for host paths
+    (the pty link, state folders: the containers have their own) and the clock (set for all in compose)."""
+    by_name = {s["environment"]["ROBOT_SERVICE"]: s for s in services(COMPOSE).values() if in_profile(s, "sim")}
+    for spec in load_stack(ROOT / "deploy" / "stack.yaml").services:
+        if not spec.enabled:
+            continue
+        env = {k: compose_default(str(v)) for k, v in by_name[spec.name]["environment"].items()}
+        for key, value in spec.env.items():
+            if value.startswith("/") or key == "ROBOT_CLOCK":
+                continue
+            assert env.get(key) == value, f"{spec.name}: {key} is {value!r} in stack.yaml, {env.get(key)!r} in compose"

@@ -16,6 +16,12 @@ from runtime.bus import Qos, Role
 from runtime.msgs import drive, system
 
 
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
 def wait_for(pred, timeout: float, what: str):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -102,8 +108,6 @@ def test_bytes_cross_both_ways_unchanged_one_client_at_a_time(pty_server):
 @pytest.mark.integration
 @pytest.mark.slow
 def test_bridge_drives_the_simulator_over_tcp_and_reconnects_after_a_restart(stack, tmp_path):
-    from conftest import free_port
-
     port = free_port()
     replay_env = {"ROBOT_WORLD": "paper_env1", "ROBOT_PTY_LINK": str(tmp_path / "arduino"),
                   "ROBOT_SERIAL_TCP": f"127.0.0.1:{port}", "ROBOT_WIDTH": "160", "ROBOT_HEIGHT": "120",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 import subprocess
 import sys
 import time
@@ -14,6 +15,12 @@ from runtime.msgs import slam, system
 from runtime.settings import DEFAULT_ROUTER
 
 OK = frozenset({system.SERVICE_OK})
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def status(state: int, reason: str = "") -> system.HealthStatus:
@@ -92,8 +99,6 @@ def test_healthcheck_passes_only_while_the_service_is_ok(stack):
 
 @pytest.mark.integration
 def test_healthcheck_fails_without_a_router_and_without_a_name(tmp_path):
-    from conftest import free_port
-
     r = run_check("mapper", "--connect", f"tcp/127.0.0.1:{free_port()}", "--timeout", "1")
     assert r.returncode == 1 and "cannot reach the router" in r.stdout, r.stdout + r.stderr
     r = subprocess.run([sys.executable, "-m", "runtime.healthcheck"], capture_output=True, text=True, timeout=30,
