@@ -34,7 +34,7 @@ RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends gcc lib
 COPY firmware/ /src/firmware/
 RUN make -s -C /src/firmware standin
 
-# ---- flashing the board from a container: `make image-flash`, then `docker compose run --rm flash` --------------
+# ---- flashing the board from a container: `make image-flash`, then `docker run --rm --device /dev/arduino robotstack-flash` 
 FROM os AS flash
 ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends gcc-avr avr-libc binutils-avr avrdude make \
