@@ -65,6 +65,12 @@ services:
     environment: {<<: *env, ROBOT_SERVICE: vslam, ROBOT_WIDTH: "320"}
     volumes: ["maps:/var/lib/robot/maps"]  # `robotctl vslam save /var/lib/robot/maps/NAME`; ROBOT_LOAD_MAP
 
+  mapper:
+    <<: *service
+    command: [python, -m, mapper]
+    environment: {<<: *env, ROBOT_SERVICE: mapper, ROBOT_POSE_SOURCE: vslam}
+    volumes: ["maps:/var/lib/robot/maps"]  # `robotctl map save` files, beside vslam's maps
+
   # ---- simulation (profile sim) ----------------------------------------------------------------------------------
   replay:
     <<: *service

@@ -102,6 +102,8 @@ def test_the_stack_files_settings_are_the_sims():
     for spec in load_stack(ROOT / "deploy" / "stack.yaml").services:
         if not spec.enabled:
             continue
+        if spec.name not in by_name:
+            continue  # test_every_service_of_the_stack_file_is_in_compose says how to add it
         env = {k: compose_default(str(v)) for k, v in by_name[spec.name]["environment"].items()}
         for key, value in spec.env.items():
             if value.startswith("/") or key == "ROBOT_CLOCK":
