@@ -69,7 +69,6 @@ services:
     <<: *service
     command: [python, -m, mapper]
     environment: {<<: *env, ROBOT_SERVICE: mapper, ROBOT_POSE_SOURCE: vslam}
-    volumes: ["maps:/var/lib/robot/maps"]  # `robotctl map save` files, beside vslam's maps
 
   # ---- simulation (profile sim) ----------------------------------------------------------------------------------
   replay:
@@ -125,4 +124,4 @@ services:
 
 volumes:
   missions: {}  # executive: the mission queue
-  maps: {}  # vslam (and the mapper): saved maps
+  maps: {}  # vslam: saved maps
