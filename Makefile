@@ -8,14 +8,14 @@ STAMP := $(VENV)/.installed
 export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: help native setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
-        bench-bus bench-mam bench-sim bench-physics bench-bridge images image-flash up down compose-test \
+        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper images image-flash up down compose-test \
         clean-images
 
 help:
 	@echo "make setup       create .venv and install pinned dependencies (idempotent)"
 	@echo "make run         start the router and every service of the stack (simulation, no hardware)"
 	@echo "make test        run every test (lint, generated-code check, firmware host tests, pytest)"
-	@echo "make bench-NAME  benchmarks: bus mam sim bridge (last output line is JSON)"
+	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper (last output line is JSON)"
 	@echo "make firmware    build the ATmega2560 firmware and print its size"
 	@echo "make images      build the container images offline (base, wheelhouse, robotstack:<git revision>)"
 	@echo "make up / down   the stack in containers (PROFILE=sim, the default, or robot); docs/deploy.md"
@@ -83,6 +83,9 @@ bench-sim: $(STAMP)
 
 bench-physics: $(STAMP)
 	$(PY) -m replay.bench_physics
+
+bench-mapper: $(STAMP)
+	$(PY) -m mapper.bench
 
 bench-bridge: native
 	$(PY) -m motor_bridge.bench
