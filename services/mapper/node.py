@@ -79,6 +79,9 @@ class MapperSettings(ServiceSettings):
     jump_speed: float = Field(1.0, gt=0, description="poses moving faster are jumps [m/s]")
     jump_turn_rate: float = Field(3.0, gt=0, description="[rad/s]")
     map_id_wait: float = Field(5.0, ge=0, description="vslam: wait this long for the VSLAM map id before mapping [s]")
+    seed_map: str = Field("", description="a saved map's YAML (robotctl map save) to start from")
+    state_dir: str = Field("", description="autosave here and reload after a restart if the VSLAM map id matches")
+    autosave_period: float = Field(10.0, gt=0, description="[s] between autosaves while the map changes")
 
     @model_validator(mode="after")
     def _bands(self) -> MapperSettings:
@@ -141,6 +144,14 @@ class MapperNode(Node):
         self.bus.subscribe("robot/map/frontier_blacklist", map.FrontierBlacklist, self.on_blacklist, qos=Qos.RELIABLE)
         self.bus.timer(s.publish_period, self.publish, first=s.publish_period)
         self.bus.timer(1.0, self._watch)
+        self._saved_version = 0
+        self._reload_checked = False
+        if s.seed_map:
+            self._seed(s.seed_map)
+        if s.state_dir:
+            self.bus.timer(s.autosave_period, self.autosave)
+            if s.pose_source == "odom":
+                self._check_reload()
         self._last_integrated = 0.0
         self._last_skip = ""
         self.set_health(State.SERVICE_DEGRADED, "no depth frame yet")
@@ -179,6 +190,7 @@ class MapperNode(Node):
             else:
                 self.source_map_id = msg.map_id
                 self.log.info("VSLAM map id %s", msg.map_id)
+                self._check_reload()
         if msg.state not in TRUSTED:
             self.poses.add(from_timestamp(msg.header.stamp), None, False)
 
@@ -293,6 +305,97 @@ class MapperNode(Node):
         if self.skipped[key] == 1:
             self.log.warning("skipping %s: %s (further ones only counted as skipped_%s)", "IR" if ir else "frame",
                              message, key)
+
+    # ---- saved maps ------------------------------------------------------------------------------------
+    def _seed(self, path: str, octree=None) -> bool:
+        from mapper import mapfile
+        from mapper.octo import OctoMap3D
+
+        try:
+            m = mapfile.load(path)
+            if abs(m.resolution - self.cfg.resolution) > 1e-9:
+                raise ValueError(f"{path}: resolution {m.resolution} m, the mapper uses {self.cfg.resolution} m")
+            if octree is not None:
+                self.mapper.octo = OctoMap3D.read(str(octree), self.cfg.octo)
+            self.mapper.seed(m.state, m.origin)
+            self.mapper.refresh_all()
+        except (ValueError, OSError) as e:
+            self.n["seed_errors"] += 1
+            self.log.error("cannot seed from %s: %s", path, e)
+            self.set_health(State.SERVICE_DEGRADED, f"seed map not loaded: {e}")
+            return False
+        self._pending = core.Change(grown=True)
+        self.log.info("seeded from %s (%dx%d cells%s)", path, m.state.shape[1], m.state.shape[0],
+                      ", with its octree" if octree is not None else "")
+        return True
+
+    def _autosave_path(self):
+        import getpass
+        import os
+        import string
+        from pathlib import Path
+
+        env = dict(os.environ)
+        env.setdefault("USER", getpass.getuser())  # the stack's paths use ${USER}
+        return Path(string.Template(self.settings.state_dir).safe_substitute(env)) / "last.yaml"
+
+    def _check_reload(self) -> None:
+        """After a restart: reload the last autosave if it belongs to the VSLAM map we are given."""
+        if self._reload_checked or not self.settings.state_dir:
+            return
+        self._reload_checked = True
+        from mapper import mapfile
+
+        path = self._autosave_path()
+        if not path.exists():
+            self.log.info("no saved map in %s: starting empty", path.parent)
+            return
+        try:
+            saved = mapfile.load(path)
+        except ValueError as e:
+            self.log.warning("saved map %s unreadable (%s): starting empty", path, e)
+            return
+        sid = saved.meta.get("source_map_id", "")
+        if sid and sid == self.source_map_id:
+            if self._seed(str(path), saved.octree if saved.octree and saved.octree.exists() else None):
+                self.n["reloaded"] += 1
+                self.log.info("reloaded the saved map of VSLAM map %s (grid %s version %s)", sid,
+                              saved.meta.get("map_id", "?"), saved.meta.get("version", "?"))
+        else:
+            self.log.info("saved map %s belongs to VSLAM map %r, this one is %r: not reloaded, starting empty", path,
+                          sid, self.source_map_id)
+
+    def autosave(self) -> None:
+        """Save the map (map_server files, layers, the octree) to state_dir when it changed."""
+        if self.version == self._saved_version or not self.source_map_id:
+            return
+        if not (self.mapper.counts["frames"] or self.mapper.counts["ir_beams"] or self.n["reloaded"] or self.settings.seed_map):
+            return  # nothing of our own yet: do not overwrite the last map with an empty one
+        from mapper import mapfile
+
+        path = self._autosave_path()
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            ot = path.with_suffix(".ot")
+            tmp = path.with_name(".last.ot.tmp")
+            self.mapper.octo.write(str(tmp))
+            import os
+
+            os.replace(tmp, ot)
+            m = self.mapper
+            mapfile.save(path, m.state, m.origin, m.res, {k: m.layer(k) for k in core.LAYERS},
+                         {"map_id": self.map_id, "source_map_id": self.source_map_id, "version": self.version},
+                         octree=str(ot))
+        except OSError as e:
+            self.n["autosave_errors"] += 1
+            self.log.warning("autosave to %s failed: %s", path, e)
+            return
+        self._saved_version = self.version
+        self.n["autosaves"] += 1
+
+    def shutdown(self) -> None:
+        if self.settings.state_dir:
+            self.autosave()
 
     # ---- outputs ------------------------------------------------------------------------------------
     def publish(self) -> None:

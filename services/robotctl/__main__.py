@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from robotctl import bus_tools, drive, estop, logs, odom, sim_tools, stack, tsp, vslam
+from robotctl import bus_tools, drive, estop, logs, map_tools, odom, sim_tools, stack, tsp, vslam
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     odom.register(sub)
     drive.register(sub)
     estop.register(sub)
+    map_tools.register(sub)
     vslam.register(sub)
     tsp.register(sub)
     return p

@@ -337,3 +337,53 @@ def test_nan_and_out_of_range_pixels_are_dropped_and_counted():
     # nothing at 99 m or behind the camera got into the map
     assert state_at(a, 1.53, 0.0) == CellState.OCCUPIED
     assert not (a.state[:, a.cell_of(1.6, 0.0)[1]:] == CellState.OCCUPIED).any()
+
+
+# ---- save and load ---------------------------------------------------------------------------------------
+def test_save_load_round_trip_in_the_map_server_convention(tmp_path):
+    import yaml
+
+    from mapper import mapfile
+
+    m = mapped(wall_x=1.52)
+    m.integrate_ir([IrReading(0.07, 0.10, math.pi / 2, 0.22, True, 0.30)], (0.0, 0.0, 0.0))
+    m.update()
+    layers = {k: m.layer(k) for k in ("occupancy", "raw", "thick", "cost")}
+    path = mapfile.save(tmp_path / "lab.yaml", m.state, m.origin, m.res, layers, {"map_id": "g1", "source_map_id": "A"})
+    doc = yaml.safe_load(path.read_text())
+    assert doc["image"] == "lab.pgm" and doc["mode"] == "trinary" and doc["resolution"] == RES
+    assert doc["origin"] == [m.origin[0], m.origin[1], 0.0] and doc["negate"] == 0
+    import cv2
+
+    pgm = cv2.imread(str(tmp_path / "lab.pgm"), cv2.IMREAD_UNCHANGED)
+    r, c = m.cell_of(1.53, 0.0)
+    assert pgm[m.shape[0] - 1 - r, c] == 0  # occupied is black, the top row is the largest y
+    back = mapfile.load(path)
+    assert back.origin == m.origin and back.resolution == RES and back.meta["source_map_id"] == "A"
+    expect = np.where(m.state == CellState.FRONTIER, CellState.FREE, m.state)
+    np.testing.assert_array_equal(back.state, expect)
+    for k in ("raw", "thick", "cost"):
+        np.testing.assert_array_equal(back.layers[k], layers[k], err_msg=k)
+    # a saved map seeds a new mapper: the same states (frontiers recomputed), thick obstacles included
+    fresh = Mapper(MapperConfig())
+    fresh.seed(back.state, back.origin)
+    fresh.refresh_all()
+    r0, c0 = fresh.cell_of(m.origin[0] + 1e-6, m.origin[1] + 1e-6)
+    sub = fresh.state[r0:r0 + m.shape[0], c0:c0 + m.shape[1]]
+    np.testing.assert_array_equal(np.where(sub == CellState.FRONTIER, 1, sub), expect)
+    assert fresh.thick[fresh.cell_of(1.53, 0.0)] >= 7
+    # live evidence replaces the seed where it arrives
+    fresh.integrate_ir([IrReading(0.0, 0.0, 0.0, math.nan, False, 3.0)], (0.0, 0.0, 0.0))
+    fresh.update()
+    assert not fresh.raw[fresh.cell_of(1.0, 0.0)] & RawFlag.PRIOR
+    with pytest.raises(ValueError, match="missing 'image'"):
+        (tmp_path / "bad.yaml").write_text("resolution: 0.05\norigin: [0, 0, 0]\n")
+        mapfile.load(tmp_path / "bad.yaml")
+
+
+def test_free_rule_floor_leaves_the_blind_strip_ahead_unexplored():
+    any_ = mapped(wall_x=1.52)
+    floor = mapped(wall_x=1.52, free_rule="floor")
+    assert state_at(any_, 0.25, 0.0) in (CellState.FREE, CellState.FRONTIER)
+    assert state_at(floor, 0.25, 0.0) == CellState.UNEXPLORED
+    assert state_at(floor, 1.0, 0.0) in (CellState.FREE, CellState.FRONTIER)

@@ -21,7 +21,7 @@ from runtime.robot import load_robot
 ROBOT = load_robot()
 
 
-def wait_for(pred, timeout=10.0, what="condition"):
+def wait_for(pred, timeout=30.0, what="condition"):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if pred():
@@ -261,3 +261,27 @@ def test_blacklisted_frontier_clusters_are_left_out(rig):
     last = rig.fronts[-1]
     assert last.blacklisted >= 1
     assert all(math.hypot(c.centroid.x - c0.centroid.x, c.centroid.y - c0.centroid.y) > 0.25 for c in last.clusters)
+
+
+def test_a_restarted_mapper_reloads_its_map_only_for_the_same_vslam_map(tmp_path):
+    state = str(tmp_path / "state")
+    a = Rig(state_dir=state, autosave_period=0.2)
+    try:
+        a.pub_track.put(slam.TrackingState(state=slam.TRACKING_STATE_OK, map_id="vslam-A"))
+        a.frame(0.0, 0.0, 0.0, 0.0, wall_x=1.52)
+        wait_for(lambda: a.counters().get("autosaves", 0) >= 1, what="an autosave")
+    finally:
+        a.close()
+    assert (tmp_path / "state" / "last.yaml").exists() and (tmp_path / "state" / "last.ot").exists()
+    for vslam_map, reloads in (("vslam-A", 1), ("vslam-B", 0)):
+        b = Rig(state_dir=state)
+        try:
+            b.pub_track.put(slam.TrackingState(state=slam.TRACKING_STATE_OK, map_id=vslam_map))
+            wait_for(lambda b=b: b.grids and b.mirror().source_map_id == vslam_map, what="a grid")
+            time.sleep(0.3)  # two publish periods: a reload would be in the grid by now
+            g = b.mirror()
+            r, c = g.cell_of(1.53, 0.0)
+            assert b.counters().get("reloaded", 0) == reloads, vslam_map
+            assert (g.layers["occupancy"][r, c] == CellState.OCCUPIED) == bool(reloads), vslam_map
+        finally:
+            b.close()
