@@ -277,7 +277,7 @@ def test_a_restarted_mapper_reloads_its_map_only_for_the_same_vslam_map(tmp_path
         b = Rig(state_dir=state)
         try:
             b.pub_track.put(slam.TrackingState(state=slam.TRACKING_STATE_OK, map_id=vslam_map))
-            wait_for(lambda b=b: b.grids and b.mirror().source_map_id == vslam_map, what="a grid")
+            wait_for(lambda b=b, v=vslam_map: b.grids and b.mirror().source_map_id == v, what="a grid")
             time.sleep(0.3)  # two publish periods: a reload would be in the grid by now
             g = b.mirror()
             r, c = g.cell_of(1.53, 0.0)
