@@ -8,14 +8,14 @@ STAMP := $(VENV)/.installed
 export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: help native setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
-        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper images image-flash up down compose-test \
-        clean-images
+        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper bench-planner bench-tsp images image-flash \
+        up down compose-test clean-images
 
 help:
 	@echo "make setup       create .venv and install pinned dependencies (idempotent)"
 	@echo "make run         start the router and every service of the stack (simulation, no hardware)"
 	@echo "make test        run every test (lint, generated-code check, firmware host tests, pytest)"
-	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper (last output line is JSON)"
+	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp (last output line is JSON)"
 	@echo "make firmware    build the ATmega2560 firmware and print its size"
 	@echo "make images      build the container images offline (base, wheelhouse, robotstack:<git revision>)"
 	@echo "make up / down   the stack in containers (PROFILE=sim, the default, or robot); docs/deploy.md"
@@ -74,6 +74,12 @@ firmware: setup
 
 bench-bus: $(STAMP)
 	$(PY) -m runtime.bench_bus
+
+bench-tsp: $(STAMP)
+	$(PY) -m planner.bench_tsp
+
+bench-planner: $(STAMP)
+	$(PY) -m planner.bench
 
 bench-mam: $(STAMP)
 	$(PY) -m mam.bench

@@ -46,3 +46,10 @@ services:
       Mission executive: the mission queue (robot/mission/command, queue, state; status), kept in
       ROBOT_STATE_DIR across restarts (a restarted executive reports what it was doing and does not drive on).
     env: {ROBOT_CLOCK: bus, ROBOT_STATE_DIR: "/tmp/robotstack-${USER}/executive"}
+  - name: planner
+    module: planner
+    doc: >
+      Planner: feature-constrained RRT* (OMPL) on robot/planner/plan, grid routes on robot/planner/route,
+      visiting order on robot/planner/tsp; keeps robot/map/grid and robot/vslam/map_points (versioned,
+      snapshot queries on a gap). ROBOT_MIN_MAP_POINTS is lambda (60), ROBOT_TIME_BUDGET the RRT* budget (1 s).
+    env: {ROBOT_CLOCK: bus}

@@ -7,9 +7,10 @@ tour is closed (back to start) unless `closed=False` (an open path from start, e
 - `solve_exact`: Held-Karp dynamic programming over subsets, O(2^N N^2) time, O(2^N N) memory (numba);
   optimal; practical up to about 20 nodes.
 - `solve_lkh`: Helsgaun's LKH through `elkai` (integer matrices; floats are scaled to integers first);
-  near-optimal in milliseconds for hundreds of nodes.
+  one run by default (each run already does many trials): about 20 ms at 20 nodes, 0.5 s at 100 here.
 - `solve_ga`: the report's genetic algorithm (codification: a permutation; fitness: 1 / tour length;
-  2000 generations, 100 individuals, 2 elite, crossover 0.7, mutation 0.05): the baseline.
+  2000 generations, 100 individuals, 2 elite, crossover 0.7, mutation 0.05 per gene (a swap); tournament
+  selection of 3, order crossover): the baseline.
 - `solve(..., solver="auto")`: exact up to `exact_max` nodes, LKH beyond.
 """
 
@@ -124,7 +125,7 @@ def _integer_matrix(D: np.ndarray) -> tuple[list[list[int]], float]:
     return np.round(D * scale).astype(np.int64).tolist(), scale
 
 
-def solve_lkh(D, start: int = 0, closed: bool = True, runs: int = 10) -> TspResult:
+def solve_lkh(D, start: int = 0, closed: bool = True, runs: int = 1) -> TspResult:
     """Near-optimal order by LKH (elkai); floats are scaled to integers (about 1e-6 relative)."""
     import elkai
 
@@ -222,12 +223,12 @@ def _ga_kernel(D, start, others, closed, generations, P, elite, p_cross, p_mut, 
                     pos += 1
             else:
                 new[c] = p1
-            if np.random.random() < p_mut:  # swap mutation
-                i = np.random.randint(m)
-                j = np.random.randint(m)
-                tmp = new[c, i]
-                new[c, i] = new[c, j]
-                new[c, j] = tmp
+            for i in range(m):  # swap mutation, per gene
+                if np.random.random() < p_mut:
+                    j = np.random.randint(m)
+                    tmp = new[c, i]
+                    new[c, i] = new[c, j]
+                    new[c, j] = tmp
         pop, new = new, pop
     return pop[np.argmin(L)].copy()
 

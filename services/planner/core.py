@@ -1,0 +1,153 @@
+"""The planner service's pure core: the three queries on the maps it holds, with typed failures.
+
+`PlannerCore` keeps the MAM model and the validity checker built for the current map versions (rebuilt
+when either changes: the checker's cache belongs to one version) and answers:
+- `plan(query, lam, planner_name)`: "rrtstar_feature" (the constraint, lambda from the request or the
+  default), "rrtstar" (the naive baseline: the same planner, constraint off), "astar" (grid A* turned
+  into the same motion: straight parts between cells, turns in place);
+- `route(start, goal, to_unknown, greedy)`: grid search on the cost layer;
+- `tsp(points or matrix, start, closed, solver, use_grid)`: the visiting order, travel cost = grid path length.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+import mam
+from planner import gridsearch, tsp
+from planner.grid import PlanningGrid
+from planner.motion import Motion, PathState, path_length, path_rotation, wrap
+from planner.rrtstar import (
+    FeatureRrtStar,
+    InvalidRequest,
+    NoMap,
+    NoValidPath,
+    PlanCode,
+    PlanFailure,
+    PlanQuery,
+    PlanResult,
+    RrtConfig,
+    search_margin_for,
+)
+from planner.validity import StateChecker, ValidityConfig
+
+PLANNERS = ("rrtstar_feature", "rrtstar", "astar")
+
+
+@dataclass(frozen=True)
+class CoreConfig:
+    """occupied_radius [m] = footprint radius + clearance; lambda_default: the paper's 60."""
+
+    occupied_radius: float
+    lambda_default: int = 60
+    unknown_blocked: bool = True
+    unknown_radius: float = 0.0
+    rrt: RrtConfig = RrtConfig()
+    mam: mam.MamConfig = mam.MamConfig()
+    cache: bool = False
+    cost_weight: float = 1.0
+    workspace: tuple[float, float, float, float] | None = None
+
+
+class PlannerCore:
+    def __init__(self, config: CoreConfig, camera: mam.CameraModel):
+        self.config = config
+        self.camera = camera
+        self._model_key = None
+        self._model = None
+        self._checker_key = None
+        self._checker: StateChecker | None = None
+
+    # ---- maps -----------------------------------------------------------------------------------
+    def _model_for(self, points: mam.MapPointSet, points_key, grid: PlanningGrid):
+        occl = self.config.mam.occlusion
+        key = (points_key, grid.version if occl else None)
+        if key != self._model_key:
+            self._model = mam.MapPointAssociationModel(points, self.camera, self.config.mam,
+                                                       grid.mam_grid() if occl else None)
+            self._model_key = key
+        return self._model
+
+    def checker(self, grid: PlanningGrid, points: mam.MapPointSet | None, points_key, lam: int) -> StateChecker:
+        key = (grid.map_id, grid.version, points_key, lam)
+        if key != self._checker_key:
+            model = self._model_for(points, points_key, grid) if points is not None else None
+            vc = ValidityConfig(self.config.occupied_radius, self.config.unknown_radius,
+                                self.config.unknown_blocked, lam)
+            self._checker = StateChecker(grid, vc, model, cache=self.config.cache,
+                                         search_margin=search_margin_for(self.config.rrt))
+            self._checker_key = key
+        return self._checker
+
+    # ---- plan -----------------------------------------------------------------------------------
+    def plan(self, q: PlanQuery, grid: PlanningGrid | None, points: mam.MapPointSet | None, points_key,
+             lam: int | None = None, planner: str = "") -> PlanResult:
+        planner = planner or "rrtstar_feature"
+        if planner not in PLANNERS:
+            raise InvalidRequest(f"unknown planner {planner!r} ({', '.join(PLANNERS)})")
+        if grid is None:
+            raise NoMap("no grid received yet")
+        lam = self.config.lambda_default if lam is None else int(lam)
+        if planner in ("rrtstar", "astar"):
+            lam = 0
+        if lam > 0 and (points is None or len(points) == 0):
+            raise NoMap("the feature constraint needs map points and none were received")
+        ch = self.checker(grid, points if points is not None and len(points) else None, points_key, lam)
+        rrt = FeatureRrtStar(ch, self.config.rrt, self.config.workspace)
+        if planner == "astar":
+            return self._plan_astar(rrt, q)
+        return rrt.plan(q)
+
+    def _plan_astar(self, rrt: FeatureRrtStar, q: PlanQuery) -> PlanResult:
+        """Grid A* from start to goal, as the motion the robot drives (turn, straight, ..., final turn)."""
+        import time
+
+        rrt.validate(q)
+        t0 = time.perf_counter()
+        gs = gridsearch.GridSearch(rrt.checker.grid, self.config.occupied_radius, self.config.cost_weight)
+        try:
+            r = gs.search(q.start[:2], q.goal[:2])
+        except gridsearch.RouteError as e:
+            raise NoValidPath(str(e)) from None
+        pts = r.points.copy()
+        pts[0] = q.start[:2]
+        pts[-1] = q.goal[:2]
+        nodes = [(q.start[0], q.start[1], q.start[2])] + [(x, y, 0.0) for x, y in pts[1:]]
+        nodes[-1] = (q.goal[0], q.goal[1], q.goal[2])
+        states, cut = rrt._build_path(nodes, q)
+        last = states[-1]
+        dist = math.hypot(last.x - q.goal[0], last.y - q.goal[1])
+        reaches = dist <= q.tolerance_xy and (q.goal_heading_free or abs(wrap(last.theta - q.goal[2])) <= q.tolerance_theta)
+        return PlanResult(PlanCode.OK if reaches else PlanCode.PARTIAL, states, path_length(states),
+                          path_rotation(states), reaches, dist, time.perf_counter() - t0, time.perf_counter() - t0,
+                          r.expanded, 0, rrt.config.certify_step, rrt.config.certify_angle_step, exact=True,
+                          certified_cut=cut)
+
+    # ---- route ----------------------------------------------------------------------------------
+    def route(self, grid: PlanningGrid | None, start, goal, to_unknown: bool, greedy: bool = True) -> list[PathState]:
+        if grid is None:
+            raise NoMap("no grid received yet")
+        if not all(math.isfinite(float(v)) for v in (*start, *(goal or ()))):
+            raise InvalidRequest("start and goal must be finite")
+        gs = gridsearch.GridSearch(grid, self.config.occupied_radius, self.config.cost_weight)
+        r = gs.to_unexplored(start) if to_unknown else gs.search(start[:2], goal[:2], greedy=greedy)
+        out = [PathState(float(start[0]), float(start[1]), float(start[2]), Motion.START)]
+        for (x0, y0), (x1, y1) in zip(r.points[:-1], r.points[1:], strict=True):
+            out.append(PathState(float(x1), float(y1), math.atan2(y1 - y0, x1 - x0), Motion.FORWARD))
+        return out
+
+    # ---- tsp ------------------------------------------------------------------------------------
+    def travel_costs(self, grid: PlanningGrid | None, points) -> np.ndarray:
+        if grid is None:
+            raise NoMap("no grid received yet (travel costs are grid path lengths)")
+        D = gridsearch.GridSearch(grid, self.config.occupied_radius, 0.0).travel_costs(points)
+        if not np.all(np.isfinite(D)):
+            i, j = np.argwhere(~np.isfinite(D))[0]
+            raise NoValidPath(f"place {j} cannot be reached from place {i} on the grid")
+        return D
+
+
+__all__ = ["PLANNERS", "CoreConfig", "PlanCode", "PlanFailure", "PlannerCore", "tsp"]
