@@ -70,6 +70,11 @@ services:
     command: [python, -m, mapper]
     environment: {<<: *env, ROBOT_SERVICE: mapper, ROBOT_POSE_SOURCE: vslam}
 
+  planner:
+    <<: *service
+    command: [python, -m, planner]
+    environment: {<<: *env, ROBOT_SERVICE: planner}
+
   # ---- simulation (profile sim) ----------------------------------------------------------------------------------
   replay:
     <<: *service
