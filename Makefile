@@ -109,7 +109,7 @@ images:
 	@bash deploy/docker/build-images.sh
 
 image-flash:
-	@TARGET=flash bash deploy/docker/build-images.sh
+	@FLASH=1 bash deploy/docker/build-images.sh
 
 up: images
 	$(COMPOSE_ENV) $(COMPOSE) up -d

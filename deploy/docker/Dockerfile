@@ -1,5 +1,6 @@
 # The stack's one image for every Python service (each compose service runs a different command), built offline.
 #   make images                    (base image, wheelhouse, this file; tagged robotstack:<git revision>)
+# (flashing the board from a container: flash.Dockerfile beside this file, `make image-flash`)
 #   docker build -f deploy/docker/Dockerfile --build-arg BASE=debian:bookworm-slim .   (where a registry is reachable)
 # BASE: any Debian bookworm based image: the local debootstrap one (default), debian:bookworm-slim or
 # python:3.11-slim-bookworm. Python packages come only from the host-built wheelhouse (build/docker/wheelhouse,
@@ -34,17 +35,6 @@ RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends gcc lib
 COPY firmware/ /src/firmware/
 RUN make -s -C /src/firmware standin
 
-# ---- flashing the board from a container: `make image-flash`, then `docker run --rm --device /dev/arduino robotstack-flash` 
-FROM os AS flash
-ARG DEBIAN_FRONTEND=noninteractive
-RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends gcc-avr avr-libc binutils-avr avrdude make \
-      python3 >/dev/null && rm -rf /var/lib/apt/lists/*
-COPY firmware/ /src/firmware/
-RUN make -s -C /src/firmware all && cp /src/firmware/build/robot_board.hex /robot_board.hex
-# the Mega 2560's bootloader (stk500v2) at 115200 baud; the device is the udev name of docs/deploy.md
-ENTRYPOINT ["avrdude", "-p", "atmega2560", "-c", "wiring", "-P", "/dev/arduino", "-b", "115200", "-D"]
-CMD ["-U", "flash:w:/robot_board.hex:i"]
-
 # ---- the service image ---------------------------------------------------------------------------------------------
 FROM os
 # a non-root user; dialout for the Arduino's serial device, plugdev and video for the camera's USB device
@@ -52,7 +42,9 @@ ARG UID=1000
 RUN (getent group robot || groupadd -g "$UID" robot) >/dev/null \
  && useradd -u "$UID" -g robot -G dialout,plugdev,video -m -d /home/robot -s /bin/bash robot \
  && mkdir -p /var/lib/robot/maps /var/lib/robot/recordings /var/lib/robot/missions /var/lib/robot/gateway \
- && chown -R robot:robot /var/lib/robot
+ && chown -R robot:robot /var/lib/robot \
+ && printf '#!/opt/venv/bin/python\nimport sys\nfrom robotctl.__main__ import main\nsys.exit(main())\n' \
+      > /usr/local/bin/robotctl && chmod 755 /usr/local/bin/robotctl
 COPY --from=deps /opt/venv /opt/venv
 COPY --from=native /src/firmware/build/libboardcore.so /opt/robotstack/firmware/build/libboardcore.so
 ENV PATH=/opt/venv/bin:$PATH \
@@ -60,18 +52,16 @@ ENV PATH=/opt/venv/bin:$PATH \
     PYTHONUNBUFFERED=1 \
     NUMBA_CACHE_DIR=/home/robot/.cache/numba \
     ROBOT_DATA=/var/lib/robot
-RUN printf '#!/opt/venv/bin/python\nimport sys\nfrom robotctl.__main__ import main\nsys.exit(main())\n' \
-      > /opt/venv/bin/robotctl && chmod 755 /opt/venv/bin/robotctl
+WORKDIR /home/robot
+CMD ["python", "-m", "router"]
+# the code last, in as few steps as possible: a code change rebuilds only these (each step costs a commit)
 COPY deploy/ /opt/robotstack/deploy/
 COPY proto/python/ /opt/robotstack/proto/python/
 COPY services/ /opt/robotstack/services/
-RUN python -m compileall -q -j 0 /opt/robotstack/services /opt/robotstack/proto/python
+# byte-compiled as root (the code stays read-only to the services); every service's node module must import
+# (a missing shared library of a wheel fails the build, not the robot)
+RUN python -m compileall -q -j 0 /opt/robotstack/services /opt/robotstack/proto/python \
+ && python -c 'import importlib, pathlib, robotctl.__main__, runtime.healthcheck, router; \
+[importlib.import_module(p.parent.name + ".node") for p in pathlib.Path("/opt/robotstack/services").glob("*/node.py")]' \
+ && rm -rf /home/robot/.cache
 USER robot
-# every service's node module imports (a missing shared library of a wheel fails the build, not the robot)
-RUN python -c 'import importlib, pathlib, robotctl.__main__, runtime.healthcheck, router; \
-[importlib.import_module(p.parent.name + ".node") for p in pathlib.Path("/opt/robotstack/services").glob("*/node.py")]'
-ARG REVISION=unknown
-LABEL org.opencontainers.image.title="robotstack" org.opencontainers.image.revision="$REVISION"
-ENV ROBOT_REVISION=$REVISION
-WORKDIR /home/robot
-CMD ["python", "-m", "router"]

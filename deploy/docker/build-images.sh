@@ -2,7 +2,7 @@
 # `make images`: the base image (offline, debootstrap), the wheelhouse (host-built) and the stack's image,
 # tagged with the git revision and `latest`. Cached layers: after a code change only the last layers rebuild.
 #   BASE=robotstack-base:bookworm (default; built here) or any Debian bookworm image where a registry is reachable
-#   IMAGE=robotstack  NO_CACHE=1 (rebuild every layer)  TARGET=flash (the firmware-flashing image instead)
+#   IMAGE=robotstack  NO_CACHE=1 (rebuild every layer)  FLASH=1 (the firmware-flashing image instead, flash.Dockerfile)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
@@ -15,21 +15,22 @@ t0=$(now)
 if [ "$base" = robotstack-base:bookworm ]; then
   bash "$here/build-base.sh" "$base"
 fi
-bash "$here/build-wheelhouse.sh"
-t1=$(now)
-target=()
+dockerfile=deploy/docker/Dockerfile
 name=$image
-if [ -n "${TARGET:-}" ]; then
-  target=(--target "$TARGET")
-  name=$image-$TARGET
+if [ "${FLASH:-0}" = 1 ]; then
+  dockerfile=deploy/docker/flash.Dockerfile
+  name=$image-flash
+else
+  bash "$here/build-wheelhouse.sh"
 fi
+t1=$(now)
 cache=()
 [ "${NO_CACHE:-0}" = 1 ] && cache=(--no-cache)
 echo "image: building $name:$rev FROM $base"
 # the build's steps, each line stamped with the time, in build/docker/build.log
 set +e
-DOCKER_BUILDKIT=0 docker build -f deploy/docker/Dockerfile --build-arg BASE="$base" --build-arg REVISION="$rev" \
-  "${target[@]}" "${cache[@]}" -t "$name:$rev" -t "$name:latest" . 2>&1 \
+DOCKER_BUILDKIT=0 docker build -f "$dockerfile" --build-arg BASE="$base" --label org.opencontainers.image.revision="$rev" \
+  "${cache[@]}" -t "$name:$rev" -t "$name:latest" . 2>&1 \
   | while IFS= read -r line; do printf '%s %s\n' "$(date +%T)" "$line"; done > build/docker/build.log
 rc=${PIPESTATUS[0]}
 set -e
