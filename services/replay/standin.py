@@ -19,7 +19,11 @@ serves the line on TCP (`replay.serial_tcp`; a host opens ``socket://HOST:PORT``
 
 Real time by default; `--rtf X` runs X simulated seconds per wall second (0: as fast as possible,
 useful only without a host). `--fault-rate P` corrupts each board frame with probability P (a
-flipped byte, random bytes inserted, or a frame cut short) to exercise the host's decoder.
+flipped byte, random bytes inserted, or a frame cut short) to exercise the host's decoder; each
+corrupted frame stays one frame (no delimiter is added or removed), so a host counts exactly one
+error per fault. Faults start once the host has spoken (so none is lost in a buffer the host
+discards when it opens the port), and SIGUSR1 stops them and prints ``standin: faults stopped;
+injected {...}`` on stderr: from then on the host's error count must settle at exactly that total.
 `--truth-out` appends, every control period (100 Hz), the true pose in the world frame and the PWM
 the core applies: ``t,wall,x,y,theta,collisions,pwm_left,pwm_right`` (t simulated, wall Unix time).
 """
@@ -93,6 +97,7 @@ class Faults:
     def __init__(self, rate: float, rng: np.random.Generator):
         self.rate, self.rng = rate, rng
         self.injected = {"flip": 0, "garbage": 0, "truncate": 0}
+        self.armed = True
         self._pending = bytearray()
 
     def apply(self, data: bytes) -> bytes:
@@ -103,7 +108,7 @@ class Faults:
         while (i := self._pending.find(0)) >= 0:
             frame = bytes(self._pending[: i + 1])
             del self._pending[: i + 1]
-            if len(frame) > 1 and self.rng.random() < self.rate:
+            if self.armed and len(frame) > 1 and self.rng.random() < self.rate:
                 kind = ("flip", "garbage", "truncate")[int(self.rng.integers(3))]
                 self.injected[kind] += 1
                 body = bytearray(frame[:-1])
@@ -175,7 +180,7 @@ class StandIn:
             self._control()
         out = self.core.take_tx()
         if out:
-            if self.faults is not None:
+            if self.faults is not None and self.bytes_in > 0:  # once the host has spoken
                 out = self.faults.apply(out)
             self.tx.push(out, self.t)
         wire = self.tx.take(self.t)
@@ -290,8 +295,14 @@ def main(argv: list[str] | None = None) -> int:
         nonlocal stop
         stop = True
 
+    def on_usr1(_signum, _frame) -> None:
+        if faults is not None:
+            faults.armed = False  # frames already corrupted are still queued on the line, then only good ones
+            print(f"standin: faults stopped; injected {faults.injected}", file=sys.stderr, flush=True)
+
     signal.signal(signal.SIGTERM, on_signal)
     signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGUSR1, on_usr1)
     tcp = None
     if tcp_at is not None:
         import logging

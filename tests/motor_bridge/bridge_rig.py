@@ -12,6 +12,7 @@ from pathlib import Path
 from runtime.bus import Qos, Role
 from runtime.clock import from_timestamp
 from runtime.msgs import drive, sensors, system
+from support.wait import wait_for
 
 OPEN_ROOM = """
 name: open_room
@@ -40,13 +41,6 @@ def write_world(tmp: Path, text: str, name: str) -> Path:
     return p
 
 
-def wait_for(pred, timeout=5.0, what="condition", period=0.01):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(period)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 @dataclass

@@ -10,10 +10,11 @@ import subprocess
 import time
 
 import pytest
-from bridge_rig import buses, distance, start_bridge, wait_for
+from bridge_rig import buses, distance, start_bridge
 
 from runtime.msgs import drive
 from runtime.robot import REPO_ROOT
+from support.wait import wait_for
 
 HARNESS = REPO_ROOT / "firmware" / "build" / "fw_harness"
 ELF = REPO_ROOT / "firmware" / "build" / "robot_board.elf"

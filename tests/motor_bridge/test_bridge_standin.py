@@ -8,6 +8,7 @@ Figures are printed (run with -s to see them).
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import math
 import os
@@ -24,7 +25,6 @@ from bridge_rig import (
     read_truth,
     start_bridge,
     start_standin,
-    wait_for,
     write_world,
 )
 
@@ -33,6 +33,7 @@ from boardproto.boardcore import DEFAULT_LIB
 from robotctl import estop as robotctl_estop
 from runtime.msgs import drive, sensors, system
 from runtime.robot import REPO_ROOT
+from support.wait import wait_for
 
 pytestmark = [pytest.mark.integration]
 
@@ -189,16 +190,41 @@ def test_corrupted_bytes_on_the_pty_are_counted_and_dropped(stack, tmp_path):
         os.close(fd)
     start = obs.last()
     ex.drive(0.2, 0.0, 1.0)
-    time.sleep(0.6)
-    c = obs.counters()
-    rx = {k: c.get(f"rx_err_{k}", 0) for k in bp.ERROR_KINDS}
-    board = {k: c.get(f"board_err_{'type' if k == 'unknown_type' else k}", 0) for k in bp.ERROR_KINDS}
+    wait_for(lambda: distance(start, obs.last()) > 0.1, timeout=10, what="driving through the corruption")
+    # Stop the faults (SIGUSR1); the frames already corrupted are still on the line. Every one of them
+    # must be counted by the host, exactly once, and every forged frame by the board: exact totals,
+    # whatever the machine's load.
+    sp.popen.send_signal(signal.SIGUSR1)
+    wait_for(lambda: "faults stopped" in sp.output(), timeout=10, what="the stand-in to stop its faults")
+    line = next(ln for ln in sp.output().splitlines() if "faults stopped" in ln)
+    injected = ast.literal_eval(line.split("injected ", 1)[1])
+
+    def host_errors() -> dict[str, int]:
+        c = obs.counters()
+        return {k: c.get(f"rx_err_{k}", 0) for k in bp.ERROR_KINDS}
+
+    def board_errors() -> dict[str, int]:
+        c = obs.counters()
+        return {k: c.get(f"board_err_{'type' if k == 'unknown_type' else k}", 0) for k in bp.ERROR_KINDS}
+
+    total = sum(injected.values())
+    assert total >= 5, f"too few faults to test anything: {injected}"
+    wait_for(lambda: sum(host_errors().values()) >= total, timeout=10,
+             what=f"the host to count the {total} corrupted frames {injected} (counted {host_errors()})")
+    wait_for(lambda: all(board_errors()[k] >= n for k, n in want.items()), timeout=10,
+             what=f"the board to count the forged frames {want} (counted {board_errors()})")
+    moved = obs.last()
+    wait_for(lambda: distance(moved, obs.last()) > 0.02 and obs.counters().get("rx_frames", 0) > 50, timeout=10,
+             what="more good frames after the faults")
+    rx, board, c = host_errors(), board_errors(), obs.counters()
     sp.popen.send_signal(signal.SIGTERM)
     sp.popen.wait(5)
-    injected = sp.output().splitlines()[-1]
+    final = sp.output().splitlines()[-1]
     print(f"\nhost decoder dropped {rx} of {c.get('rx_frames')} good frames; board dropped {board} "
-          f"(forged: {want}); stand-in: {injected}")
-    assert sum(rx.values()) >= 10 and c["rx_frames"] > 50
-    for k, n in want.items():
-        assert board[k] >= n, (k, board, want)
+          f"(forged: {want}); stand-in: {final}")
+    dropped = int(final.split("dropped ", 1)[1].split(";", 1)[0])
+    if dropped == 0:  # a stalled host that let the line overflow loses bytes, which corrupt more frames
+        assert sum(rx.values()) == total, (rx, injected)
+    assert c["rx_frames"] > 50
+    assert board == {k: want[k] for k in board}, (board, want)  # the bridge's own frames all arrived intact
     assert distance(start, obs.last()) > 0.1  # and the robot still drove

@@ -16,19 +16,13 @@ from motor_bridge.node import MotorBridgeNode, MotorBridgeSettings
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.msgs import drive, sensors, system
 from runtime.robot import REPO_ROOT, load_robot
+from support.wait import wait_for
 
 ROBOT = load_robot(overrides={"limits": {"linear_acceleration": 1000.0, "angular_acceleration": 1000.0}})
 R, B, M = ROBOT.drive.wheel_radius, ROBOT.drive.base_width, ROBOT.drive.ticks_per_rev
 GP2D12 = IrCalibration.load(REPO_ROOT / "deploy" / "ir" / "GP2D12.csv", 0.10, 0.80)
 
 
-def wait_for(pred, timeout=3.0, what="condition"):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.005)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def adc(volt: float) -> int:

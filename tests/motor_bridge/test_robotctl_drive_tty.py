@@ -9,10 +9,10 @@ import threading
 import time
 
 import pytest
-from bridge_rig import wait_for
 
 from runtime.bus import Qos
 from runtime.msgs import drive
+from support.wait import wait_for
 
 LAUNCH = ("import sys; from robotctl import drive; import argparse; p = argparse.ArgumentParser(); "
           "s = p.add_subparsers(dest='verb'); drive.register(s); a = p.parse_args(sys.argv[1:]); "

@@ -11,15 +11,7 @@ from runtime.bus import Hub, InProcBus, QueryError, Role
 from runtime.clock import ManualClock
 from runtime.msgs import common, map, slam, system
 from support.demo_node import DemoNode, DemoSettings
-
-
-def wait_for(pred, timeout=5.0, what="condition"):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f"timed out waiting for {what}")
+from support.wait import wait_for
 
 
 class Observer:
