@@ -155,10 +155,11 @@ def test_missing_device_then_reconnect_after_restart(stack, tmp_path):
     p.stop()  # the device goes away (SIGTERM: the link is removed)
     wait_for(lambda: obs.health.state == system.SERVICE_DEGRADED, what="degraded after the port went away")
     n = len(obs.samples())
+    x_lost = obs.last().x  # the last odometry before the loss (the robot may still have been coasting at x_before)
     start_standin(stack, world, link, name="standin2")
     wait_for(lambda: obs.health.state == system.SERVICE_OK and len(obs.samples()) > n + 3, what="reconnected")
     # the new board starts from zero counts: odometry continues from where it was, without a jump
-    assert abs(obs.last().x - x_before) < 0.01
+    assert abs(obs.last().x - x_lost) < 0.01, (x_before, x_lost, obs.last().x)
     ex.drive(0.2, 0.0, 0.6)
     wait_for(lambda: obs.last().x > x_before + 0.03, what="driving after the reconnect")
     c = obs.counters()
