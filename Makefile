@@ -7,7 +7,8 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: help native setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
+.PHONY: help native setup system-deps proto proto-check lint check test test-fast test-soak docs docs-check run \
+        firmware lock clean \
         bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper bench-planner bench-tsp images image-flash \
         up down compose-test clean-images
 
@@ -15,6 +16,8 @@ help:
 	@echo "make setup       create .venv and install pinned dependencies (idempotent)"
 	@echo "make run         start the router and every service of the stack (simulation, no hardware)"
 	@echo "make test        run every test (lint, generated-code check, firmware host tests, pytest)"
+	@echo "make test-soak   run the integration suites SOAK_RUNS times (5) beside a busy core; per-test pass counts"
+	@echo "make docs        regenerate the generated parts of docs/ (the bus key and robotctl verb tables)"
 	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp (last output line is JSON)"
 	@echo "make firmware    build the ATmega2560 firmware and print its size"
 	@echo "make images      build the container images offline (base, wheelhouse, robotstack:<git revision>)"
@@ -52,11 +55,25 @@ proto-check: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check services tests proto/generate.py
 
-check: proto-check lint
+docs: $(STAMP)
+	$(PY) -m robotctl.docgen docs/interfaces.md
+
+docs-check: $(STAMP)
+	$(PY) -m robotctl.docgen docs/interfaces.md --check
+
+check: proto-check lint docs-check
 
 test: setup check
 	$(MAKE) --no-print-directory -C firmware all harness host-test
 	$(VENV)/bin/pytest -q -n 2 --dist loadgroup
+
+# The integration suites of every service: what `make test-soak` runs beside a busy core, since these
+# are the tests that depend on timing. A new service adds its suite here. Each service's tests should
+# take about 2 minutes at most on a 2-core machine, so the whole suite stays under about 10.
+SOAK_SUITES := tests/runtime tests/motor_bridge tests/replay tests/stack tests/camera_ingest tests/firmware
+SOAK_RUNS ?= 5
+test-soak: native
+	$(PY) tests/support/soak.py --runs $(SOAK_RUNS) $(SOAK_SUITES)
 
 test-fast: $(STAMP)
 	$(VENV)/bin/pytest -q -x -m "not slow"

@@ -71,7 +71,8 @@ REGISTRY: tuple[KeySpec, ...] = (
         Qos.RELIABLE, reply_type=_S.map.OccupancyGrid, doc="full grid snapshot on a version gap",
     ),
     KeySpec("robot/map/frontiers", Kind.TOPIC, _S.map.FrontierClusters, "mapper", doc="frontier clusters"),
-    KeySpec("robot/map/frontier_blacklist", Kind.TOPIC, _S.map.FrontierBlacklist, "executive", Qos.RELIABLE),
+    KeySpec("robot/map/frontier_blacklist", Kind.TOPIC, _S.map.FrontierBlacklist, "executive", Qos.RELIABLE,
+            doc="frontier targets the executive gave up on"),
     # planner (queryables)
     KeySpec("robot/planner/plan", Kind.QUERYABLE, _S.planning.PlanRequest, "planner", Qos.RELIABLE,
             reply_type=_S.planning.PlanReply, doc="feature-constrained RRT*"),
@@ -80,14 +81,16 @@ REGISTRY: tuple[KeySpec, ...] = (
     KeySpec("robot/planner/tsp", Kind.QUERYABLE, _S.planning.TspRequest, "planner", Qos.RELIABLE,
             reply_type=_S.planning.TspReply, doc="visiting order of objects"),
     # drive
-    KeySpec("robot/drive/cmd_vel", Kind.TOPIC, _S.drive.VelocityCommand, "executive", Qos.RELIABLE, operator=True),
+    KeySpec("robot/drive/cmd_vel", Kind.TOPIC, _S.drive.VelocityCommand, "executive", Qos.RELIABLE, operator=True,
+            doc="velocity command (base_link)"),
     KeySpec("robot/drive/odom", Kind.TOPIC, _S.drive.Odometry, "motor_bridge", doc="wheel odometry"),
     KeySpec("robot/drive/ir", Kind.TOPIC, _S.sensors.IrRanges, "motor_bridge", doc="IR ranges"),
     KeySpec("robot/drive/imu", Kind.TOPIC, _S.sensors.Imu, "motor_bridge", doc="IMU with tilt"),
     KeySpec("robot/safety/estop", Kind.TOPIC, _S.drive.EStop, "gateway", Qos.RELIABLE, operator=True,
             doc="e-stop, bypasses the executive"),
     # vision
-    KeySpec("robot/vision/detections", Kind.TOPIC, _S.vision.Detections, "vision", Qos.RELIABLE),
+    KeySpec("robot/vision/detections", Kind.TOPIC, _S.vision.Detections, "vision", Qos.RELIABLE,
+            doc="objects recognised in one frame"),
     # mission
     KeySpec("robot/mission/command", Kind.QUERYABLE, _S.mission.MissionCommand, "executive", Qos.RELIABLE,
             reply_type=_S.mission.MissionCommandReply, operator=True, doc="submit / cancel, accept or reject"),
@@ -99,7 +102,8 @@ REGISTRY: tuple[KeySpec, ...] = (
             reply_type=_S.mission.MissionStateReply, doc="one mission's state by id"),
     # health and time
     KeySpec("robot/health/{service}", Kind.LIVELINESS, None, SERVICE, doc="liveliness token per service"),
-    KeySpec("robot/health/status/{service}", Kind.TOPIC, _S.system.HealthStatus, SERVICE, Qos.RELIABLE),
+    KeySpec("robot/health/status/{service}", Kind.TOPIC, _S.system.HealthStatus, SERVICE, Qos.RELIABLE,
+            doc="starting / ok / degraded with a reason, counters; 1 Hz and on change"),
     KeySpec("robot/clock", Kind.TOPIC, _S.system.Clock, "replay", doc="simulated or recorded time"),
     # ground truth: evaluation only
     KeySpec("sim/truth/pose", Kind.TOPIC, _S.sim.TruePose, "replay"),
