@@ -1,4 +1,4 @@
-# The one robot description (CONTRACTS.md). Every service reads the robot from here.
+# The one robot description (docs/interfaces.md). Every service reads the robot from here.
 # SI units (m, rad, s) unless a name says otherwise. Frames: base_link is the robot
 # centre on the floor, x forward, y left, z up; camera is the optical frame.
 name: dd2425-maze-robot

@@ -1,8 +1,8 @@
 """Motor bridge core: twist -> wheel speeds, wheel odometry, IR calibration and filtering, IMU tilt.
 
 Pure: plain numbers in and out, no bus, no serial port, no environment. Units SI (m, rad, s).
-Frames: base_link x forward, y left, theta counter-clockwise positive (ARCHITECTURE.md, "Known
-slips": dtheta = (d_r - d_l) / B, not the report's eq. 9).
+Frames: base_link x forward, y left, theta counter-clockwise positive: dtheta = (d_r - d_l) / B (the report's
+eq. 9 has the sign reversed).
 
 - Kinematics, report eq. 3-4: w_l = (v - B/2 w) / R, w_r = (v + B/2 w) / R, after clamping the twist
   to the description's limits (and, if a wheel would still exceed max_wheel_speed, scaling both

@@ -14,8 +14,8 @@ y left):
 - Ground travel of a wheel: R * (1 + slip) * dphi * (1 + eps), slip systematic per wheel, eps a
   seeded Ornstein-Uhlenbeck process over travelled distance (stationary sigma, correlation length),
   so the slip noise does not depend on dt. Encoders see dphi, the pose sees the ground travel.
-- Pose: dtheta = (d_r - d_l) / B, d = (d_l + d_r) / 2, integrated as an exact arc (ARCHITECTURE.md,
-  "Known slips": not the report's eq. 9).
+- Pose: dtheta = (d_r - d_l) / B, d = (d_l + d_r) / 2, integrated as an exact arc (the report's
+  eq. 9 has the sign of dtheta reversed).
 - Collision: the footprint (length x width, rotating with theta) against wall and object polygons.
   A step that would overlap is cut (bisection along its arc, to within contact_tolerance) at the last
   free pose; the wheels stall (speed 0). One Collision event is queued when a contact begins; the

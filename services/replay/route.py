@@ -1,6 +1,6 @@
 """Shortest collision-free route for the robot's disc through a world's true geometry.
 
-This is the denominator of every path ratio (CONTRACTS.md `world route`). Method: every obstacle
+This is the denominator of every path ratio (docs/interfaces.md, `world route`). Method: every obstacle
 footprint (thick walls; objects, concave ones by their convex hull) is inflated by the robot's radius
 plus clearance as the Minkowski sum with a regular N-gon that *circumscribes* the disc, so the route
 never comes closer than the radius. The exact shortest path among these convex polygons runs through

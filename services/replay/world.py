@@ -1,4 +1,4 @@
-"""Simulator world: load and validate a world YAML file (CONTRACTS.md "World files").
+"""Simulator world: load and validate a world YAML file (docs/interfaces.md, "World files").
 
 Units are metres and radians; everything here is in the simulator's *world* frame (x, y on the
 floor, z up), which is separate from the robot's `map` frame.

@@ -1,4 +1,4 @@
-"""`robotctl odom replay`: wheel odometry from a tick log (CONTRACTS.md), offline.
+"""`robotctl odom replay`: wheel odometry from a tick log (docs/interfaces.md), offline.
 
 Input CSV `t,left,right` (cumulative encoder ticks; a header row is optional). Output CSV with the
 header `t,x,y,theta`, one row per input row: the first row is the start pose, each later step is

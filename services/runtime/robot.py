@@ -1,6 +1,6 @@
 """The robot description (deploy/robot.yaml): one validated model every service reads.
 
-Units are SI (m, rad, s). Frames follow CONTRACTS.md: base_link x forward, y left, z up;
+Units are SI (m, rad, s). Frames follow docs/interfaces.md: base_link x forward, y left, z up;
 the camera pose is the optical frame (z forward, x right, y down) in base_link.
 """
 

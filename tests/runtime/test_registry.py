@@ -27,7 +27,7 @@ def test_registry_is_consistent():
         if s.kind is keys.Kind.TOPIC:
             assert s.msg_type is not None and "header" in s.msg_type.DESCRIPTOR.fields_by_name or \
                 s.msg_type is msgs.system.Clock, s.pattern
-    # every key CONTRACTS.md names is registered
+    # every key docs/interfaces.md names is registered
     for k in ["hw/camera/raw", "robot/camera/rgbd", "robot/camera/info", "robot/vslam/pose", "robot/vslam/tracking",
               "robot/vslam/map_points", "robot/map/grid", "robot/map/frontiers", "robot/map/frontier_blacklist",
               "robot/planner/plan", "robot/planner/route", "robot/planner/tsp", "robot/drive/cmd_vel",
