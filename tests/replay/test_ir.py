@@ -34,23 +34,43 @@ def physics(walls, objects=(), noise=None, seed=0, start=(0.0, 0.0, 0.0)) -> Phy
 # ---------------------------------------------------------------------------------- tables
 
 
-def test_tables_have_header_and_follow_the_datasheet_curves():
+#: An independent published table of the GP2D120 (MikroElektronika, "Robotics experiment with PIC
+#: microcontroller", table 5-1): output voltage [V] -> measured distance, rounded to whole cm.
+GP2D120_PUBLISHED = [(0.4, 32), (0.5, 26), (0.6, 22), (0.7, 19), (0.8, 16), (0.9, 14), (1.0, 13), (1.1, 12),
+                     (1.2, 11), (1.3, 10), (1.4, 9), (1.5, 8), (1.6, 8), (1.7, 7), (1.8, 7), (1.9, 6), (2.0, 6),
+                     (2.1, 6), (2.2, 5), (2.3, 5), (2.4, 5), (2.5, 5), (2.6, 4)]
+
+
+def v(t: IrTable, cm: float) -> float:
+    return float(t.voltage_at(cm / 100))
+
+
+def test_tables_have_header_and_the_datasheets_typical_values():
     for model in ("GP2D120", "GP2D12"):
         assert (IR_TABLE_DIR / f"{model}.csv").read_text().splitlines()[0] == "distance_cm,voltage_v"
-    v = lambda t, cm: float(t.voltage_at(cm / 100))  # noqa: E731
-    assert G120.peak_distance == pytest.approx(0.03) and v(G120, 3) == pytest.approx(3.0, abs=0.1)
-    assert v(G120, 6) == pytest.approx(2.25, abs=0.1)
-    assert v(G120, 10) == pytest.approx(1.3, abs=0.1)
-    assert v(G120, 20) == pytest.approx(0.75, abs=0.08)
-    assert 0.38 <= v(G120, 30) <= 0.47
-    assert v(G120, 40) < v(G120, 30)
-    assert 0.08 <= G12.peak_distance <= 0.10 and 2.45 <= v(G12, 8) <= 2.65
-    assert v(G12, 20) == pytest.approx(1.3, abs=0.1)
-    assert v(G12, 50) == pytest.approx(0.6, abs=0.06)
-    assert v(G12, 80) == pytest.approx(0.4, abs=0.05)
-    for t in (G120, G12):  # rising below the peak, strictly falling after it
-        k = int(np.argmax(t.voltage))
-        assert k > 2 and np.all(np.diff(t.voltage[: k + 1]) > 0) and np.all(np.diff(t.voltage[k:]) < 0)
+    # electro-optical tables of the data sheets: Vo at the far end of the range, and the output change over it
+    assert v(G120, 30) == pytest.approx(0.40, abs=0.02) and v(G120, 4) - v(G120, 30) == pytest.approx(2.25, abs=0.05)
+    assert v(G12, 80) == pytest.approx(0.40, abs=0.02) and v(G12, 10) - v(G12, 80) == pytest.approx(2.0, abs=0.1)
+    assert G120.peak_distance == pytest.approx(0.03) and 0.08 <= G12.peak_distance <= 0.10
+
+
+@pytest.mark.parametrize("table,near,far", [(G120, 4, 30), (G12, 10, 80)], ids=["GP2D120", "GP2D12"])
+def test_tables_are_monotone_over_their_rated_range(table, near, far):
+    cm = np.linspace(near, far, 500)
+    volts = np.array([v(table, c) for c in cm])
+    assert np.all(np.diff(volts) < 0), "the output must fall strictly with distance over the rated range"
+    k = int(np.argmax(table.voltage))  # and in the file: rising below the peak, strictly falling after it
+    assert k > 2 and np.all(np.diff(table.voltage[: k + 1]) > 0) and np.all(np.diff(table.voltage[k:]) < 0)
+
+
+def test_gp2d120_agrees_with_an_independent_published_table():
+    by_cm: dict[int, list[float]] = {}
+    for volt, cm in GP2D120_PUBLISHED:
+        by_cm.setdefault(cm, []).append(volt)
+    for cm, volts in by_cm.items():
+        if 4 <= cm <= 30:  # its rated range; the published table rounds to whole cm, so compare the centre
+            centre = (min(volts) + max(volts)) / 2
+            assert v(G120, cm) == pytest.approx(centre, abs=0.1), (cm, centre, v(G120, cm))
 
 
 @given(st.floats(0.0, 1.0))
