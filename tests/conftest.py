@@ -12,11 +12,17 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from robotctl.stack import wait_port
 from runtime.proc import die_with_parent
 
 REPO = Path(__file__).resolve().parents[1]
+
+# Property tests never fail on time: a loaded 2-core machine makes any per-example deadline or
+# "too slow" health check fail by chance. (A test's own @settings still sets what it names.)
+settings.register_profile("robotstack", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("robotstack")
 
 
 def free_port() -> int:

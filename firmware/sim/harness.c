@@ -406,7 +406,17 @@ int main(int argc, char **argv)
             clock_gettime(CLOCK_MONOTONIC, &now);
             double wall = (double)(now.tv_sec - t0.tv_sec) + (double)(now.tv_nsec - t0.tv_nsec) * 1e-9;
             double ahead = sim_s / speed - wall;
-            if (ahead > 0.001) {
+            if (ahead < -0.02) {
+                /* Fell behind (a loaded host): carry on from here instead of bursting to catch up, as a
+                 * real board never runs faster than real time; the board's clock just lags the wall. */
+                double lag = -ahead - 0.02;
+                t0.tv_sec += (time_t)lag;
+                t0.tv_nsec += (long)((lag - (double)(time_t)lag) * 1e9);
+                if (t0.tv_nsec >= 1000000000L) {
+                    t0.tv_sec += 1;
+                    t0.tv_nsec -= 1000000000L;
+                }
+            } else if (ahead > 0.001) {
                 struct timespec d = {0, (long)(ahead * 1e9)};
                 nanosleep(&d, NULL);
             }

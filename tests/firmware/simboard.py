@@ -94,14 +94,27 @@ class SimBoard:
         return seq
 
     def drive(self, left_rad_s: float, right_rad_s: float, seconds: float, rate_hz: float = 50.0) -> None:
-        """Send wheel commands at rate_hz for seconds (wall time; the harness runs real time).
+        """Send wheel commands at rate_hz (wall) until the board's clock has advanced by `seconds`.
 
-        50 Hz leaves 130 ms of margin to the 150 ms watchdog when the test host is busy.
+        Board time, not wall time: the harness runs at real time when it can, slower on a loaded
+        host. 50 Hz leaves 130 ms of margin to the 150 ms watchdog when the test host is busy.
         """
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
+        start = self.board_ms()
+        deadline = time.monotonic() + 10 * seconds + 10
+        while self.board_ms() < start + 1000 * seconds:
+            if time.monotonic() > deadline:
+                raise AssertionError(f"the board's clock did not advance {seconds} s (at {self.board_ms()} ms)")
             self.command(left_rad_s, right_rad_s)
             time.sleep(1.0 / rate_hz)
+
+    def board_ms(self) -> int:
+        """The board's clock [ms] in its latest telemetry (0 before the first)."""
+        tels = self.telemetry()
+        return tels[-1].time_ms if tels else 0
+
+    def wait_board_ms(self, t_ms: int, timeout: float = 30.0) -> bp.Telemetry:
+        """The first telemetry stamped at or after board time t_ms [ms]."""
+        return self.wait_for(lambda f: isinstance(f, bp.Telemetry) and f.time_ms >= t_ms, timeout=timeout)
 
     def frames(self) -> list[bp.Frame]:
         with self._lock:

@@ -25,10 +25,10 @@ def _wheel_speed(tels: list[bp.Telemetry], attr: str) -> float:
 
 def test_motors_off_at_start_up(tmp_path):
     with SimBoard(tmp_path) as board:
-        time.sleep(1.2)
+        board.wait_board_ms(1200)
         tels = board.telemetry()
         trace = board.trace()
-    assert len(tels) >= 40, "telemetry should arrive at 50 Hz from reset"
+    assert len(tels) >= 55, "telemetry should arrive at 50 Hz from reset"
     span_s = (tels[-1].time_ms - tels[0].time_ms) / 1000.0
     rate = (len(tels) - 1) / span_s
     print(f"\ntelemetry rate {rate:.1f} Hz over {span_s:.2f} s")
@@ -96,7 +96,8 @@ def test_watchdog_stops_motors_within_200ms(tmp_path):
     with SimBoard(tmp_path) as board:
         board.drive(5.0, 5.0, seconds=1.0)
         last_seq = board.seq
-        time.sleep(0.8)
+        acted = board.wait_for(lambda f: isinstance(f, bp.Telemetry) and f.last_cmd_seq == last_seq)
+        board.wait_board_ms(acted.time_ms + 800)  # watchdog, then the wheels coast down
         tels = board.telemetry()
         trace = board.trace()
     t_last_cmd = trace.rx[-1][0]  # sim time the last host bytes entered the AVR's UART
@@ -155,8 +156,8 @@ def test_corrupted_frames_are_counted_and_not_acted_upon(tmp_path):
 def test_corrupted_command_never_overrides_valid_one(tmp_path):
     """Interleave valid 2 rad/s commands with corrupted 8 rad/s ones: the wheel follows 2 rad/s."""
     with SimBoard(tmp_path) as board:
-        end = time.monotonic() + 2.0
-        while time.monotonic() < end:
+        end_ms = board.wait_telemetry().time_ms + 2000
+        while board.board_ms() < end_ms:
             board.command(2.0, 2.0)
             for wire in _corrupt_frames(board.next_seq()).values():
                 board.send(wire)
@@ -185,7 +186,7 @@ def test_ping_and_config_over_the_wire(tmp_path, bad_watchdog):
         assert t.flag(bp.ST_CONFIG_APPLIED)
         # The shorter watchdog now applies: a single command runs the motors for < 60 + 10 ms.
         board.command(3.0, 3.0)
-        time.sleep(0.5)
+        board.wait_board_ms(board.board_ms() + 500)
         trace = board.trace()
     t_cmd = trace.rx[-1][0]
     on = [t for t, pl, _pr in trace.pwm if t >= t_cmd and pl > 0]

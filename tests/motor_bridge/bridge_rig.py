@@ -103,6 +103,11 @@ class Observer:
         with self.lock:
             return dict(self.health.counters) if self.health else {}
 
+    def stopped(self, still: int = 3) -> bool:
+        """True when the last `still` + 1 odometry samples have the same encoder counts."""
+        s = self.samples()[-(still + 1):]
+        return len(s) == still + 1 and all(o.ticks == s[0].ticks for o in s)
+
     def stop_time_after(self, t_event: float, still: int = 3) -> float:
         """Seconds from t_event until the encoders stopped changing (first of `still` equal samples)."""
         s = [o for o in self.samples() if o.t >= t_event - 0.05]
@@ -121,6 +126,18 @@ class Executive:
 
     def __init__(self, bus):
         self.pub = bus.publisher("robot/drive/cmd_vel", drive.VelocityCommand)
+
+    def drive_until(self, v: float, w: float, done, timeout: float = 20.0, rate: float = 20.0) -> float:
+        """Publish at `rate` until `done()` holds (AssertionError after `timeout` s); returns the wall
+        time of the last command. For a board whose clock may lag the wall (simavr on a loaded host)."""
+        end = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > end:
+                raise AssertionError(f"driving at ({v}, {w}): condition not reached within {timeout} s")
+            self.pub.put(drive.VelocityCommand(linear=v, angular=w, source="executive"))
+            last = time.time()
+            time.sleep(1.0 / rate)
+        return last
 
     def drive(self, v: float, w: float, seconds: float, rate: float = 20.0) -> float:
         """Publish for `seconds`; returns the wall time of the last command."""
@@ -179,7 +196,9 @@ def pwm_zero_after(rows: list[Truth], t_event: float) -> float:
 
 
 def buses(stack):
+    """Observer, executive and operator e-stop publisher, once the bridge's subscriptions reach them."""
     obs = Observer(stack.bus("observer"))
     ex = Executive(stack.bus("executive", Role.SERVICE))
     op = stack.bus("robotctl", Role.TOOL).publisher("robot/safety/estop", drive.EStop)
+    wait_for(lambda: ex.pub.matched() and op.matched(), what="the bridge's cmd_vel and e-stop subscriptions")
     return obs, ex, op

@@ -9,6 +9,7 @@ from __future__ import annotations
 import subprocess
 import time
 
+import numpy as np
 import pytest
 from bridge_rig import buses, distance, start_bridge
 
@@ -48,17 +49,17 @@ def test_bridge_drives_the_firmware_in_simavr(stack, simavr):
     start_bridge(stack, simavr)
     obs, ex, estop = buses(stack)
     wait_for(lambda: len(obs.samples()) > 5, timeout=10, what="odometry from the firmware")
-    time.sleep(0.3)
     start = obs.last()
-    t_last = ex.drive(0.2, 0.0, 1.0)
+    # 0.2 m/s until 0.25 m are done: by distance, since the harness's clock lags the wall on a loaded host
+    t_last = ex.drive_until(0.2, 0.0, lambda: distance(start, obs.last()) > 0.25)
+    cruise = [o.linear for o in obs.samples() if t_last - 0.3 <= o.t <= t_last]  # the board's measured speed
     wait_for(lambda: obs.last().t > t_last + 1.2, what="1.2 s more")
     stop_s = obs.stop_time_after(t_last)
     end = obs.last()
-    d = distance(start, end)
-    d_cmd = 0.2 * (1.0 + 0.5) - 0.5 * 0.2 * 0.4
-    print(f"\nsimavr straight: odom {d:.4f} m (commanded ~{d_cmd:.3f} m), heading {end.theta:+.4f} rad, "
-          f"wheels still {stop_s:.3f} s after the last cmd_vel")
-    assert abs(d - d_cmd) < 0.2 * d_cmd
+    v = float(np.median(cruise))
+    print(f"\nsimavr straight: cruising at {v:.3f} m/s (commanded 0.2), odom {distance(start, end):.4f} m, "
+          f"heading {end.theta:+.4f} rad, wheels still {stop_s:.3f} s after the last cmd_vel")
+    assert abs(v - 0.2) < 0.02  # PID, the wheel model and the bridge's kinematics agree
     assert abs(end.theta) < 0.1
     assert stop_s < 1.0
     # e-stop while turning in place

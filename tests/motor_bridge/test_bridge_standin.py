@@ -51,7 +51,6 @@ def test_drive_timeout_and_estop(stack, tmp_path):
     start_bridge(stack, link)
     obs, ex, estop = buses(stack)
     wait_for(lambda: len(obs.samples()) > 5, what="odometry")
-    time.sleep(0.3)  # the executive's publisher meets the bridge's subscriber
 
     # 1) forward 0.2 m/s for 1.5 s, then silence: the bridge keeps the command for cmd_timeout, then stops
     start = obs.last()
@@ -117,12 +116,11 @@ def test_ir_bumper_refuses_forward_motion_at_a_wall(stack, tmp_path):
     start_bridge(stack, link, ROBOT_IR_STOP_DISTANCE="0.20")
     obs, ex, _ = buses(stack)
     wait_for(lambda: obs.front() is not None and len(obs.samples()) > 5, what="odometry and IR")
-    time.sleep(0.3)
-    f = obs.front()
-    assert f.status == sensors.RANGE_STATUS_OK and f.range == pytest.approx(0.455, abs=0.04), f
+    wait_for(lambda: obs.front().status == sensors.RANGE_STATUS_OK and abs(obs.front().range - 0.455) < 0.04,
+             what=f"the front IR sensor to read the wall 0.455 m ahead (reads {obs.front()})")
     start = obs.last()
     ex.drive(0.2, 0.0, 3.5)  # 0.7 m commanded; the wall face is 0.455 m ahead of the sensor
-    time.sleep(0.3)
+    wait_for(obs.stopped, what="the robot to stand still at the wall")
     f, end = obs.front(), obs.last()
     travelled = distance(start, end)
     rows = read_truth(truth)
@@ -135,8 +133,7 @@ def test_ir_bumper_refuses_forward_motion_at_a_wall(stack, tmp_path):
     # backing up is allowed
     back0 = obs.last()
     ex.drive(-0.1, 0.0, 0.6)
-    time.sleep(0.2)
-    assert obs.last().x < back0.x - 0.02
+    wait_for(lambda: obs.last().x < back0.x - 0.02, what="backing up from the wall")
 
 
 def test_missing_device_then_reconnect_after_restart(stack, tmp_path):

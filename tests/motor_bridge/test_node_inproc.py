@@ -16,7 +16,7 @@ from motor_bridge.node import MotorBridgeNode, MotorBridgeSettings
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.msgs import drive, sensors, system
 from runtime.robot import REPO_ROOT, load_robot
-from support.wait import wait_for
+from support.wait import holds_for, wait_for
 
 ROBOT = load_robot(overrides={"limits": {"linear_acceleration": 1000.0, "angular_acceleration": 1000.0}})
 R, B, M = ROBOT.drive.wheel_radius, ROBOT.drive.base_width, ROBOT.drive.ticks_per_rev
@@ -219,5 +219,5 @@ def test_config_from_the_description_until_the_board_applies_it(rig):
     assert cfg.speed_limit_mrad_s == round(d.max_wheel_speed * 1000) and cfg.watchdog_ms == 150
     assert (cfg.kp_q16, cfg.ki_q16) == (8 * 65536, 150 * 65536)
     rig.telemetry()  # applied: no more CONFIG
-    time.sleep(0.1)
-    assert sum(isinstance(f, bp.Config) for f in rig.dev.port.frames) == 1
+    holds_for(lambda: sum(isinstance(f, bp.Config) for f in rig.dev.port.frames) == 1, 0.3,
+              what="exactly one CONFIG once the board applied it")

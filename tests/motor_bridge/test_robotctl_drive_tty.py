@@ -6,7 +6,6 @@ import os
 import subprocess
 import sys
 import threading
-import time
 
 import pytest
 
@@ -44,8 +43,7 @@ def test_drive_teleop_in_a_tty(stack):
         wait_for(lambda: got[-1][:2] == (0.0, 0.0), what="space: stop")
         os.write(master, b"wq")
         assert p.wait(5) == 0, p.stderr.read()
-        time.sleep(0.3)
-        assert got[-1][:2] == (0.0, 0.0), "quitting sends a stop"
+        wait_for(lambda: got[-1][:2] == (0.0, 0.0), what="quitting sends a stop")
     finally:
         if p.poll() is None:
             p.kill()

@@ -11,6 +11,7 @@ import pytest
 from runtime.bus import Role
 from runtime.clock import from_timestamp
 from runtime.msgs import sensors, sim, system
+from support.wait import holds_for, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -42,6 +43,19 @@ class Collect:
             return self.items[-1]
 
 
+def _settled(clock: Collect, quiet: float = 0.3) -> float | None:
+    """The clock's time once no new tick has arrived for `quiet` s of wall time, else None."""
+    n, t = len(clock), from_timestamp(clock.last().time)
+    time.sleep(quiet)
+    return t if len(clock) == n else None
+
+
+def _counter(health: Collect, name: str) -> int:
+    """The last reported value of a health counter, -1 before the first report that has it."""
+    with health.lock:
+        return int(health.items[-1].counters.get(name, -1)) if health.items else -1
+
+
 def test_frames_clock_truth_and_control(stack):
     stack.start("replay", ["-m", "replay"], SMALL)
     obs = stack.bus("observer", Role.EVALUATOR)
@@ -69,13 +83,11 @@ def test_frames_clock_truth_and_control(stack):
     # pause: the clock stops; step 0.5 s: it moves by 0.5 s and stops again
     rep = obs.query("sim/control", sim.SimControl(action="pause"), sim.SimControlReply)
     assert rep.ok
-    time.sleep(0.3)
-    t0 = from_timestamp(clock.last().time)
-    time.sleep(0.5)
-    assert from_timestamp(clock.last().time) == t0
+    t0 = wait_for(lambda: _settled(clock), what="the clock to stop after the pause")
+    holds_for(lambda: from_timestamp(clock.last().time) == t0, 0.5, what="the paused clock standing still")
     assert obs.query("sim/control", sim.SimControl(action="step", value=0.5), sim.SimControlReply).ok
-    time.sleep(1.5)
-    t1 = from_timestamp(clock.last().time)
+    wait_for(lambda: from_timestamp(clock.last().time) >= t0 + 0.49, what="the clock to move by the 0.5 s step")
+    t1 = wait_for(lambda: _settled(clock), what="the clock to stop after the step")
     assert t1 - t0 == pytest.approx(0.5, abs=0.02)
     bad = obs.query("sim/control", sim.SimControl(action="fly"), sim.SimControlReply)
     assert not bad.ok and "unknown action" in bad.message
@@ -103,19 +115,22 @@ def test_lockstep_waits_for_the_consumer(stack, tmp_path):
     obs = stack.bus("observer", Role.EVALUATOR)
     frames = Collect()
     obs.subscribe("hw/camera/raw", sensors.RawRgbdFrame, frames, depth=100)
-    # no consumer: as fast as possible, yet one frame per lockstep timeout
-    time.sleep(2.5)
-    n_alone = len(frames)
-    assert 1 <= n_alone <= 4, n_alone
-    # with camera ingest consuming, frames flow as fast as it keeps up
+    health = Collect()
+    obs.subscribe("robot/health/status/replay", system.HealthStatus, health, depth=100)
+    # no consumer: each frame waits out the lockstep timeout (1 s) for the consumer, and counts it
+    wait_for(lambda: _counter(health, "lockstep_timeouts") >= 2, timeout=20,
+             what="lockstep timeouts counted while nobody consumes the frames")
+    # with camera ingest consuming, frames flow as fast as it keeps up, without waiting out the timeout
     stack.start("camera_ingest", ["-m", "camera_ingest"], {"ROBOT_CLOCK": "bus", "ROBOT_ROBOT_DESCRIPTION": robot})
-    n0 = len(frames)
-    time.sleep(2.0)
-    assert len(frames) - n0 > 8
-    # every frame but the newest has been consumed before the next was made
     done = Collect()
     obs.subscribe("robot/camera/rgbd", sensors.RgbdFrame, done, depth=100)
-    time.sleep(1.5)
+    wait_for(lambda: len(done) >= 3, timeout=20, what="camera ingest consuming frames")
+    timeouts, n0 = _counter(health, "lockstep_timeouts"), len(frames)
+    wait_for(lambda: len(frames) - n0 > 8, timeout=30, what="frames flowing with a consumer")
+    n_health = len(health)
+    wait_for(lambda: len(health) > n_health, what="the next health report")
+    assert _counter(health, "lockstep_timeouts") <= timeouts + 1, (timeouts, _counter(health, "lockstep_timeouts"))
+    # every frame but the newest has been consumed before the next was made
     with frames.lock, done.lock:
         made = [from_timestamp(m.header.stamp) for m in frames.items[-5:]]
         taken = {round(from_timestamp(m.header.stamp), 4) for m in done.items}
@@ -143,18 +158,17 @@ def test_stand_in_inside_the_simulator_drives_the_true_robot(stack, tmp_path):
         pass  # a host joining mid-stream may see one partial frame first: sync on the first good one
     reader.errors = dict.fromkeys(reader.errors, 0)
     tele = []
-    t_end = time.monotonic() + 2.0
     seq = 0
-    while time.monotonic() < t_end:  # 4 rad/s on both wheels for 2 s, commands at 20 Hz
+    t0, deadline = time.monotonic(), time.monotonic() + 30.0
+    # 4 rad/s on both wheels, commands at 20 Hz, until 100 telemetry frames (2 s at 50 Hz) came back
+    while len(tele) < 100 and time.monotonic() < deadline:
         seq += 1
         port.write(bp.encode_wheel_command(seq, 4.0, 4.0))
         tele += [f for f in reader.feed(port.read(512)) if isinstance(f, bp.Telemetry)]
         time.sleep(0.05)
     port.close()
-    assert len(tele) > 60, len(tele)  # ~50 Hz
-    assert tele[-1].last_cmd_seq >= seq - 3
+    assert len(tele) >= 100, f"{len(tele)} telemetry frames in {time.monotonic() - t0:.1f} s"
+    assert tele[-1].last_cmd_seq >= seq - 3  # the board acts on the latest commands
     assert tele[-1].enc_left > 300 and tele[-1].enc_right > 300
-    time.sleep(0.5)  # the board's watchdog stops the wheels once commands stop
-    x1 = truth.last().pose_world_base.x
-    assert x1 - x0 > 0.2, (x0, x1)  # 4 rad/s * 0.05 m ~ 0.2 m/s
+    wait_for(lambda: truth.last().pose_world_base.x - x0 > 0.2, what="the true robot to move 0.2 m")
     assert sum(reader.errors.values()) == 0, reader.errors

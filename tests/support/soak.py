@@ -29,20 +29,22 @@ def _hog() -> None:
         pass
 
 
-def _outcomes(junit: Path) -> dict[str, str]:
-    """test id -> passed | failed | error | skipped, from a JUnit XML report."""
-    out: dict[str, str] = {}
+def _outcomes(junit: Path) -> dict[str, tuple[str, str]]:
+    """test id -> (passed | failed | error | skipped, first line of the failure), from a JUnit XML report."""
+    out: dict[str, tuple[str, str]] = {}
     if not junit.exists():
         return out
     for case in ET.parse(junit).getroot().iter("testcase"):
         name = f"{case.get('classname', '')}::{case.get('name', '')}"
-        state = "passed"
+        state, why = "passed", ""
         for child in case:
             if child.tag in ("failure", "error"):
                 state = "failed" if child.tag == "failure" else "error"
+                why = (child.get("message") or (child.text or "").strip()).splitlines()[0][:160] if (
+                    child.get("message") or child.text) else ""
             elif child.tag == "skipped":
                 state = "skipped"
-        out[name] = state
+        out[name] = (state, why)
     return out
 
 
@@ -74,15 +76,15 @@ def main(argv: list[str] | None = None) -> int:
                 proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
                 durations.append(time.monotonic() - t0)
                 outcomes = _outcomes(junit)
-                for name, state in outcomes.items():
+                for name, (state, _) in outcomes.items():
                     results[name].append(state)
-                bad = sorted(n for n, s in outcomes.items() if s in ("failed", "error"))
+                bad = sorted(n for n, (s, _) in outcomes.items() if s in ("failed", "error"))
                 ok = proc.returncode == 0
                 run_ok += ok
                 summary = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else "(no output)"
                 print(f"soak: run {i}: {'green' if ok else 'RED'} in {durations[-1]:.0f} s: {summary}", flush=True)
                 for n in bad:
-                    print(f"soak:   failed: {n}", flush=True)
+                    print(f"soak:   failed: {n}: {outcomes[n][1]}", flush=True)
                 if not ok and not bad:  # a collection error or a crash: show the tail
                     print("\n".join(proc.stdout.splitlines()[-30:] + proc.stderr.splitlines()[-30:]), flush=True)
     finally:

@@ -67,6 +67,14 @@ class Publisher(Generic[M]):
         self._bus._put(self, data)
         self.count += 1
 
+    def matched(self) -> bool:
+        """True once at least one subscriber of this key is known to this publisher.
+
+        On Zenoh, subscriptions propagate asynchronously: a sample put before the publisher knows a
+        subscriber is not sent. Tests and tools that must not lose the first samples wait for this.
+        """
+        return self._bus._matched(self)
+
 
 @dataclass
 class _Sub:
@@ -385,6 +393,9 @@ class Bus(ABC):
 
     @abstractmethod
     def _put(self, pub: Publisher, data: bytes) -> None: ...
+
+    @abstractmethod
+    def _matched(self, pub: Publisher) -> bool: ...
 
     @abstractmethod
     def _declare_subscriber(self, sub: _Sub) -> None: ...

@@ -57,6 +57,10 @@ class InProcBus(Bus):
         for bus, sub in targets:
             bus._deliver(sub, pub.key, pub._encoding, data)
 
+    def _matched(self, pub: Publisher) -> bool:
+        with self.hub.lock:
+            return any(intersects(s.key, pub.key) for _b, s in self.hub.subs)
+
     def _declare_subscriber(self, sub: _Sub) -> None:
         with self.hub.lock:
             self.hub.subs.append((self, sub))

@@ -73,6 +73,12 @@ class ZenohBus(Bus):
     def _put(self, pub: Publisher, data: bytes) -> None:
         pub._zpub.put(data)
 
+    def _matched(self, pub: Publisher) -> bool:
+        try:
+            return bool(pub._zpub.matching_status.matching)
+        except zenoh.ZError:  # undeclared, or the session closed
+            return False
+
     def _declare_subscriber(self, sub: _Sub) -> None:
         def on_sample(sample: zenoh.Sample) -> None:
             if sample.kind != zenoh.SampleKind.PUT:
