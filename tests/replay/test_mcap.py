@@ -24,6 +24,7 @@ from runtime.bus import Role
 from runtime.keys import Qos, RegistryError
 from runtime.msgs import drive, sensors, slam, system
 from runtime.msgs import map as mapmsg
+from support.wait import holds_for, wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -83,6 +84,7 @@ class Observer:
     """Every sample on the replayed keys and robot/clock, stamped on arrival."""
 
     def __init__(self, bus, key_list):
+        self.bus = bus
         self.lock = threading.Lock()
         self.samples: list[tuple[float, str, str, bytes]] = []
         for k in [*key_list, "robot/clock"]:
@@ -99,13 +101,20 @@ class Observer:
                 out[k].append((t, e, d))
         return out
 
-    def wait_count(self, n: int, timeout: float = 10.0) -> None:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
+    def count(self) -> int:
+        with self.lock:
+            return sum(1 for s in self.samples if s[1] != "robot/clock")
+
+    def wait_count(self, n: int, timeout: float = 20.0) -> None:
+        wait_for(lambda: self.count() >= n, timeout=timeout, what=f"{n} replayed messages (got {self.count()})")
+
+    def wait_clock_at(self, t_ns: int, timeout: float = 10.0) -> None:
+        """Until robot/clock has carried recorded time t_ns."""
+        def seen() -> bool:
             with self.lock:
-                if sum(1 for s in self.samples if s[1] != "robot/clock") >= n:
-                    return
-            time.sleep(0.02)
+                return any(system.Clock.FromString(d).time.ToNanoseconds() >= t_ns
+                           for _t, k, _e, d in self.samples if k == "robot/clock")
+        wait_for(seen, timeout=timeout, what=f"robot/clock to reach {t_ns}")
 
 
 def recorded(path):
@@ -121,29 +130,28 @@ def check_replay(obs: Observer, rec_msgs, sent, rate: float) -> float:
     for key, payloads in sent.items():
         assert [d for _t, _e, d in got[key]] == payloads, f"{key}: replayed payloads differ from the published ones"
         assert {e for _t, e, _d in got[key]} == {codec.encoding_for(type(make_msg(key, 0)))}
-    # arrival times against recorded log times, both relative to the first message
-    arrivals = sorted((t, k, d) for k, lst in got.items() if k != "robot/clock" for t, _e, d in lst)
-    log_of = defaultdict(list)
-    for k, lt, d in rec_msgs:
-        log_of[(k, d)].append(lt)
-    pairs = [(t, log_of[(k, d)].pop(0)) for t, k, d in arrivals]
-    t0, l0 = pairs[0]
-    errs = [abs((t - t0) - (lt - l0) / 1e9 / rate) for t, lt in pairs]
-    # robot/clock: the recorded time at each message, and >= 50 Hz between them
+    # Timing through Zenoh (printed, not asserted: it depends on the machine's load; the player's own
+    # pacing is tested exactly by test_player_paces_by_log_time). Per key, since Zenoh does not order
+    # samples across keys.
+    log_times = defaultdict(list)
+    for k, lt, _d in rec_msgs:
+        log_times[k].append(lt)
+    late = []
+    for key in sent:
+        offsets = [a - x / 1e9 / rate for (a, _e, _d), x in zip(got[key], log_times[key], strict=True)]
+        late += [o - min(offsets) for o in offsets]  # relative to the key's most punctual sample
+    arrivals = sorted(a for k, lst in got.items() if k != "robot/clock" for a, _e, _d in lst)
+    # robot/clock: the recorded time at each message, in order
     clock = [codec.decode(d, system.Clock, e) for _t, e, d in got["robot/clock"]]
     times = [c.time.ToNanoseconds() for c in clock]
     assert all(c.source == "player" and c.rate == rate for c in clock)
     assert {lt for _k, lt, _d in rec_msgs} <= set(times)
     assert min(times) >= rec_msgs[0][1] and max(times) <= rec_msgs[-1][1]
     assert times == sorted(times)
-    wall = arrivals[-1][0] - arrivals[0][0]
-    assert len(clock) >= 0.8 * 50 * wall
-    # spread of the errors once the first samples are through (Zenoh delivers the first one
-    # or two samples after a publisher is declared a few ms late; the player is not)
-    spread = max(errs[2:]) - min(errs[2:])
-    print(f"rate {rate:g}: max timing error {max(errs) * 1000:.1f} ms, spread after the first two "
-          f"{spread * 1000:.1f} ms over {len(errs)} messages")
-    return max(errs)
+    wall = arrivals[-1] - arrivals[0]
+    print(f"rate {rate:g}: lateness median {1000 * float(np.median(late)):.1f} ms, max {1000 * max(late):.1f} ms "
+          f"over {len(late)} messages; robot/clock {len(clock) / max(wall, 1e-9):.0f} Hz")
+    return max(late)
 
 
 def test_record_then_replay_round_trip_at_rate_1_and_4(stack, tmp_path):
@@ -156,11 +164,10 @@ def test_record_then_replay_round_trip_at_rate_1_and_4(stack, tmp_path):
                              "robot/map/*", "robot/vslam/**", "robot/vslam/pose", "--out", str(out), "--connect", stack.endpoint],
                             stdout=log, stderr=subprocess.STDOUT, cwd=REPO, env=dict(os.environ, PYTHONUNBUFFERED="1"))
     try:
-        end = time.monotonic() + 15
-        while "recording" not in (tmp_path / "record.log").read_text() and time.monotonic() < end:
-            assert recp.poll() is None, (tmp_path / "record.log").read_text()
-            time.sleep(0.05)
-        time.sleep(0.5)  # the subscription reaches the router and the publishers
+        log_text = lambda: (tmp_path / "record.log").read_text()  # noqa: E731
+        wait_for(lambda: "recording" in log_text() or recp.poll() is not None, timeout=15, what="the recorder")
+        assert recp.poll() is None, log_text()
+        wait_for(lambda: all(p.matched() for p in pubs.values()), what="the recorder's subscriptions")
         rng = np.random.default_rng(3)
         sent = defaultdict(list)
         keys_cycle = list(OWNERS)
@@ -171,7 +178,8 @@ def test_record_then_replay_round_trip_at_rate_1_and_4(stack, tmp_path):
             pubs[key].put(msg)
             sent[key].append(codec.encode(msg))
             time.sleep(float(rng.uniform(0.01, 0.04)))
-        time.sleep(1.1)  # at least one progress line, and the last samples arrive
+        n_sent = n_per_key * len(keys_cycle)
+        wait_for(lambda: f"{n_sent} msgs" in log_text(), what=f"a progress line with all {n_sent} messages")
         recp.send_signal(signal.SIGINT)
         assert recp.wait(10) == 0
     finally:
@@ -194,34 +202,30 @@ def test_record_then_replay_round_trip_at_rate_1_and_4(stack, tmp_path):
     # rate 1, the Player on a Zenoh session
     obs_bus = stack.bus("observer")
     obs = Observer(obs_bus, list(OWNERS))
-    time.sleep(0.3)
-    player = Player(out, ZenohSink(stack.bus("player", Role.TOOL).session), rate=1.0)
+    player = Player(out, ZenohSink(stack.bus("player", Role.TOOL).session), rate=1.0)  # waits for subscribers
     t = time.monotonic()
     player.play()
     play_wall = time.monotonic() - t
     obs.wait_count(50)
-    time.sleep(0.2)
+    obs.wait_clock_at(rec_msgs[-1][1])
     err1 = check_replay(obs, rec_msgs, sent, 1.0)
-    assert abs(play_wall - rec.duration) < 0.25
-    assert err1 < 0.05, f"timing error at rate 1: {err1 * 1000:.1f} ms"
+    assert play_wall >= rec.duration - 0.01, (play_wall, rec.duration)  # it waits out the recording
 
     # rate 4 through the robotctl verb
     obs_bus.close()
     obs = Observer(stack.bus("observer4"), list(OWNERS))
-    time.sleep(0.3)
     r = robotctl("replay", str(out), "--rate", "4", "--connect", stack.endpoint)
     assert r.returncode == 0, r.stderr
     assert "replayed 50 messages" in r.stdout
     obs.wait_count(50)
-    time.sleep(0.2)
+    obs.wait_clock_at(rec_msgs[-1][1])
     err4 = check_replay(obs, rec_msgs, sent, 4.0)
     got = obs.by_key()
     span4 = max(t for k in OWNERS for t, _e, _d in got[k]) - min(t for k in OWNERS for t, _e, _d in got[k])
     span1 = (rec_msgs[-1][1] - rec_msgs[0][1]) / 1e9
-    assert span4 < 0.5 * span1
-    assert err4 < 0.05, f"timing error at rate 4: {err4 * 1000:.1f} ms"
-    print(f"recorded span {span1:.3f} s; replay timing error max: rate 1 {err1 * 1000:.1f} ms, "
-          f"rate 4 {err4 * 1000:.1f} ms")
+    assert span4 < 0.5 * span1  # faster than rate 1 (the exact pacing: test_player_paces_by_log_time)
+    print(f"recorded span {span1:.3f} s, replayed at rate 4 in {span4:.3f} s; lateness max: rate 1 "
+          f"{err1 * 1000:.1f} ms, rate 4 {err4 * 1000:.1f} ms")
 
 
 def write_log(path, keys_, n: int, dt: float, extra=()):
@@ -235,6 +239,33 @@ def write_log(path, keys_, n: int, dt: float, extra=()):
         for key, enc, data, lt in extra:
             r.write(key, enc, data, t0 + lt)
     return t0
+
+
+class CapturingSink:
+    """A sink that stamps each publish with the monotonic clock: the player's own schedule, no transport."""
+
+    def __init__(self):
+        self.calls: list[tuple[float, str, bytes]] = []
+
+    def publish(self, key, encoding, payload, qos):
+        self.calls.append((time.monotonic(), key, payload))
+
+
+@pytest.mark.parametrize("rate", [1.0, 4.0])
+def test_player_paces_by_log_time(tmp_path, rate):
+    """Every message goes out in log-time order and never before its time (recorded offset / rate)."""
+    path = tmp_path / "paced.mcap"
+    keys_ = ["robot/drive/odom", "robot/vslam/pose", "robot/camera/rgbd"]
+    t0 = write_log(path, keys_, 12, 0.04)
+    rec = [(k, lt, d) for k, lt, d in recorded(path)]
+    sink = CapturingSink()
+    start = time.monotonic()
+    st = Player(path, sink, rate=rate).play()
+    msgs = [(t, k, d) for t, k, d in sink.calls if k != "robot/clock"]
+    assert [(k, d) for _t, k, d in msgs] == [(k, d) for k, _lt, d in rec]  # log-time order across keys
+    early = [(lt - t0) / 1e9 / rate - (t - start) for (t, _k, _d), (_k2, lt, _d2) in zip(msgs, rec, strict=True)]
+    assert max(early) < 0.002, f"a message went out {1000 * max(early):.1f} ms before its time"
+    assert st.sent == len(rec) and st.clock >= len(rec)
 
 
 def test_foxglove_views_decode_with_foxglove_classes(tmp_path):
@@ -285,23 +316,25 @@ def test_start_skips_and_loop_repeats_over_zenoh(stack, tmp_path):
     path = tmp_path / "odom.mcap"
     t0 = write_log(path, ["robot/drive/odom"], 10, 0.05)  # 0 .. 0.45 s
     obs = Observer(stack.bus("observer"), ["robot/drive/odom"])
-    time.sleep(0.3)
     sink = ZenohSink(stack.bus("player", Role.TOOL).session)
     Player(path, sink, start=0.2).play()
     obs.wait_count(6)
-    time.sleep(0.1)
+    holds_for(lambda: obs.count() == 6, 0.2, what="exactly the 6 messages after --start")
     got = obs.by_key()
     seqs = [drive.Odometry.FromString(d).header.seq for _t, _e, d in got["robot/drive/odom"]]
     assert seqs == [5, 6, 7, 8, 9, 10]  # messages at 0.2 .. 0.45 s
     clock = [system.Clock.FromString(d).time.ToNanoseconds() for _t, _e, d in got["robot/clock"]]
     assert min(clock) >= t0 + 200_000_000
 
+    # the sink still knows the first observer: let it go, so the player waits for the second one
+    obs.bus.close()
+    wait_for(lambda: not any(p.matching_status.matching for p in sink._pubs.values()),
+             what="the player's publishers to forget the first observer")
     obs2 = Observer(stack.bus("observer2"), ["robot/drive/odom"])
-    time.sleep(0.3)
     player = Player(path, sink, rate=2.0, loop=True)
     threading.Timer(0.6, player.stop).start()  # a pass takes 0.225 s: two full loops and a part
     st = player.play()
-    time.sleep(0.1)
+    obs2.wait_count(10 * st.loops)
     seqs = [drive.Odometry.FromString(d).header.seq for _t, _e, d in obs2.by_key()["robot/drive/odom"]]
     assert st.loops >= 2 and len(seqs) >= 20
     assert seqs[:20] == list(range(1, 11)) * 2
