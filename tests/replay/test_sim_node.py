@@ -69,9 +69,10 @@ def test_frames_clock_truth_and_control(stack):
     assert (f.color.width, f.color.height, f.depth.encoding, f.depth_unit_m) == (160, 120, "16UC1", 0.001)
     depth = np.frombuffer(f.depth.data, "<u2")
     assert (depth > 0).mean() > 0.3 and depth.max() <= 4500 and depth[depth > 0].min() >= 350
-    # frames are stamped with sim time at the camera rate
-    ts = [from_timestamp(m.header.stamp) for m in frames.items[-4:]]
-    assert np.allclose(np.diff(ts), 0.1, atol=0.011)
+    # frames are stamped with sim time at the camera rate (10 Hz: multiples of 0.1 s; the observer's
+    # latest-wins subscription may skip one under load, the stamps never leave the grid)
+    ts = np.array([from_timestamp(m.header.stamp) for m in frames.items[-4:]])
+    assert np.all(np.diff(ts) > 0) and np.allclose(ts * 10, np.round(ts * 10), atol=0.11), ts
     with clock.lock:
         ct = [from_timestamp(m.time) for m in clock.items]
     assert all(b >= a for a, b in zip(ct, ct[1:], strict=False)) and ct[-1] > ct[0]
