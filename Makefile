@@ -8,14 +8,15 @@ STAMP := $(VENV)/.installed
 export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: help native setup system-deps proto proto-check lint check test test-fast run firmware lock clean \
-        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper bench-planner bench-tsp images image-flash \
+        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper bench-planner bench-tsp bench-vslam \
+        bench-mam-validation images image-flash \
         up down compose-test clean-images
 
 help:
 	@echo "make setup       create .venv and install pinned dependencies (idempotent)"
 	@echo "make run         start the router and every service of the stack (simulation, no hardware)"
 	@echo "make test        run every test (lint, generated-code check, firmware host tests, pytest)"
-	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp (last output line is JSON)"
+	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp vslam mam-validation (last output line is JSON)"
 	@echo "make firmware    build the ATmega2560 firmware and print its size"
 	@echo "make images      build the container images offline (base, wheelhouse, robotstack:<git revision>)"
 	@echo "make up / down   the stack in containers (PROFILE=sim, the default, or robot); docs/deploy.md"
@@ -95,6 +96,19 @@ bench-mapper: $(STAMP)
 
 bench-bridge: native
 	$(PY) -m motor_bridge.bench
+
+# ORB-SLAM3 (pyorbslam3) in a virtual environment of its own: it can never move the stack's numpy or OpenCV
+ORBSLAM3_VENV := .venv-orbslam3
+$(ORBSLAM3_VENV)/.installed:
+	$(PYTHON) -m venv $(ORBSLAM3_VENV)
+	$(ORBSLAM3_VENV)/bin/pip install -q pyorbslam3==0.1.1 numpy opencv-python-headless
+	touch $@
+
+bench-vslam: $(STAMP) $(ORBSLAM3_VENV)/.installed
+	$(PY) -m vslam.bench --orbslam3-python $(ORBSLAM3_VENV)/bin/python
+
+bench-mam-validation: $(STAMP)
+	$(PY) -m vslam.bench_mam
 
 clean:
 	rm -rf $(VENV) build firmware/build .pytest_cache .ruff_cache

@@ -69,6 +69,26 @@ def drive(start: tuple[float, float, float], legs: Sequence[tuple], step: float 
     return poses  # type: ignore[return-value]
 
 
+def waypoint_poses(waypoints: Sequence[tuple[float, float, float]], step: float = 0.05,
+                   turn_step: float = math.radians(3)) -> list[tuple[float, float, float]]:
+    """Poses along (x, y, theta) waypoints, as `timed_poses` drives them but spaced by distance: a waypoint
+    at the previous position turns in place (the short way, <= turn_step), else position and heading move
+    together (<= step [m] apart)."""
+    w = [tuple(float(v) for v in p) for p in waypoints]
+    poses = [w[0]]
+    for x1, y1, th1 in w[1:]:
+        x0, y0, th0 = poses[-1]
+        L = math.hypot(x1 - x0, y1 - y0)
+        if L < 1e-9:
+            _turn(poses, th1, turn_step)
+            continue
+        d = wrap(th1 - th0)
+        n = max(int(math.ceil(L / step - 1e-9)), int(math.ceil(abs(d) / turn_step - 1e-9)), 1)
+        for k in range(1, n + 1):
+            poses.append((x0 + (x1 - x0) * k / n, y0 + (y1 - y0) * k / n, wrap(th0 + d * k / n)))
+    return poses
+
+
 def timed_poses(waypoints: Sequence[tuple[float, float, float]], speed: float, rate: float,
                 angular_speed: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """Sample (x, y, theta) waypoints at `rate` [Hz] moving at `speed` [m/s] / `angular_speed` [rad/s].

@@ -2,9 +2,8 @@
 feature-aware route keep it? Counts what the rendered camera sees, nothing scripted.
 
 The shortest route (replay.route) is driven forward (turning in place at its vertices); the
-feature-aware route is a scripted drive per world that keeps textured walls in view: the paper's
-manoeuvre of backing into the corner while looking at the feature-rich corridor, then turning
-through the textured side. Both are rendered with the noisy sensor model and checked with ORB
+feature-aware route is the world file's `detour` waypoints (the paper's manoeuvre of backing into
+the corner while looking at the feature-rich corridor, then turning through the textured side). Both are rendered with the noisy sensor model and checked with ORB
 (1000 features, ratio-test matches between consecutive frames; ORB-SLAM2 loses tracking with fewer
 than 30 inliers).
 
@@ -24,22 +23,20 @@ import numpy as np
 from replay.features import track_features
 from replay.render import RgbdCamera
 from replay.route import robot_route_radius, shortest_route
-from replay.trajectory import drive, follow_polyline
+from replay.trajectory import follow_polyline, waypoint_poses
 from replay.world import World, load_world
 from runtime.camera import CameraModel
 
-#: feature-aware drives (legs for replay.trajectory.drive), from each world's start
-DETOURS: dict[str, list[tuple]] = {
-    # back along corridor 1 facing the start wall, turn clockwise in the corner looking at the
-    # textured inner walls, then forward up corridor 2
-    "paper_env1": [("turn", math.pi, "cw"), ("backward", 5.8, 0.8), ("turn", math.pi / 2, "cw"),
-                   ("forward", 5.8, 6.22)],
-    # turn towards the textured north wall, back along the corridor to below the doorway, turn
-    # clockwise looking at the corridor's north wall, go through the doorway towards room B's
-    # textured partition, then turn left to the goal along room B's textured walls
-    "paper_env2": [("turn", math.pi, "ccw"), ("backward", 7.75, 0.9), ("turn", math.pi / 2, "cw"),
-                   ("forward", 7.75, 3.3), ("forward", 2.92, 5.45)],
-}
+#: the waypoints path of a world file that is its feature-aware drive
+DETOUR_PATH = "detour"
+
+
+def detour_waypoints(world: World) -> list[tuple[float, float, float]]:
+    """The world's feature-aware drive: its `detour` waypoints (KeyError naming the world if it has none)."""
+    if DETOUR_PATH not in world.waypoints:
+        raise KeyError(f"world {world.name} has no waypoints path {DETOUR_PATH!r} (its feature-aware drive)")
+    return world.waypoints[DETOUR_PATH]
+
 
 #: the corner the shortest route turns around (world frame, m)
 CORNERS: dict[str, tuple[float, float]] = {"paper_env1": (5.0, 1.6), "paper_env2": (7.3, 1.8)}
@@ -64,7 +61,7 @@ def check_world(name: str, width: int = 640, step: float = 0.1, turn_step: float
     goal_theta = world.goal("goal")[2]
     makers = {
         "shortest": lambda: follow_polyline(poly, world.start[2], step, turn_step),
-        "feature_aware": lambda: drive(world.start, DETOURS[name], step, turn_step),
+        "feature_aware": lambda: waypoint_poses(detour_waypoints(world), step, turn_step),
     }
     runs = {k: makers[k]() for k in routes}
     if within_m is not None:
@@ -96,7 +93,7 @@ def check_world(name: str, width: int = 640, step: float = 0.1, turn_step: float
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("worlds", nargs="*", default=sorted(DETOURS))
+    ap.add_argument("worlds", nargs="*", default=sorted(CORNERS))
     ap.add_argument("--width", type=int, default=640)
     ap.add_argument("--step", type=float, default=0.1)
     ap.add_argument("--turn-deg", type=float, default=5.0)

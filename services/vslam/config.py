@@ -24,6 +24,8 @@ class VslamConfig:
     keyframe_max_frames: a keyframe at least this often (frames; ORB-SLAM: the camera rate).
     ref_ratio: new keyframe when the inliers fall below this fraction of the reference keyframe's tracked points (0.75).
     cull_min_ratio, cull_min_obs: map-point culling (found / visible < 0.25, or fewer than 3 keyframes two keyframes on).
+    ba_window, ba_fixed_max, ba_iterations: local BA over the newest keyframe and up to ba_window - 1 covisible
+        ones (free), the other keyframes observing their points (fixed, at most ba_fixed_max), that many iterations.
     max_time_gap: a larger gap between frames [s] drops the motion model (the prior widens the search).
     reloc_min_inliers: inliers a relocalisation needs before and after the local-map check (50, as ORB-SLAM).
     reloc_min_found_ratio: without odometry, a relocalisation also needs this fraction of the covisible map points
@@ -61,6 +63,9 @@ class VslamConfig:
     reloc_max_angle: float = math.radians(20)
     reloc_max_candidates: int = 5
     reloc_min_found_ratio: float = 0.1
+    ba_window: int = 10
+    ba_fixed_max: int = 10
+    ba_iterations: int = 10
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -54,8 +54,8 @@ class OrbExtractor:
         self.quota = [int(round(share * f**lvl)) for lvl in range(cfg.n_levels)]
         self.quota[0] += n - sum(self.quota)
         self.scales = cfg.scale_factor ** np.arange(cfg.n_levels)
-        # detect generously (every level's best corners, low FAST threshold), then distribute
-        self._detector = cv2.ORB_create(nfeatures=4 * n, scaleFactor=cfg.scale_factor, nlevels=cfg.n_levels,
+        # detect twice the budget (every level's best corners, low FAST threshold), then distribute
+        self._detector = cv2.ORB_create(nfeatures=2 * n, scaleFactor=cfg.scale_factor, nlevels=cfg.n_levels,
                                         edgeThreshold=19, firstLevel=0, WTA_K=2, scoreType=cv2.ORB_HARRIS_SCORE,
                                         patchSize=31, fastThreshold=cfg.fast_threshold_min)
         self.cell = float(cfg.grid_cell_px)
@@ -66,9 +66,9 @@ class OrbExtractor:
     def extract(self, grey: np.ndarray, depth_m: np.ndarray | None) -> Features:
         kps = self._detector.detect(grey, None)
         if kps:
-            pts = np.array([k.pt for k in kps], np.float64)
-            oct_ = np.array([k.octave for k in kps], np.int64)
-            resp = np.array([k.response for k in kps], np.float64)
+            pts = cv2.KeyPoint_convert(kps).astype(np.float64)
+            oct_ = np.fromiter((k.octave for k in kps), np.int64, len(kps))
+            resp = np.fromiter((k.response for k in kps), np.float64, len(kps))
             keep: list[np.ndarray] = []
             carry = 0
             scratch = np.empty(len(kps), np.int64)
@@ -91,9 +91,14 @@ class OrbExtractor:
         if not kps or desc is None:
             return self._build(np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 32), np.uint8),
                                depth_m)
-        uv = np.array([k.pt for k in kps], np.float64)
-        return self._build(uv, np.array([k.octave for k in kps], np.int64),
-                           np.array([k.angle for k in kps], np.float64), np.ascontiguousarray(desc), depth_m)
+        uv = cv2.KeyPoint_convert(kps).astype(np.float64)
+        octave = np.fromiter((k.octave for k in kps), np.int64, len(kps))
+        # OpenCV scales a level's keypoint by s (x0 = s x); its pyramid keeps pixel centres, so the level-0
+        # position is s (x + 0.5) - 0.5: without this, points at high levels sit up to 1.3 px up-left
+        uv += (0.5 * (self.scales[octave] - 1.0))[:, None]
+        return self._build(uv, octave,
+                           np.fromiter((k.angle for k in kps), np.float64, len(kps)), np.ascontiguousarray(desc),
+                           depth_m)
 
     def _build(self, uv, octave, angle, desc, depth_m) -> Features:
         n = uv.shape[0]

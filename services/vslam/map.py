@@ -151,6 +151,48 @@ class Map:
         self.changed.discard(pid)
         self.removed.append(pid)
 
+    def erase_observation(self, pid: int, kfid: int) -> None:
+        """Drop keyframe kfid's observation of point pid (a BA outlier); a point left with too few goes."""
+        o = self.obs[pid]
+        kp = o.pop(kfid, None)
+        if kp is None:
+            return
+        kf = self.keyframes.get(kfid)
+        if kf is not None:
+            if kf.points[kp] == pid:
+                kf.points[kp] = -1
+            self.n_obs_w[pid] -= 2 if kf.feats.depth[kp] > 0 else 1
+        if self.n_obs_w[pid] <= 2 or not o:  # ORB-SLAM: SetBadFlag when Observations() <= 2
+            self.erase_point(pid)
+        elif self.ref_kf[pid] == kfid:
+            self.ref_kf[pid] = next(iter(o))
+
+    def update_geometry(self, pids: np.ndarray) -> None:
+        """Recompute normal and (d_min, d_max) of points that moved (after BA), vectorized."""
+        pids = np.asarray([p for p in np.asarray(pids).tolist() if not self.bad[p] and self.obs[p]], np.int64)
+        if len(pids) == 0:
+            return
+        e_pt, e_kf = [], []
+        for j, pid in enumerate(pids.tolist()):
+            for kfid in self.obs[pid]:
+                e_pt.append(j)
+                e_kf.append(kfid)
+        kf_ids = np.unique(e_kf)
+        centres = {k: self.keyframes[k].centre for k in kf_ids.tolist()}
+        C = np.array([centres[k] for k in e_kf])
+        d = self.pos[pids[e_pt]] - C
+        d /= np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None]
+        acc = np.zeros((len(pids), 3))
+        np.add.at(acc, np.asarray(e_pt), d)
+        cnt = np.bincount(e_pt, minlength=len(pids))
+        self.normal[pids] = acc / cnt[:, None]
+        refs = self.ref_kf[pids]
+        Cr = np.array([centres.get(int(r)) if int(r) in centres else self.keyframes[int(r)].centre for r in refs])
+        dist = np.linalg.norm(self.pos[pids] - Cr, axis=1)
+        self.dmax[pids] = dist * self.scales[self.level[pids]]
+        self.dmin[pids] = self.dmax[pids] / self.scales[-1]
+        self.changed.update(pids.tolist())
+
     def update_points(self, pids: np.ndarray) -> None:
         """Recompute normal, (d_min, d_max) and the distinctive descriptor of points (ORB-SLAM's
         UpdateNormalAndDepth and ComputeDistinctiveDescriptors) from their observations."""

@@ -14,6 +14,7 @@ import threading
 import time
 from collections import deque
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
@@ -40,6 +41,9 @@ class VslamSettings(ServiceSettings):
     map_period: float = Field(1.0, gt=0, le=10, description="seconds between map-point deltas")
     load_map: Path | None = Field(None, description="a folder saved by `robotctl vslam save` to continue in")
     stale_after: float = Field(3.0, gt=0, description="degraded when no frame came for this long [s]")
+    local_ba: Literal["process", "inline", "off"] = Field(
+        "process", description="local bundle adjustment: in a worker process beside tracking, inline at each "
+                               "keyframe (deterministic: lockstep runs), or off")
 
 
 class VslamNode(Node):
@@ -55,7 +59,7 @@ class VslamNode(Node):
             m, meta = load_map(s.load_map)
             self.log.info("loaded map %s from %s: %d keyframes, %d map points", m.map_id, s.load_map,
                           len(m.keyframes), m.n_points())
-        self.tracker = Tracker(self.camera, self.config, m)
+        self.tracker = Tracker(self.camera, self.config, m, s.local_ba)
         self.lock = threading.RLock()  # the map, shared with saving and (later) local BA
         self.pub_pose = self.bus.publisher("robot/vslam/pose", slam.VslamPose)
         self.pub_tracking = self.bus.publisher("robot/vslam/tracking", slam.TrackingState)
@@ -203,8 +207,12 @@ class VslamNode(Node):
         return slam.SaveMapReply(header=self.header("map"), ok=True, message="saved", path=str(out.resolve()), map_id=mid, keyframes=n_kf,
                                  map_points=n_pts)
 
+    def shutdown(self) -> None:
+        self.tracker.close()
+
     def counters(self) -> dict[str, int]:
         c = {"frames": self.frames, "bad_frames": self.bad_frames, "frames_skipped": self.skipped,
              "map_version": self.version}
         c.update({k: int(v) for k, v in self.tracker.counters.items()})
+        c["ba_failed"] = self.tracker.ba.failed
         return c

@@ -25,6 +25,7 @@ import numpy as np
 
 from runtime.camera import CameraModel
 from vslam import kernels
+from vslam.ba import BaProblem, BaResult, BundleAdjuster
 from vslam.config import VslamConfig
 from vslam.features import Features, OrbExtractor
 from vslam.geometry import inv, orthonormalize, planar, rotation_angle
@@ -90,7 +91,10 @@ class _Frame:
 class Tracker:
     """RGB-D tracking and mapping against one map. Call `track(frame)` per frame, in time order."""
 
-    def __init__(self, camera: CameraModel, config: VslamConfig | None = None, map_: Map | None = None):
+    def __init__(self, camera: CameraModel, config: VslamConfig | None = None, map_: Map | None = None,
+                 local_ba: str = "process"):
+        """local_ba: "process" (a worker process beside tracking), "inline" (deterministic: solved at each
+        keyframe, in the caller) or "off"."""
         self.cam = camera
         self.cfg = config or VslamConfig()
         c = self.cfg
@@ -121,13 +125,21 @@ class Tracker:
         self.recent_points: list[np.ndarray] = []
         self._reloc_cursor = 0
         self._in_view = 0
+        self.ba = BundleAdjuster(local_ba)
         if self.map.keyframes:  # a loaded map: relocalise into it
             self.state = State.LOST
 
     # ---- the frame ---------------------------------------------------------------------
+    def close(self) -> None:
+        """Stop the local-BA worker."""
+        self.ba.close()
+
     def track(self, f: FrameInput) -> TrackResult:
         t0 = time.perf_counter()
         self.frame_index += 1
+        r = self.ba.poll()
+        if r is not None:
+            self._apply_ba(r)
         skip = self._check(f)
         if skip:
             self.counters[skip] += 1
@@ -401,6 +413,14 @@ class Tracker:
         m.update_points(np.concatenate([pids[matched], new_ids]))
         m.update_covisibility(kf)
         self._cull(kf, new_ids)
+        if self.ba.mode != "off" and not self.ba.busy:
+            prob = self._ba_problem(kf)
+            if prob is not None:
+                self.ba.submit(prob)
+                if self.ba.mode == "inline":
+                    r = self.ba.poll()
+                    if r is not None:
+                        self._apply_ba(r)
         self.last_kf = kf
         self.ref_kf = kf
         self.frames_since_kf = 0
@@ -426,6 +446,77 @@ class Tracker:
                 keep.append(rest)
         keep.append(new_ids)
         self.recent_points = keep
+
+    # ---- local bundle adjustment ----------------------------------------------------------------
+    def _ba_problem(self, kf: KeyFrame) -> BaProblem | None:
+        m = self.map
+        c = self.cfg
+        local = [kf.id] + [k for k, _ in sorted(kf.covis.items(), key=lambda kv: -kv[1]) if k in m.keyframes]
+        local = local[: c.ba_window]
+        if len(local) < 2:
+            return None
+        mark = np.zeros(m.n, np.bool_)
+        for k in local:
+            p = m.keyframes[k].points
+            mark[p[p >= 0]] = True
+        # a point seen by one keyframe only is fixed by that observation and tells nothing about the poses
+        mark &= ~m.bad[: m.n] & (m.n_obs_w[: m.n] >= 3)
+        pids = np.flatnonzero(mark)
+        if len(pids) < 10:
+            return None
+        local_set = set(local)
+        kf_index = {k: i for i, k in enumerate(local)}
+        e_pose, e_point, e_kp = [], [], []
+        for j, pid in enumerate(pids.tolist()):
+            for kfid, kp in m.obs[pid].items():
+                i = kf_index.get(kfid)
+                if i is None:
+                    if len(kf_index) >= c.ba_window + c.ba_fixed_max:
+                        continue
+                    i = kf_index[kfid] = len(kf_index)
+                e_pose.append(i)
+                e_point.append(j)
+                e_kp.append(kp)
+        kf_ids = np.array(list(kf_index), np.int64)
+        e_pose = np.array(e_pose, np.int64)
+        e_kp = np.array(e_kp, np.int64)
+        obs = np.full((len(e_pose), 3), np.nan)
+        info = np.empty(len(e_pose))
+        for i, k in enumerate(kf_ids.tolist()):
+            sel = e_pose == i
+            f = m.keyframes[k].feats
+            kp = e_kp[sel]
+            obs[sel, :2] = f.uv[kp]
+            z = f.depth[kp]
+            obs[sel, 2] = np.where(z > 0, f.uv[kp, 0] - self.bf / np.where(z > 0, z, 1.0), np.nan)
+            info[sel] = self.inv_sigma2[f.octave[kp]]
+        free = np.array([k in local_set and k != min(m.keyframes) for k in kf_ids.tolist()])
+        self._ba_tag = getattr(self, "_ba_tag", 0) + 1
+        return BaProblem(kf_ids, np.array([m.keyframes[k].T_cw for k in kf_ids.tolist()]), free, pids,
+                         m.pos[pids].copy(), e_pose, np.array(e_point, np.int64), obs, info,
+                         self.camvec[:4].copy(), self.bf, c.ba_iterations, self._ba_tag)
+
+    def _apply_ba(self, r: BaResult) -> None:
+        """Take a finished local BA into the map (keyframes and points that still exist; outlier observations go)."""
+        m = self.map
+        if r.cost1 > r.cost0:
+            self.counters["ba_rejected"] += 1
+            return
+        moved = []
+        for k, T in zip(r.kf_ids.tolist(), r.poses, strict=True):
+            kf = m.keyframes.get(k)
+            if kf is not None and not np.array_equal(kf.T_cw, T):
+                kf.T_cw = orthonormalize(T)
+                moved.append(kf)
+        alive = ~m.bad[r.point_ids]
+        m.pos[r.point_ids[alive]] = r.points[alive]
+        for pid, kfid in zip(r.e_pid[r.outlier].tolist(), r.e_kf[r.outlier].tolist(), strict=True):
+            m.erase_observation(pid, kfid)
+        # the moved points, and every point a moved keyframe sees (its viewing direction changed)
+        seen = [kf.points[kf.points >= 0] for kf in moved]
+        m.update_geometry(np.unique(np.concatenate([r.point_ids, *seen])))
+        self.counters["ba_runs"] += 1
+        self.counters["ba_outliers"] += int(r.outlier.sum())
 
     # ---- relocalisation ----------------------------------------------------------------------
     def _relocalize(self, f: FrameInput, feats: Features, t0: float, problems) -> TrackResult:

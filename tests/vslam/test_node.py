@@ -54,7 +54,7 @@ def wait_for(pred, timeout=10.0, what="condition"):
 class Rig:
     def __init__(self, **settings):
         self.hub = Hub()
-        self.node = VslamNode(InProcBus("vslam", self.hub), VslamSettings(health_period=0.2, map_period=0.2, **settings))
+        self.node = VslamNode(InProcBus("vslam", self.hub), VslamSettings(health_period=0.2, map_period=0.2, local_ba="inline", **settings))
         self.cam = InProcBus("camera_ingest", self.hub)
         self.bridge = InProcBus("motor_bridge", self.hub)
         self.obs = InProcBus("observer", self.hub, Role.EVALUATOR)

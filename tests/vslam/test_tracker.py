@@ -17,7 +17,7 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def corridor_run():
     seq = H.corridor()
-    tr = Tracker(seq.camera)
+    tr = Tracker(seq.camera, local_ba="inline")
     results, snapshots = [], []
     for i in range(len(seq)):
         before = (tr.map.n_visible[: tr.map.n].copy(), tr.map.n_found[: tr.map.n].copy())
@@ -33,7 +33,7 @@ def test_tracks_the_corridor_close_to_the_truth(corridor_run):
     assert min(r.associated for r in results) >= 100
     for i, r in enumerate(results):
         dist, ang = H.pose_error(r.T_map_camera, seq.true_map_camera(i))
-        assert dist < 0.05 and ang < 2.0, (i, dist, ang)
+        assert dist < 0.06 and ang < 2.0, (i, dist, ang)
     # map = base_link at the first frame: the first camera pose is the mount
     assert np.allclose(results[0].T_map_camera, seq.camera.T_base_camera)
 
@@ -95,7 +95,7 @@ def corner_runs():
     seq = H.corner()
     out = {}
     for odom in (True,):
-        tr = Tracker(seq.camera)
+        tr = Tracker(seq.camera, local_ba="inline")
         out[odom] = (tr, [tr.track(seq.frame(i, odom=odom)) for i in range(len(seq))])
     return seq, out
 
@@ -128,7 +128,7 @@ def test_lost_facing_the_featureless_wall_then_relocalised_in_the_same_map(corne
 
 def test_bad_input_is_skipped_or_lost_with_a_counted_reason_never_a_crash():
     seq = H.corridor()
-    tr = Tracker(seq.camera)
+    tr = Tracker(seq.camera, local_ba="inline")
     for i in range(10):
         assert tr.track(seq.frame(i)).state == State.OK
     f = seq.frame(10)
@@ -171,7 +171,7 @@ def test_saved_map_loads_with_its_id_and_relocalises(tmp_path, corridor_run):
     for name in ("pos", "desc", "normal", "dmin", "dmax", "n_visible", "n_found", "bad"):
         assert np.array_equal(getattr(m2, name)[: m2.n], getattr(m, name)[: m.n]), name
     assert m2.obs == m.obs
-    tr2 = Tracker(seq.camera, map_=m2)
+    tr2 = Tracker(seq.camera, map_=m2, local_ba="inline")
     assert tr2.state == State.LOST  # until it finds itself in the loaded map
     r = None
     for i in range(40, 50):

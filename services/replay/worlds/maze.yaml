@@ -45,3 +45,9 @@ goals:
 waypoints:
   # up the west corridor and back: a short sequence for offline VSLAM tests
   west_corridor: [[0.5, 0.5, 1.5708], [0.5, 2.6, 1.5708], [0.5, 2.6, -1.5708], [0.5, 0.6, -1.5708]]
+  # a closed drive of 11.2 m through the corridors, back to the start (make bench-vslam): up the west
+  # corridor, east over the end of the x = 1 wall, down the middle corridor, turn round looking east under
+  # the x = 2 wall, and the same way back (the maze has no cycle: every inner wall hangs on the outer one)
+  loop: [[0.5, 0.5, 1.5708], [0.5, 2.8, 1.5708], [0.5, 2.8, 0.0], [1.5, 2.8, 0.0], [1.5, 2.8, -1.5708],
+         [1.5, 0.6, -1.5708], [1.5, 0.6, 0.0], [1.5, 0.6, 1.5708], [1.5, 2.8, 1.5708], [1.5, 2.8, 3.1416],
+         [0.5, 2.8, 3.1416], [0.5, 2.8, -1.5708], [0.5, 0.5, -1.5708]]

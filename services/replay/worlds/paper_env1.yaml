@@ -39,3 +39,9 @@ robot:
   start: {x: 0.8, y: 0.8, theta: 0.0}
 goals:
   goal: {x: 5.8, y: 6.22, theta: 1.5708}
+waypoints:
+  # the feature-aware drive (replay.world_check, make bench-vslam): turn clockwise to face the start wall,
+  # back along corridor 1 into the corner looking at it, turn clockwise looking at the textured inner
+  # walls, then forward up corridor 2. Consecutive waypoints at one position turn in place (the short way).
+  detour: [[0.8, 0.8, 0.0], [0.8, 0.8, -1.5708], [0.8, 0.8, 3.1416], [5.8, 0.8, 3.1416], [5.8, 0.8, 1.5708],
+           [5.8, 6.22, 1.5708]]

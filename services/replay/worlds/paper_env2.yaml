@@ -46,3 +46,9 @@ robot:
   start: {x: 0.8, y: 0.9, theta: 0.0}
 goals:
   goal: {x: 2.92, y: 5.45, theta: 3.1416}
+waypoints:
+  # the feature-aware drive (replay.world_check, make bench-vslam): turn counter-clockwise towards the
+  # textured north wall, back along the corridor to below the doorway, turn clockwise looking at the
+  # corridor's north wall, through the doorway towards room B's textured partition, then left to the goal.
+  detour: [[0.8, 0.9, 0.0], [0.8, 0.9, 1.5708], [0.8, 0.9, 3.1416], [7.75, 0.9, 3.1416], [7.75, 0.9, 1.5708],
+           [7.75, 3.3, 1.5708], [7.75, 3.3, 2.7230], [2.92, 5.45, 2.7230]]

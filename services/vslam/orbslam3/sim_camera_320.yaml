@@ -1,0 +1,34 @@
+%YAML:1.0
+# ORB-SLAM3 RGB-D settings for the simulator camera of deploy/robot.yaml at 320x240 (pixel centres kept: cx = (319.5 + 0.5) / 2 - 0.5 = 159.5) (TUM folders: depth 5000 per metre).
+File.version: "1.0"
+Camera.type: "PinHole"
+Camera1.fx: 262.5
+Camera1.fy: 262.5
+Camera1.cx: 159.5
+Camera1.cy: 119.5
+Camera1.k1: 0.0
+Camera1.k2: 0.0
+Camera1.p1: 0.0
+Camera1.p2: 0.0
+Camera.width: 320
+Camera.height: 240
+Camera.fps: 30
+Camera.RGB: 1
+Stereo.ThDepth: 40.0
+Stereo.b: 0.075
+RGBD.DepthMapFactor: 5000.0
+ORBextractor.nFeatures: 1000
+ORBextractor.scaleFactor: 1.2
+ORBextractor.nLevels: 8
+ORBextractor.iniThFAST: 20
+ORBextractor.minThFAST: 7
+Viewer.KeyFrameSize: 0.05
+Viewer.KeyFrameLineWidth: 1.0
+Viewer.GraphLineWidth: 0.9
+Viewer.PointSize: 2.0
+Viewer.CameraSize: 0.08
+Viewer.CameraLineWidth: 3.0
+Viewer.ViewpointX: 0.0
+Viewer.ViewpointY: -0.7
+Viewer.ViewpointZ: -1.8
+Viewer.ViewpointF: 500.0
