@@ -128,3 +128,28 @@ def stack(tmp_path):
     s.start_router()
     yield s
     s.close()
+
+
+# ---- per-suite time budget -------------------------------------------------------------------------
+# Each service's tests should take about 2 minutes at most on a 2-core machine (so the whole suite stays
+# under about 10). The summary at the end of a run shows each suite's share, summed over its tests'
+# setup, call and teardown (with `-n 2` the wall time is about half the total).
+SUITE_BUDGET_S = 120.0
+_suite_seconds: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report):
+    parts = Path(report.nodeid.split("::", 1)[0]).parts
+    suite = parts[1] if len(parts) > 2 and parts[0] == "tests" else (parts[0] if parts else "?")
+    _suite_seconds[suite] = _suite_seconds.get(suite, 0.0) + report.duration
+
+
+def pytest_terminal_summary(terminalreporter):
+    if not _suite_seconds:
+        return
+    total = sum(_suite_seconds.values())
+    rows = sorted(_suite_seconds.items(), key=lambda kv: -kv[1])
+    terminalreporter.write_sep("-", f"test time per suite (budget {SUITE_BUDGET_S:.0f} s each), total {total:.0f} s")
+    for suite, secs in rows:
+        flag = "  OVER BUDGET" if secs > SUITE_BUDGET_S else ""
+        terminalreporter.write_line(f"  {suite:<16} {secs:7.1f} s{flag}")
