@@ -29,6 +29,7 @@ def q(goal=GOAL, start=START, **kw):
     return PlanQuery(start, goal, **kw)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
 def test_constrained_path_reaches_goal_and_keeps_every_constraint(seed):
     r = planner().plan(q(seed=seed))
@@ -43,6 +44,7 @@ def test_constrained_path_reaches_goal_and_keeps_every_constraint(seed):
     assert violations(r) == []
 
 
+@pytest.mark.slow
 def test_naive_path_is_collision_free_and_breaks_the_constraint_the_planner_keeps():
     naive = planner(lam=0).plan(q(seed=1))
     assert naive.code == PlanCode.OK
@@ -62,6 +64,7 @@ def test_same_seed_same_path_with_an_iteration_budget():
     assert a.iterations == b.iterations == 600
 
 
+@pytest.mark.slow
 def test_goal_in_unexplored_space_gives_the_most_advanced_state():
     grid = with_unexplored(world()[0], 3.2)
     p = planner(grid=grid)
