@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -16,19 +15,12 @@ from hypothesis import HealthCheck, settings
 
 from robotctl.stack import wait_port
 from runtime.proc import die_with_parent
-
-REPO = Path(__file__).resolve().parents[1]
+from support.paths import REPO, free_port  # noqa: F401  (REPO for the fixtures and older imports)
 
 # Property tests never fail on time: a loaded 2-core machine makes any per-example deadline or
 # "too slow" health check fail by chance. (A test's own @settings still sets what it names.)
 settings.register_profile("robotstack", deadline=None, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("robotstack")
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Proc:

@@ -6,7 +6,7 @@ import json
 import subprocess
 import sys
 
-from conftest import REPO
+from support.paths import REPO
 
 
 def robotctl(*args, timeout=120):

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from conftest import REPO
 from foxglove import Grid_pb2, PointCloud_pb2, PoseInFrame_pb2, RawImage_pb2
 from replay.player import Player, RecordingError, ZenohSink, open_recording, replay_plan
 from replay.recorder import Recorder
@@ -24,6 +23,7 @@ from runtime.bus import Role
 from runtime.keys import Qos, RegistryError
 from runtime.msgs import drive, sensors, slam, system
 from runtime.msgs import map as mapmsg
+from support.paths import REPO
 from support.wait import holds_for, wait_for
 
 pytestmark = pytest.mark.integration

@@ -11,8 +11,9 @@ import time
 
 import pytest
 
-from conftest import REPO, free_port, wait_port
+from robotctl.stack import wait_port
 from runtime.msgs import slam
+from support.paths import REPO, free_port
 
 pytestmark = pytest.mark.integration
 
