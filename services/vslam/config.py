@@ -23,11 +23,14 @@ class VslamConfig:
     max_local_keyframes: size of the local map in keyframes (80 in ORB-SLAM; fewer keep Python fast).
     keyframe_max_frames: a keyframe at least this often (frames; ORB-SLAM: the camera rate).
     ref_ratio: new keyframe when the inliers fall below this fraction of the reference keyframe's tracked points (0.75).
+    keyframe_min_inliers: no keyframe from a frame with fewer inliers (ORB-SLAM: more than 15). Raising it (75) keeps
+        loose poses at the edge of a featureless view out of the map, but made the maze loop lose tracking: kept at 16.
     cull_min_ratio, cull_min_obs: map-point culling (found / visible < 0.25, or fewer than 3 keyframes two keyframes on).
     ba_window, ba_fixed_max, ba_iterations: local BA over the newest keyframe and up to ba_window - 1 covisible
         ones (free), the other keyframes observing their points (fixed, at most ba_fixed_max), that many iterations.
     max_time_gap: a larger gap between frames [s] drops the motion model (the prior widens the search).
-    reloc_min_inliers: inliers a relocalisation needs before and after the local-map check (50, as ORB-SLAM).
+    reloc_min_inliers: inliers a relocalisation needs after the local-map check (ORB-SLAM: 50; 100 here: a pose
+        held by a few dozen points at the edge of the view is loose, and the map points the next keyframe makes from it).
     reloc_min_found_ratio: without odometry, a relocalisation also needs this fraction of the covisible map points
         predicted in view found (a repeated poster alone does not relocalise).
     reloc_max_dist, reloc_max_angle: with odometry, a relocalised pose must lie this close to the dead-reckoned one
@@ -53,12 +56,13 @@ class VslamConfig:
     max_local_keyframes: int = 30
     keyframe_max_frames: int = 20
     ref_ratio: float = 0.75
+    keyframe_min_inliers: int = 16
     cull_min_ratio: float = 0.25
     cull_min_obs: int = 3
     max_time_gap: float = 1.0
     depth_tol_abs: float = 0.10
     depth_tol_rel: float = 0.05
-    reloc_min_inliers: int = 50
+    reloc_min_inliers: int = 100
     reloc_max_dist: float = 0.5
     reloc_max_angle: float = math.radians(20)
     reloc_max_candidates: int = 5

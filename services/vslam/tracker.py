@@ -399,7 +399,8 @@ class Tracker:
         c1a = self.frames_since_kf >= c.keyframe_max_frames
         c1b = self.frames_since_kf >= 1
         c1c = n_inl < 0.25 * n_ref or need_close
-        c2 = (n_inl < th_ref * n_ref or need_close) and n_inl > 15
+        # ORB-SLAM: more than 15 inliers
+        c2 = (n_inl < th_ref * n_ref or need_close) and n_inl >= c.keyframe_min_inliers
         return (c1a or c1b or c1c) and c2
 
     def _insert_keyframe(self, f: FrameInput, feats: Features, T_cw: np.ndarray, pids: np.ndarray) -> KeyFrame:

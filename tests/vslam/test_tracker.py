@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -11,7 +12,8 @@ import vslam_helpers as H  # noqa: I001  (tests/vslam on sys.path via conftest)
 from vslam.persist import load_map, save_map
 from vslam.tracker import FrameInput, State, Tracker
 
-pytestmark = pytest.mark.slow
+# rendering and tracking a few hundred frames: minutes when the machine is shared, seconds alone
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
 
 
 @pytest.fixture(scope="module")
@@ -90,20 +92,16 @@ def test_map_points_carry_every_mam_attribute(corridor_run):
         assert any(np.array_equal(desc[j], m.keyframes[k].feats.desc[kp]) for k, kp in obs.items())
 
 
-@pytest.fixture(scope="module")
-def corner_runs():
+@functools.cache
+def corner_run(odom: bool):
     seq = H.corner()
-    out = {}
-    for odom in (True,):
-        tr = Tracker(seq.camera, local_ba="inline")
-        out[odom] = (tr, [tr.track(seq.frame(i, odom=odom)) for i in range(len(seq))])
-    return seq, out
+    tr = Tracker(seq.camera, local_ba="inline")
+    return seq, tr, [tr.track(seq.frame(i, odom=odom)) for i in range(len(seq))]
 
 
-@pytest.mark.parametrize("odom", [True], ids=["odometry"])
-def test_lost_facing_the_featureless_wall_then_relocalised_in_the_same_map(corner_runs, odom):
-    seq, runs = corner_runs
-    tr, results = runs[odom]
+@pytest.mark.parametrize("odom", [True, False], ids=["odometry", "no-odometry"])
+def test_lost_facing_the_featureless_wall_then_relocalised_in_the_same_map(odom):
+    seq, tr, results = corner_run(odom)
     heading = seq.poses[:, 2]
     facing = np.abs(heading) < 0.1  # the plain outer wall fills the view
     assert facing.sum() >= 20
@@ -118,7 +116,9 @@ def test_lost_facing_the_featureless_wall_then_relocalised_in_the_same_map(corne
     assert len(reloc) == 1 and reloc[0] > np.flatnonzero(facing)[-1]
     i = reloc[0]
     dist, ang = H.pose_error(results[i].T_map_camera, seq.true_map_camera(i))
-    assert dist < 0.05, (dist, ang)
+    # with odometry (as the stack runs) within 5 cm of the truth; without, relocalised on appearance alone into
+    # a map whose last keyframe before the loss (at the edge of the plain wall) had drifted 4 cm already
+    assert dist < (0.05 if odom else 0.08), (dist, ang)
     assert results[i].associated >= tr.cfg.reloc_min_inliers
     assert tr.counters["losses"] == 1 and tr.counters["relocalizations"] == 1
     # then tracked to the end, in the one map
