@@ -94,11 +94,13 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--cache", default=str(REPO_ROOT / "out" / "bench-vslam"))
     ap.add_argument("--stride", type=int, default=2)
+    ap.add_argument("--only", nargs="*", default=None, help="sequence names, e.g. paper_env1_detour_320")
     a = ap.parse_args(argv)
     from pathlib import Path
 
     robot = load_robot()
     seqs = [Seq("paper_env1", "detour", 320), Seq("paper_env2", "detour", 320), Seq("maze", "loop", 320)]
+    seqs = [s for s in seqs if a.only is None or s.name in a.only]
     runs = []
     for s in seqs:
         t0 = time.time()
@@ -118,14 +120,15 @@ def main(argv: list[str] | None = None) -> int:
         for lo, hi in BINS:
             m = (act >= lo) & (act < hi)
             per[f"{lo}-{hi}" if hi < 10**9 else f"{lo}+"] = round(float(err[m].mean()), 2) if m.any() else None
-        out[k] = (round(float(err.mean()), 2), per)
+        out[k] = (round(float(err.mean()), 2), per, round(float((allr[k] - act).mean()), 2))
         print(f"{k:18s} " + " ".join(f"{v if v is not None else '-':>9}" for v in per.values()) + f" {out[k][0]:9.2f}")
     mean_actual = float(act.mean())
     summary = {"mam_mae_full": out["full"][0], "mam_mae_fov_only": out["fov_only"][0],
                "mam_mae_fov_scale": out["fov_scale"][0], "mam_mae_fov_scale_angle": out["fov_scale_angle"][0],
                "mam_mae_occlusion": out["occlusion"][0], "mean_actual_count": round(mean_actual, 2),
                "mam_mae_full_fraction_of_mean": round(out["full"][0] / mean_actual, 4),
-               "per_range": {k: v[1] for k, v in out.items()}, "frames": int(len(act)),
+               "per_range": {k: v[1] for k, v in out.items()}, "mean_signed_error": {k: v[2] for k, v in out.items()},
+               "frames": int(len(act)),
                "sequences": [s.name for s in seqs], "stride": a.stride, "alpha_max_deg": 30.0,
                "scale_slack": [0.8, 1.2], "grid_resolution_m": 0.05, "width": 320, "rate_hz": 20}
     print(json.dumps(summary))
