@@ -134,8 +134,9 @@ clean:
 # ---- containers (docs/deploy.md). None of this is needed by `make test`. ----------------------------------------
 COMPOSE ?= $(shell docker compose version >/dev/null 2>&1 && echo "docker compose" || echo docker-compose)
 REV := $(shell git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)
-PROFILE ?=
-COMPOSE_ENV = ROBOT_TAG=$(REV) $(if $(PROFILE),COMPOSE_PROFILES=$(PROFILE))
+PROFILE ?= sim
+# the robot profile's settings (wall clock, devices) come from deploy/robot.env; the sim's from .env
+COMPOSE_RUN = ROBOT_TAG=$(REV) $(COMPOSE) $(if $(filter robot,$(PROFILE)),--env-file deploy/robot.env)
 
 images:
 	@bash deploy/docker/build-images.sh
@@ -144,12 +145,12 @@ image-flash:
 	@FLASH=1 bash deploy/docker/build-images.sh
 
 up: images
-	$(COMPOSE_ENV) $(COMPOSE) up -d
-	@$(COMPOSE_ENV) $(COMPOSE) ps
+	$(COMPOSE_RUN) up -d
+	@$(COMPOSE_RUN) ps
 	@echo "up: \`$(COMPOSE) ps\` shows health; \`$(COMPOSE) exec router robotctl health\`; \`make down\` stops"
 
 down:
-	$(COMPOSE_ENV) $(COMPOSE) down
+	$(COMPOSE_RUN) down
 
 # the CI step of its own (.ci/run): cold build, all healthy, drive, kill -9 + restart, second host, nothing left;
 # under CI (CI=true) it also removes the images it built (the Docker engine is shared)

@@ -68,7 +68,12 @@ services:
   mapper:
     <<: *service
     command: [python, -m, mapper]
-    environment: {<<: *env, ROBOT_SERVICE: mapper, ROBOT_POSE_SOURCE: vslam}
+    environment:
+      <<: *env
+      ROBOT_SERVICE: mapper
+      ROBOT_POSE_SOURCE: vslam
+      ROBOT_STATE_DIR: /var/lib/robot/maps/mapper  # autosave, reloaded after a restart (same VSLAM map)
+    volumes: ["maps:/var/lib/robot/maps"]  # ROBOT_SEED_MAP=/var/lib/robot/maps/NAME.yaml starts from a saved map
 
   planner:
     <<: *service
@@ -129,4 +134,4 @@ services:
 
 volumes:
   missions: {}  # executive: the mission queue
-  maps: {}  # vslam: saved maps
+  maps: {}  # vslam's saved maps, the mapper's autosave and seed maps

@@ -21,11 +21,15 @@ RUN if ! python3 -c 'import venv, ensurepip' 2>/dev/null; then \
 # ---- Python packages, offline, into /opt/venv (the wheels themselves stay out of the final image) ---------------
 FROM os AS deps
 COPY build/docker/wheelhouse /wheels
+# then no pip, no test folders; and every installed package must import (a wheel missing a shared library fails
+# the build, not the robot)
 RUN python3 -m venv /opt/venv \
  && /opt/venv/bin/pip install --disable-pip-version-check --no-index --find-links /wheels --no-cache-dir -q \
       -r /wheels/requirements.txt \
- && /opt/venv/bin/pip uninstall -y -q pip setuptools 2>/dev/null; \
-    find /opt/venv/lib/python3.11/site-packages -mindepth 2 -type d -name tests -prune -exec rm -rf {} +
+ && (/opt/venv/bin/pip uninstall -y -q pip setuptools 2>/dev/null || true) \
+ && find /opt/venv/lib/python3.11/site-packages -mindepth 2 -type d -name tests -prune -exec rm -rf {} + \
+ && /opt/venv/bin/python -c 'import importlib, importlib.metadata as md; \
+[importlib.import_module(t) for t in sorted(md.packages_distributions()) if not t.startswith("_") and "." not in t]'
 
 # ---- the firmware core as a host library: the Arduino stand-in inside the simulator ------------------------------
 FROM os AS native
@@ -58,10 +62,7 @@ CMD ["python", "-m", "router"]
 COPY deploy/ /opt/robotstack/deploy/
 COPY proto/python/ /opt/robotstack/proto/python/
 COPY services/ /opt/robotstack/services/
-# byte-compiled as root (the code stays read-only to the services); every service's node module must import
-# (a missing shared library of a wheel fails the build, not the robot)
+# byte-compiled as root (the code stays read-only to the services); the entry points import
 RUN python -m compileall -q -j 0 /opt/robotstack/services /opt/robotstack/proto/python \
- && python -c 'import importlib, pathlib, robotctl.__main__, runtime.healthcheck, router; \
-[importlib.import_module(p.parent.name + ".node") for p in pathlib.Path("/opt/robotstack/services").glob("*/node.py")]' \
- && rm -rf /home/robot/.cache
+ && python -c 'import robotctl.__main__, runtime.healthcheck, router'
 USER robot

@@ -8,8 +8,9 @@
    through the REST gateway);
 4. kills one service's main process with `kill -9` (its pid from `docker inspect`; a `docker kill` would
    count as a manual stop and not be restarted), sees Docker restart it and the stack healthy again;
-5. a second project on its own network runs one service that joins through the first project's published
-   router port only (deploy/compose.second-host.yml), and the first project sees it work;
+5. a second project on its own network runs the planner, which joins through the first project's published
+   router port only (deploy/compose.second-host.yml); the first project's executive gets a goal and its plans
+   come from the second project's planner;
 6. takes everything down and checks that no container, volume or network of either project is left.
 Everything it created is removed however it ends. The last line is one JSON object with the figures.
 """
@@ -45,8 +46,8 @@ def log(msg: str) -> None:
 
 
 def run(argv: list[str], *, env: dict | None = None, timeout: float = 600, check: bool = True,
-        quiet: bool = False) -> subprocess.CompletedProcess:
-    r = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT)
+        quiet: bool = False, stdin: str | None = None) -> subprocess.CompletedProcess:
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, env=env, cwd=ROOT, input=stdin)
     if check and r.returncode != 0:
         raise Failed(f"{' '.join(argv)} exited {r.returncode}:\n{r.stdout[-3000:]}\n{r.stderr[-3000:]}")
     if not quiet and r.stdout.strip():
@@ -89,11 +90,12 @@ class Project:
         self.env = {**os.environ, **env}
         self.compose = compose_cmd()
 
-    def __call__(self, *args: str, timeout: float = 600, check: bool = True, quiet: bool = False):
+    def __call__(self, *args: str, timeout: float = 600, check: bool = True, quiet: bool = False,
+                 stdin: str | None = None):
         argv = [*self.compose, "-p", self.name]
         for f in self.files:
             argv += ["-f", str(f)]
-        return run([*argv, *args], env=self.env, timeout=timeout, check=check, quiet=quiet)
+        return run([*argv, *args], env=self.env, timeout=timeout, check=check, quiet=quiet, stdin=stdin)
 
     def containers(self) -> dict[str, dict]:
         """service name -> docker inspect of its container (all states)."""
@@ -210,39 +212,87 @@ def step_kill(p: Project, service: str, everyone: list[str]) -> float:
     return time.monotonic() - t0
 
 
-def step_second_host(p: Project, second: Project, router_port: int) -> None:
-    """camera_ingest in the second project (own network), joining through the published port only: the first
-    project's own camera ingest is stopped, so the camera frames the first one sees come from the second."""
-    p("stop", "camera_ingest_sim", timeout=120)
-    second("up", "-d", "camera_ingest", timeout=300)
-    c = second.container("camera_ingest")
+# Run inside the first project (python - in its router container): submit a goal to the executive over the bus,
+# wait until the executive has asked for a plan, cancel the mission; prints one JSON line.
+SUBMIT_GOAL = """
+import json, time, uuid
+from runtime.bus import Role
+from runtime.bus.zenoh_bus import ZenohBus, zenoh_config
+from runtime.msgs import mission
+bus = ZenohBus("compose-test", zenoh_config("client", [], ["tcp/127.0.0.1:7447"]), Role.TOOL)
+mid = str(uuid.uuid4())
+cmd = mission.MissionCommand(id=mid, action=mission.COMMAND_SUBMIT, kind=mission.MISSION_GOAL, tolerance_xy=0.15)
+cmd.goal.x, cmd.goal.y = 0.0, 0.0  # back to the start: the drive steps left the robot ~0.5 m ahead of it
+reply = bus.query("robot/mission/command", cmd, mission.MissionCommandReply, timeout=10)
+print(json.dumps({"accepted": reply.accepted, "reply": str(reply).replace(chr(10), " ")}))
+bus.close()
+"""
+
+CANCEL = """
+import sys, uuid
+from runtime.bus import Role
+from runtime.bus.zenoh_bus import ZenohBus, zenoh_config
+from runtime.msgs import mission
+bus = ZenohBus("compose-test", zenoh_config("client", [], ["tcp/127.0.0.1:7447"]), Role.TOOL)
+q = bus.query("robot/mission/queue", mission.MissionQueueRequest(), mission.MissionQueue, timeout=10)
+for m in q.missions:
+    if m.state in (mission.GOAL_QUEUED, mission.GOAL_ACTIVE):
+        bus.query("robot/mission/command", mission.MissionCommand(id=m.id, action=mission.COMMAND_CANCEL),
+                  mission.MissionCommandReply, timeout=10)
+bus.close()
+"""
+
+
+def health_rows(p: Project) -> dict[str, dict]:
+    r = p("exec", "-T", "router", "robotctl", "health", "--json", "--wait", "3", quiet=True, timeout=60)
+    return {row["service"]: row for row in json.loads(r.stdout)["services"]}
+
+
+def step_second_host(p: Project, second: Project, router_port: int) -> dict:
+    """The planner in the second project (own network), joining through the published port only; the first
+    project's own planner is stopped, so the plans its executive gets for a goal come from the second."""
+    p("stop", "planner", timeout=120)
+    second("up", "-d", "planner", timeout=300)
+    c = second.container("planner")
     nets = set(c["NetworkSettings"]["Networks"])
     first_nets = {n for fc in p.containers().values() for n in fc["NetworkSettings"]["Networks"]}
     if nets & first_nets:
         raise Failed(f"the second project shares a network with the first: {sorted(nets & first_nets)}")
-    r = second("exec", "-T", "camera_ingest", "python", "-c",
+    r = second("exec", "-T", "planner", "python", "-c",
                "import socket\ntry:\n socket.gethostbyname('router'); print('resolved')\nexcept OSError: print('no')",
                quiet=True, timeout=60)
     if r.stdout.strip() != "no":
         raise Failed("the second project can resolve the first project's `router`: not isolated")
     log(f"  second project on network {', '.join(sorted(nets))}, the first's router reached only at host port "
         f"{router_port}")
-    wait_healthy(second, ["camera_ingest"], 300, "second project")
-    # the first project sees the second's camera ingest: alive from another host, and its frames arriving
-    r = p("exec", "-T", "router", "robotctl", "health", "--json", quiet=True, timeout=60)
-    rows = {row["service"]: row for row in json.loads(r.stdout)["services"]}
-    cam = rows.get("camera_ingest")
-    if not cam or not cam["alive"] or cam["state"] != "ok":
-        raise Failed(f"the first project does not see the second's camera_ingest as ok: {cam}")
-    r = p("exec", "-T", "router", "robotctl", "hz", "robot/camera/rgbd", "--duration", "4", "--json", quiet=True,
-          timeout=60)
-    reports = [json.loads(line) for line in r.stdout.splitlines() if line.startswith("{")]
-    rate = max(rep.get("hz", 0.0) for rep in reports) if reports else 0.0
-    log(f"  first project receives robot/camera/rgbd from the second at {rate:.1f} Hz")
-    if not rate > 1.0:
-        raise Failed(f"no camera frames from the second project on the first's bus: {r.stdout[-500:]}")
+    wait_healthy(second, ["planner"], 300, "second project")
+    before = health_rows(p)
+    plans0 = before.get("executive", {}).get("counters", {}).get("plans", 0)
+    r = p("exec", "-T", "router", "python", "-", stdin=SUBMIT_GOAL, quiet=True, timeout=60)
+    sub = json.loads(r.stdout.strip().splitlines()[-1])
+    if not sub["accepted"]:
+        raise Failed(f"the executive refused the goal: {sub['reply']}")
+    log("  goal (0, 0), the start, submitted to the first project's executive")
+    deadline = time.monotonic() + 120
+    rows: dict[str, dict] = {}
+    while time.monotonic() < deadline:
+        rows = health_rows(p)
+        ex = rows.get("executive", {}).get("counters", {})
+        pl = rows.get("planner", {}).get("counters", {})
+        served = sum(v for k, v in pl.items() if k.startswith("plans_"))
+        if ex.get("plans", 0) > plans0 and served > 0:
+            break
+        time.sleep(2)
+    else:
+        raise Failed(f"the executive did not get a plan from the second project's planner within 120 s: "
+                     f"executive {rows.get('executive')}, planner {rows.get('planner')}\n{second.logs()}")
+    served = {k: v for k, v in rows["planner"]["counters"].items() if k.startswith("plans_") and v}
+    log(f"  the first project's executive asked for {rows['executive']['counters']['plans'] - plans0} plan(s); "
+        f"the second project's planner served {served}")
+    p("exec", "-T", "router", "python", "-", stdin=CANCEL, quiet=True, timeout=60)
     second.down()
-    p("start", "camera_ingest_sim", timeout=120)
+    p("start", "planner", timeout=120)
+    return served
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -316,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
         step_drive(first)  # and it drives again
 
         log("second project: a service on another network joins through the published router port")
-        step_second_host(first, second, router_port)
+        figures["second_host_plans"] = step_second_host(first, second, router_port)
         wait_healthy(first, services, 300, "after the second project left")
         ok = True
     finally:
