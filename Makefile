@@ -9,7 +9,8 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: help native setup system-deps proto proto-check lint check test test-fast test-soak docs docs-check run \
         firmware lock clean \
-        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper bench-planner bench-tsp bench-vslam \
+        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper bench-planner bench-tsp bench-vslam bench-vision \
+        vision-model \
         bench-mam-validation images image-flash \
         up down compose-test clean-images
 
@@ -19,7 +20,8 @@ help:
 	@echo "make test        run every test (lint, generated-code check, firmware host tests, pytest)"
 	@echo "make test-soak   run the integration suites SOAK_RUNS times (5) beside a busy core; per-test pass counts"
 	@echo "make docs        regenerate the generated parts of docs/ (the bus key and robotctl verb tables)"
-	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp vslam mam-validation (last output line is JSON)"
+	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp vslam mam-validation vision (last output line is JSON)"
+	@echo "make vision-model  retrain the shipped vision model from simulator pictures (build/vision-train)"
 	@echo "make firmware    build the ATmega2560 firmware and print its size"
 	@echo "make images      build the container images offline (base, wheelhouse, robotstack:<git revision>)"
 	@echo "make up / down   the stack in containers (PROFILE=sim, the default, or robot); docs/deploy.md"
@@ -127,6 +129,14 @@ bench-vslam: $(STAMP) $(ORBSLAM3_VENV)/.installed
 
 bench-mam-validation: $(STAMP)
 	$(PY) -m vslam.bench_mam
+bench-vision: $(STAMP)
+	$(PY) -m vision.bench
+
+# the shipped vision model: simulator pictures of the training split (disjoint from bench-vision's)
+vision-model: $(STAMP)
+	rm -rf build/vision-train
+	$(PY) -m vision.simdata build/vision-train --per-label 25
+	$(VENV)/bin/robotctl vision train build/vision-train --out services/vision/models/sim.json
 
 clean:
 	rm -rf $(VENV) build firmware/build .pytest_cache .ruff_cache

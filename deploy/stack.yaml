@@ -33,6 +33,12 @@ services:
       depth + pose (robot/vslam/pose; ROBOT_POSE_SOURCE=odom maps on wheel odometry) + IR -> OctoMap ->
       robot/map/grid (layers occupancy, raw, thick, cost; versioned snapshots and deltas) and robot/map/frontiers
     env: {ROBOT_POSE_SOURCE: vslam, ROBOT_CLOCK: bus}
+  - name: vision
+    module: vision
+    doc: >
+      robot/camera/rgbd -> objects by colour and shape (robot/vision/detections), tracked in map with the
+      robot's pose from robot/vslam/pose (robot/vision/objects); debug image on robot/vision/debug.
+    env: {ROBOT_CLOCK: bus}
   - name: standin
     module: replay.standin
     enabled: false

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from robotctl import bus_tools, drive, estop, logs, map_tools, odom, sim_tools, stack, tsp, vslam
+from robotctl import bus_tools, drive, estop, logs, map_tools, odom, sim_tools, stack, tsp, vision_tools, vslam
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     map_tools.register(sub)
     vslam.register(sub)
     tsp.register(sub)
+    vision_tools.register(sub)
     return p
 
 

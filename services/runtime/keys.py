@@ -91,6 +91,10 @@ REGISTRY: tuple[KeySpec, ...] = (
     # vision
     KeySpec("robot/vision/detections", Kind.TOPIC, _S.vision.Detections, "vision", Qos.RELIABLE,
             doc="objects recognised in one frame"),
+    KeySpec("robot/vision/objects", Kind.TOPIC, _S.vision.TrackedObjects, "vision", Qos.RELIABLE,
+            doc="tracked objects in map: label, position, uncertainty, first seen"),
+    KeySpec("robot/vision/debug", Kind.QUERYABLE, _S.vision.DebugImageRequest, "vision", Qos.RELIABLE,
+            reply_type=_S.vision.DebugImage, doc="the last frame with outlines and labels drawn"),
     # mission
     KeySpec("robot/mission/command", Kind.QUERYABLE, _S.mission.MissionCommand, "executive", Qos.RELIABLE,
             reply_type=_S.mission.MissionCommandReply, operator=True, doc="submit / cancel, accept or reject"),

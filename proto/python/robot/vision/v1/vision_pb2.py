@@ -22,20 +22,30 @@ _runtime_version.ValidateProtobufRuntimeVersion(
 _sym_db = _symbol_database.Default()
 
 
+from google.protobuf import timestamp_pb2 as google_dot_protobuf_dot_timestamp__pb2
 from robot.common.v1 import common_pb2 as robot_dot_common_dot_v1_dot_common__pb2
+from robot.sensors.v1 import sensors_pb2 as robot_dot_sensors_dot_v1_dot_sensors__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1crobot/vision/v1/vision.proto\x12\x0frobot.vision.v1\x1a\x1crobot/common/v1/common.proto\"6\n\x10\x43lassProbability\x12\r\n\x05label\x18\x01 \x01(\t\x12\x13\n\x0bprobability\x18\x02 \x01(\x01\"\xb1\x03\n\tDetection\x12\n\n\x02id\x18\x01 \x01(\r\x12\r\n\x05shape\x18\x02 \x01(\t\x12\x0e\n\x06\x63olour\x18\x03 \x01(\t\x12\r\n\x05label\x18\x04 \x01(\t\x12\x13\n\x0bprobability\x18\x05 \x01(\x01\x12>\n\x13shape_probabilities\x18\x06 \x03(\x0b\x32!.robot.vision.v1.ClassProbability\x12?\n\x14\x63olour_probabilities\x18\x07 \x03(\x0b\x32!.robot.vision.v1.ClassProbability\x12\x0e\n\x06\x62\x62ox_x\x18\x08 \x01(\r\x12\x0e\n\x06\x62\x62ox_y\x18\t \x01(\r\x12\x12\n\nbbox_width\x18\n \x01(\r\x12\x13\n\x0b\x62\x62ox_height\x18\x0b \x01(\r\x12.\n\x0cposition_map\x18\x0c \x01(\x0b\x32\x18.robot.common.v1.Vector3\x12/\n\rposition_base\x18\r \x01(\x0b\x32\x18.robot.common.v1.Vector3\x12*\n\tseen_from\x18\x0e \x01(\x0b\x32\x17.robot.common.v1.Pose2D\"x\n\nDetections\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12.\n\ndetections\x18\x02 \x03(\x0b\x32\x1a.robot.vision.v1.Detection\x12\x11\n\tframe_seq\x18\x03 \x01(\x04\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1crobot/vision/v1/vision.proto\x12\x0frobot.vision.v1\x1a\x1fgoogle/protobuf/timestamp.proto\x1a\x1crobot/common/v1/common.proto\x1a\x1erobot/sensors/v1/sensors.proto\"6\n\x10\x43lassProbability\x12\r\n\x05label\x18\x01 \x01(\t\x12\x13\n\x0bprobability\x18\x02 \x01(\x01\"\xfb\x04\n\tDetection\x12\n\n\x02id\x18\x01 \x01(\r\x12\r\n\x05shape\x18\x02 \x01(\t\x12\x0e\n\x06\x63olour\x18\x03 \x01(\t\x12\r\n\x05label\x18\x04 \x01(\t\x12\x13\n\x0bprobability\x18\x05 \x01(\x01\x12>\n\x13shape_probabilities\x18\x06 \x03(\x0b\x32!.robot.vision.v1.ClassProbability\x12?\n\x14\x63olour_probabilities\x18\x07 \x03(\x0b\x32!.robot.vision.v1.ClassProbability\x12\x0e\n\x06\x62\x62ox_x\x18\x08 \x01(\r\x12\x0e\n\x06\x62\x62ox_y\x18\t \x01(\r\x12\x12\n\nbbox_width\x18\n \x01(\r\x12\x13\n\x0b\x62\x62ox_height\x18\x0b \x01(\r\x12.\n\x0cposition_map\x18\x0c \x01(\x0b\x32\x18.robot.common.v1.Vector3\x12/\n\rposition_base\x18\r \x01(\x0b\x32\x18.robot.common.v1.Vector3\x12*\n\tseen_from\x18\x0e \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12\x0e\n\x06hollow\x18\x0f \x01(\x08\x12\x1a\n\x12hollow_probability\x18\x10 \x01(\x01\x12\x1b\n\x13position_covariance\x18\x11 \x03(\x01\x12\x0e\n\x06in_map\x18\x12 \x01(\x08\x12\x10\n\x08track_id\x18\x13 \x01(\r\x12\r\n\x05range\x18\x14 \x01(\x01\x12\x14\n\x0c\x64\x65pth_points\x18\x15 \x01(\r\x12\x16\n\x0e\x64\x65pth_coverage\x18\x16 \x01(\x01\x12\x0f\n\x07partial\x18\x17 \x01(\x08\x12\x0f\n\x07\x63ontour\x18\x18 \x03(\x05\"\xae\x01\n\nDetections\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12.\n\ndetections\x18\x02 \x03(\x0b\x32\x1a.robot.vision.v1.Detection\x12\x11\n\tframe_seq\x18\x03 \x01(\x04\x12\x0e\n\x06status\x18\x04 \x01(\t\x12\x0e\n\x06reason\x18\x05 \x01(\t\x12\x14\n\x0cprocess_time\x18\x06 \x01(\x01\"\xd8\x04\n\rTrackedObject\x12\n\n\x02id\x18\x01 \x01(\r\x12\r\n\x05label\x18\x02 \x01(\t\x12\x0e\n\x06\x63olour\x18\x03 \x01(\t\x12\r\n\x05shape\x18\x04 \x01(\t\x12\x0e\n\x06hollow\x18\x05 \x01(\x08\x12\x13\n\x0bprobability\x18\x06 \x01(\x01\x12?\n\x14\x63olour_probabilities\x18\x07 \x03(\x0b\x32!.robot.vision.v1.ClassProbability\x12>\n\x13shape_probabilities\x18\x08 \x03(\x0b\x32!.robot.vision.v1.ClassProbability\x12\x1a\n\x12hollow_probability\x18\t \x01(\x01\x12.\n\x0cposition_map\x18\n \x01(\x0b\x32\x18.robot.common.v1.Vector3\x12\x1b\n\x13position_covariance\x18\x0b \x03(\x01\x12\x16\n\x0eposition_sigma\x18\x0c \x01(\x01\x12\x30\n\x0f\x66irst_seen_from\x18\r \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12.\n\nfirst_seen\x18\x0e \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12/\n\x0elast_seen_from\x18\x0f \x01(\x0b\x32\x17.robot.common.v1.Pose2D\x12-\n\tlast_seen\x18\x10 \x01(\x0b\x32\x1a.google.protobuf.Timestamp\x12\x11\n\tsightings\x18\x11 \x01(\r\x12\x11\n\tconfirmed\x18\x12 \x01(\x08\"}\n\x0eTrackedObjects\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12/\n\x07objects\x18\x02 \x03(\x0b\x32\x1e.robot.vision.v1.TrackedObject\x12\x11\n\tframe_seq\x18\x03 \x01(\x04\"<\n\x11\x44\x65\x62ugImageRequest\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\"\x8d\x01\n\nDebugImage\x12\'\n\x06header\x18\x01 \x01(\x0b\x32\x17.robot.common.v1.Header\x12\n\n\x02ok\x18\x02 \x01(\x08\x12\x0f\n\x07message\x18\x03 \x01(\t\x12&\n\x05image\x18\x04 \x01(\x0b\x32\x17.robot.sensors.v1.Image\x12\x11\n\tframe_seq\x18\x05 \x01(\x04\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'robot.vision.v1.vision_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_CLASSPROBABILITY']._serialized_start=79
-  _globals['_CLASSPROBABILITY']._serialized_end=133
-  _globals['_DETECTION']._serialized_start=136
-  _globals['_DETECTION']._serialized_end=569
-  _globals['_DETECTIONS']._serialized_start=571
-  _globals['_DETECTIONS']._serialized_end=691
+  _globals['_CLASSPROBABILITY']._serialized_start=144
+  _globals['_CLASSPROBABILITY']._serialized_end=198
+  _globals['_DETECTION']._serialized_start=201
+  _globals['_DETECTION']._serialized_end=836
+  _globals['_DETECTIONS']._serialized_start=839
+  _globals['_DETECTIONS']._serialized_end=1013
+  _globals['_TRACKEDOBJECT']._serialized_start=1016
+  _globals['_TRACKEDOBJECT']._serialized_end=1616
+  _globals['_TRACKEDOBJECTS']._serialized_start=1618
+  _globals['_TRACKEDOBJECTS']._serialized_end=1743
+  _globals['_DEBUGIMAGEREQUEST']._serialized_start=1745
+  _globals['_DEBUGIMAGEREQUEST']._serialized_end=1805
+  _globals['_DEBUGIMAGE']._serialized_start=1808
+  _globals['_DEBUGIMAGE']._serialized_end=1949
 # @@protoc_insertion_point(module_scope)
