@@ -80,6 +80,11 @@ services:
     command: [python, -m, planner]
     environment: {<<: *env, ROBOT_SERVICE: planner}
 
+  vision:
+    <<: *service
+    command: [python, -m, vision]
+    environment: {<<: *env, ROBOT_SERVICE: vision, ROBOT_POSE_SOURCE: vslam}
+
   # ---- simulation (profile sim) ----------------------------------------------------------------------------------
   replay:
     <<: *service

@@ -5,7 +5,20 @@ from __future__ import annotations
 import argparse
 import sys
 
-from robotctl import bus_tools, drive, estop, logs, map_tools, odom, sim_tools, stack, tsp, vision_tools, vslam
+from robotctl import (
+    bus_tools,
+    calibrate,
+    drive,
+    estop,
+    logs,
+    map_tools,
+    odom,
+    sim_tools,
+    stack,
+    tsp,
+    vision_tools,
+    vslam,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -22,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     vslam.register(sub)
     tsp.register(sub)
     vision_tools.register(sub)
+    calibrate.register(sub)
     return p
 
 

@@ -66,7 +66,7 @@ class VisionConfig:
     grow_iterations: int = 4  # candidates grow this many pixels into same-coloured pixels (an object's foot)
     min_depth_points: int = 10  # fewer: the object is treated as returning no depth
     min_colour_share: float = 0.2  # a second colour this share of a component splits it
-    over_exposed: float = 0.5  # share of saturated (V >= 250) pixels
+    over_exposed: float = 0.5  # share of blown-out pixels (every channel >= 250)
     under_exposed: float = 0.6  # share of dark (V < 30) pixels
     min_depth_fraction: float = 0.03  # share of pixels with depth below which a frame "has no depth"
     floor_colour_min_pixels: int = 300
@@ -194,7 +194,8 @@ class Recognizer:
         hsv = to_hsv(rgb)
         V = hsv[..., 2]
         dark = float(np.count_nonzero(V < 30)) / V.size
-        bright = float(np.count_nonzero(V >= 250)) / V.size
+        # blown out: every channel clipped (a bright yellow has V = 255 and is not over-exposed)
+        bright = float(np.count_nonzero(rgb.min(axis=2) >= 250)) / V.size
         if bright > cfg.over_exposed:
             return FrameResult(OVER_EXPOSED, f"over-exposed: {bright:.0%} of the pixels saturated", []), None, []
         if dark > cfg.under_exposed:

@@ -98,7 +98,7 @@ class FloorFit:
 class FloorConfig:
     band: float = 0.06  # [m] points within band + band_per_m * range of the prediction are candidates
     band_per_m: float = 0.06
-    max_range: float = 3.0  # [m] farther floor is too noisy to fit
+    max_range: float = 2.0  # [m] farther floor is too noisy to fit (and walls' feet bias it)
     inlier_tol: float = 0.008  # [m] at 1 m; grows with range squared (the sensor's axial noise)
     max_tilt: float = math.radians(8.0)  # refined normal within this of the prediction
     max_height_change: float = 0.05  # [m] refined height within this of the prediction
