@@ -59,7 +59,9 @@ ENV PATH=/opt/venv/bin:$PATH \
 WORKDIR /home/robot
 CMD ["python", "-m", "router"]
 # the code last, in as few steps as possible: a code change rebuilds only these (each step costs a commit)
-COPY deploy/ /opt/robotstack/deploy/
+COPY deploy/robot.yaml deploy/stack.yaml /opt/robotstack/deploy/
+COPY deploy/ir/ /opt/robotstack/deploy/ir/
+COPY deploy/zenoh/ /opt/robotstack/deploy/zenoh/
 COPY proto/python/ /opt/robotstack/proto/python/
 COPY services/ /opt/robotstack/services/
 # byte-compiled as root (the code stays read-only to the services); the entry points import

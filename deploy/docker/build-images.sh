@@ -29,7 +29,8 @@ cache=()
 echo "image: building $name:$rev FROM $base"
 # the build's steps, each line stamped with the time, in build/docker/build.log
 set +e
-DOCKER_BUILDKIT=0 docker build -f "$dockerfile" --build-arg BASE="$base" --label org.opencontainers.image.revision="$rev" \
+# (the revision is in the tag only: a --label would add one more step, ~10 s on this machine, to every rebuild)
+DOCKER_BUILDKIT=0 docker build -f "$dockerfile" --build-arg BASE="$base" \
   "${cache[@]}" -t "$name:$rev" -t "$name:latest" . 2>&1 \
   | while IFS= read -r line; do printf '%s %s\n' "$(date +%T)" "$line"; done > build/docker/build.log
 rc=${PIPESTATUS[0]}
