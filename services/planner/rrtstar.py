@@ -340,12 +340,14 @@ class FeatureRrtStar:
         ss.setPlanner(rrt)
         ss.setup()
         first = [-1.0]
+        first_iter = [-1]
         deadline = t_start + q.time_budget if q.time_budget > 0 else math.inf
         iters = int(q.iteration_budget)
 
         def stop() -> bool:
             if first[0] < 0 and math.isfinite(rrt.bestCost().value()):
                 first[0] = time.perf_counter() - t_start
+                first_iter[0] = int(rrt.numIterations())
             if iters > 0 and rrt.numIterations() >= iters:
                 return True
             return time.perf_counter() >= deadline
@@ -375,6 +377,7 @@ class FeatureRrtStar:
         reaches = dist <= q.tolerance_xy and (free_goal or abs(wrap(last.theta - gth)) <= q.tolerance_theta)
         stats = dict(vars(self.checker.stats))
         stats["motion_checks"] = self.motion_checks
+        stats["first_solution_iteration"] = first_iter[0]
         res = PlanResult(
             code=PlanCode.OK if reaches else PlanCode.PARTIAL,
             states=states,
