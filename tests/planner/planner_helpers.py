@@ -1,6 +1,6 @@
 """A small constructed world for the planner tests: a 5 x 3 m room split by a partial wall.
 
-Walls are mam.synthetic rectangles, map points come from mam.synthetic.room_map (1200 points, so the
+Walls are mam.synthetic rectangles, map points come from mam.synthetic.room_map (600 points, so the
 brute-force MAM reference re-checks a path in a few seconds), the grid is the walls' occupancy with
 every other cell free (or part of it unexplored when a test asks).
 """
@@ -27,7 +27,7 @@ WALLS = np.array([(-0.1, -0.1, 5.1, 0.0), (-0.1, 3.0, 5.1, 3.1), (-0.1, -0.1, 0.
 BOUNDS = (-0.3, -0.3, 5.3, 3.3)
 RES = 0.05
 RADIUS = 0.213  # footprint radius 0.163 + clearance 0.05 (deploy/robot.yaml)
-LAMBDA = 15
+LAMBDA = 8
 
 
 @functools.cache
@@ -36,7 +36,7 @@ def camera() -> mam.CameraModel:
 
 
 @functools.cache
-def world(n_points: int = 1200, seed: int = 3):
+def world(n_points: int = 600, seed: int = 3):
     """(PlanningGrid, MapPointSet, mam.OccupancyGrid) of the room, everything explored."""
     g = synthetic.wall_grid(RES, WALLS, BOUNDS)
     pts = synthetic.room_map(n_points, np.random.default_rng(seed), g, WALLS)

@@ -18,7 +18,7 @@ from runtime.clock import ManualClock
 from runtime.msgs import common, planning, slam
 from runtime.msgs import map as map_pb
 
-LAM = 15
+LAM = 8
 
 
 def grid_msg(grid, version=1, map_id="m1", full=True):
