@@ -76,7 +76,7 @@ def cmd_run(args) -> int:
 
     summary, tracker = run_sequence(folder, cam, cfg, args.depth_scale, progress)
     out = args.out or (args.tum / "estimate.txt")
-    write_estimate(out, summary.estimate)
+    write_estimate(out, summary.estimate, summary.estimate_stamps)
     result = {"frames": summary.frames, "tracked_fraction": round(summary.tracked_fraction, 4),
               "track_ms_median": round(float(np.median(summary.track_ms)), 2) if summary.track_ms else None,
               "track_ms_p95": round(float(np.percentile(summary.track_ms, 95)), 2) if summary.track_ms else None,

@@ -28,6 +28,7 @@ class TumFolder:
     root: Path
     frames: list[tuple[float, Path, Path]]
     groundtruth: np.ndarray | None
+    stamps: list[str] = field(default_factory=list)  # the rgb.txt stamps as written (estimate lines repeat them)
 
     @classmethod
     def read(cls, root: str | Path, max_dt: float = 0.02) -> TumFolder:
@@ -37,12 +38,14 @@ class TumFolder:
                 raise FileNotFoundError(f"{root / name} does not exist (not a TUM RGB-D folder)")
         rgb = [(float(r[0]), r[1]) for r in _read_list(root / "rgb.txt")]
         dep = [(float(r[0]), r[1]) for r in _read_list(root / "depth.txt")]
-        frames = [(rgb[i][0], root / rgb[i][1], root / dep[j][1]) for i, j in associate(rgb, dep, max_dt)]
+        rgb_text = [r[0] for r in _read_list(root / "rgb.txt")]
+        pairs = associate(rgb, dep, max_dt)
+        frames = [(rgb[i][0], root / rgb[i][1], root / dep[j][1]) for i, j in pairs]
         gt = None
         if (root / "groundtruth.txt").is_file():
             rows = _read_list(root / "groundtruth.txt")
             gt = np.array([[float(v) for v in r[:8]] for r in rows]) if rows else np.zeros((0, 8))
-        return cls(root, frames, gt)
+        return cls(root, frames, gt, [rgb_text[i] for i, _ in pairs])
 
     def load(self, i: int, depth_scale: float) -> tuple[float, np.ndarray | None, np.ndarray | None]:
         """(t, rgb uint8 (H, W, 3) or None if unreadable, depth [m] float32 or None)."""
@@ -61,6 +64,7 @@ class RunSummary:
     track_ms: list[float] = field(default_factory=list)
     lost_stamps: list[float] = field(default_factory=list)
     estimate: list[tuple[float, np.ndarray]] = field(default_factory=list)
+    estimate_stamps: list[str] = field(default_factory=list)
     results: list[TrackResult] = field(default_factory=list)
 
     @property
@@ -84,6 +88,7 @@ def run_sequence(folder: TumFolder, camera: CameraModel, config: VslamConfig | N
         if res.T_map_camera is not None:
             s.tracked += 1
             s.estimate.append((t, res.T_map_camera))
+            s.estimate_stamps.append(folder.stamps[i] if folder.stamps else f"{t:.6f}")
         elif res.state == State.LOST:
             s.lost_stamps.append(t)
         if keep_results:
@@ -93,10 +98,12 @@ def run_sequence(folder: TumFolder, camera: CameraModel, config: VslamConfig | N
     return s, tr
 
 
-def write_estimate(path: str | Path, estimate: list[tuple[float, np.ndarray]]) -> None:
+def write_estimate(path: str | Path, estimate: list[tuple[float, np.ndarray]], stamps: list[str] | None = None) -> None:
+    """TUM trajectory lines; `stamps` (the rgb.txt stamps as written) keep each line's stamp verbatim."""
     lines = ["# timestamp tx ty tz qx qy qz qw (camera optical frame in map)"]
-    for t, T in estimate:
-        lines.append(f"{t:.6f} " + " ".join(f"{v:.6f}" for v in T_to_tum(T)))
+    for k, (t, T) in enumerate(estimate):
+        stamp = stamps[k] if stamps else f"{t:.6f}"
+        lines.append(f"{stamp} " + " ".join(f"{v:.6f}" for v in T_to_tum(T)))
     Path(path).write_text("\n".join(lines) + "\n")
 
 
