@@ -168,6 +168,7 @@ def test_node_counts_bad_frames_and_says_why_in_its_health(rig):
 
 
 @pytest.mark.integration
+@pytest.mark.timeout(600)
 def test_vslam_process_over_zenoh_tracks_and_saves_its_map(stack, tmp_path):
     seq = H.corridor()
     stack.start("vslam", ["-m", "vslam"], {"ROBOT_MAP_PERIOD": "0.5"})
@@ -177,14 +178,12 @@ def test_vslam_process_over_zenoh_tracks_and_saves_its_map(stack, tmp_path):
     obs.subscribe("robot/vslam/map_points", slam.MapPoints, points.append, qos=Qos.RELIABLE, depth=100)
     pub = cam.publisher("robot/camera/rgbd", sensors.RgbdFrame)
     time.sleep(0.5)
-    for i in range(8):
+    for i in range(8):  # one at a time (camera frames are latest-wins); the first one may wait for numba's JIT
         n = len(got)
         pub.put(rgbd_msg(seq, i))
-        end = time.monotonic() + 15
-        while len(got) == n and time.monotonic() < end:
-            time.sleep(0.01)
+        wait_for(lambda n=n: len(got) > n, 90, f"tracking of frame {i}")
     assert len(got) == 8 and all(t.state == slam.TRACKING_STATE_OK for t in got), [t.state for t in got]
-    wait_for(lambda: points, 5, "map points")
+    wait_for(lambda: points, 30, "map points")
     assert points[0].version.full_snapshot and points[0].total > 100
     out = tmp_path / "saved"
     r = subprocess.run([sys.executable, "-m", "robotctl", "vslam", "save", str(out), "--connect", stack.endpoint],
