@@ -143,7 +143,7 @@ clean:
 
 # ---- containers (docs/deploy.md). None of this is needed by `make test`. ----------------------------------------
 COMPOSE ?= $(shell docker compose version >/dev/null 2>&1 && echo "docker compose" || echo docker-compose)
-REV := $(shell git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)
+REV ?= $(shell git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)
 PROFILE ?= sim
 # the robot profile's settings (wall clock, devices) come from deploy/robot.env; the sim's from .env
 COMPOSE_RUN = ROBOT_TAG=$(REV) $(COMPOSE) $(if $(filter robot,$(PROFILE)),--env-file deploy/robot.env)

@@ -2,14 +2,14 @@
 # `make images`: the base image (offline, debootstrap), the wheelhouse (host-built) and the stack's image,
 # tagged with the git revision and `latest`. Cached layers: after a code change only the last layers rebuild.
 #   BASE=robotstack-base:bookworm (default; built here) or any Debian bookworm image where a registry is reachable
-#   IMAGE=robotstack  NO_CACHE=1 (rebuild every layer)  FLASH=1 (the firmware-flashing image instead, flash.Dockerfile)
+#   IMAGE=robotstack  REV=<tag> (default: git describe)  NO_CACHE=1 (rebuild every layer)  FLASH=1 (the firmware-flashing image instead, flash.Dockerfile)
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 cd "$root"
 base=${BASE:-robotstack-base:bookworm}
 image=${IMAGE:-robotstack}
-rev=$(git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)
+rev=${REV:-$(git describe --always --dirty --abbrev=12 2>/dev/null || echo unknown)}
 now() { date +%s.%N; }
 t0=$(now)
 if [ "$base" = robotstack-base:bookworm ]; then

@@ -309,22 +309,22 @@ def main(argv: list[str] | None = None) -> int:
     figures["compose"] = run([*compose, "version", "--short"], check=False, quiet=True).stdout.strip()
     tag = "latest"
     if not args.no_build:
+        tag = git_rev()  # once: the tree may change while the test runs
         log("building the images (make images)")
         t0 = time.monotonic()
-        run(["make", "--no-print-directory", "images"], timeout=1800)
+        run(["make", "--no-print-directory", "images"], env={**os.environ, "REV": tag}, timeout=1800)
         figures["build_s"] = round(time.monotonic() - t0, 1)
-        tag = git_rev()
         if args.rebuild_probe:
             probe = ROOT / "services" / "runtime" / "_rebuild_probe.py"
             try:
                 probe.write_text(f"# a one-line change, timed by compose-test ({time.time()})\n")
                 t0 = time.monotonic()
-                run(["bash", "deploy/docker/build-images.sh"], env={**os.environ, "IMAGE": "robotstack-probe"},
-                    timeout=1800)
+                run(["bash", "deploy/docker/build-images.sh"],
+                    env={**os.environ, "IMAGE": "robotstack-probe", "REV": tag}, timeout=1800)
                 figures["rebuild_after_one_line_change_s"] = round(time.monotonic() - t0, 1)
             finally:
                 probe.unlink(missing_ok=True)
-                for t in ("latest", git_rev()):
+                for t in ("latest", tag):
                     run(["docker", "rmi", "-f", f"robotstack-probe:{t}"], check=False, quiet=True)
     image = f"robotstack:{tag}"
     figures["image"] = image
