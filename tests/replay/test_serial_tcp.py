@@ -14,22 +14,8 @@ import pytest
 from replay.serial_tcp import SerialTcpServer, parse_hostport
 from runtime.bus import Qos, Role
 from runtime.msgs import drive, system
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_for(pred, timeout: float, what: str):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.02)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+from support.paths import free_port
+from support.wait import wait_for
 
 
 def recv_exactly(c: socket.socket, n: int, timeout: float = 5.0) -> bytes:

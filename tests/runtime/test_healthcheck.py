@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import subprocess
 import sys
 import time
@@ -13,14 +12,9 @@ from runtime.bus import Role
 from runtime.healthcheck import judge, parse_accept, router_endpoint
 from runtime.msgs import slam, system
 from runtime.settings import DEFAULT_ROUTER
+from support.paths import free_port
 
 OK = frozenset({system.SERVICE_OK})
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def status(state: int, reason: str = "") -> system.HealthStatus:
