@@ -26,7 +26,7 @@ def apply_grid(store: GridStore, m, now: float = 0.0) -> None:
     patches = [(p.layer, int(p.row), int(p.col), codec.from_ndarray(p.data)) for p in m.patches if p.layer in LAYERS]
     v = m.version
     store.apply(v.map_id, int(v.version), bool(v.full_snapshot), int(v.base_version), float(m.resolution),
-                int(m.width), int(m.height), (m.origin.x, m.origin.y), layers, patches, now)
+                int(m.width), int(m.height), (m.origin.x, m.origin.y), layers, patches, now, m.source_map_id)
 
 
 def apply_map_points(store: MapPointStore, m) -> None:

@@ -25,7 +25,8 @@ class VersionGap(Exception):
 
 class GridStore:
     def __init__(self) -> None:
-        self.map_id = ""
+        self.map_id = ""  # the grid's own id (a new one whenever the mapper starts a new grid)
+        self.source_map_id = ""  # the VSLAM map the grid was built in ("" for an odometry-built grid)
         self.version = 0
         self.resolution = 0.0
         self.origin = (0.0, 0.0)
@@ -39,7 +40,7 @@ class GridStore:
 
     def apply(self, map_id: str, version: int, full: bool, base_version: int, resolution: float, width: int,
               height: int, origin: tuple[float, float], layers: dict[str, np.ndarray],
-              patches: list[tuple[str, int, int, np.ndarray]], now: float = 0.0) -> None:
+              patches: list[tuple[str, int, int, np.ndarray]], now: float = 0.0, source_map_id: str = "") -> None:
         if not (resolution > 0) or width <= 0 or height <= 0:
             raise ValueError(f"grid of {width}x{height} cells at {resolution} m is not a grid")
         if full:
@@ -63,6 +64,7 @@ class GridStore:
                 new[layer][row:row + h, col:col + w] = data
         self.layers = new
         self.map_id, self.version, self.resolution, self.origin = map_id, version, resolution, origin
+        self.source_map_id = source_map_id
         self.updated_at = now
         self._grid = None
 

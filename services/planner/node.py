@@ -153,8 +153,11 @@ class PlannerNode(Node):
         if min_points_version and self.points.version < min_points_version:
             raise NoMap(f"map points are stale: version {self.points.version} held, {min_points_version} asked for")
         grid = self.grid.grid()
-        if self.points.received and self.grid.map_id and self.points.map_id and self.points.map_id != self.grid.map_id:
-            raise NoMap(f"map points belong to map {self.points.map_id!r}, the grid to {self.grid.map_id!r}")
+        # the grid names the VSLAM map it was built in (source_map_id); its own id is the grid's identity
+        src = self.grid.source_map_id
+        if self.points.received and src and self.points.map_id and self.points.map_id != src:
+            raise NoMap(f"map points belong to VSLAM map {self.points.map_id!r}, the grid (id {self.grid.map_id!r}) "
+                        f"to VSLAM map {src!r}")
         pts = self.points.points() if self.points.received else None
         return grid, pts, (self.points.map_id, self.points.version)
 

@@ -22,9 +22,11 @@ LAM = 8
 
 
 def grid_msg(grid, version=1, map_id="m1", full=True):
+    """A grid as the mapper sends it: its own id ("vslam-..."), built in VSLAM map `map_id`."""
     m = map_pb.OccupancyGrid(resolution=grid.resolution, width=grid.shape[1], height=grid.shape[0])
     m.origin.x, m.origin.y = grid.origin
-    m.version.map_id, m.version.version, m.version.full_snapshot = map_id, version, full
+    m.version.map_id, m.version.version, m.version.full_snapshot = f"vslam-grid-of-{map_id}", version, full
+    m.source_map_id = map_id
     m.version.base_version = 0 if full else version - 1
     if full:
         ly = m.layers.add(name="occupancy")
@@ -100,7 +102,7 @@ def test_plan_route_and_tsp_over_the_bus(rig):
     rig.feed()
     rep = rig.plan(iterations=1500)
     assert rep.error in (planning.PLAN_OK, planning.PLAN_PARTIAL), rep.message
-    assert rep.path.min_map_points == LAM and rep.map_id == "m1" and rep.grid_version == 1
+    assert rep.path.min_map_points == LAM and rep.map_id == "vslam-grid-of-m1" and rep.grid_version == 1
     st = rep.path.states
     assert st[0].motion == planning.MOTION_START
     assert all(s.predicted_map_points >= LAM and s.segment_min_map_points >= LAM for s in st)
