@@ -11,6 +11,7 @@ import pytest
 from runtime.bus import Role
 from runtime.clock import to_timestamp
 from runtime.msgs import sensors, system
+from support.wait import wait_for
 
 pytestmark = pytest.mark.integration
 
@@ -36,7 +37,7 @@ def wait(pred, t=8.0):
 
 
 def test_publishes_processed_frames_from_the_stand_in(stack):
-    stack.start("camera_ingest", ["-m", "camera_ingest"], {"ROBOT_DOWNSAMPLE": "2"})
+    stack.start("camera_ingest", ["-m", "camera_ingest"], {"ROBOT_DOWNSAMPLE": "2", "ROBOT_HEALTH_PERIOD": "0.2"})
     replay, obs = stack.bus("replay", Role.SERVICE), stack.bus("observer")
     got, infos, lock = [], [], threading.Lock()
 
@@ -46,16 +47,22 @@ def test_publishes_processed_frames_from_the_stand_in(stack):
 
     obs.subscribe("robot/camera/rgbd", sensors.RgbdFrame, on_rgbd, depth=10)
     obs.subscribe("robot/camera/info", sensors.CameraInfo, lambda m: infos.append(m))
+    statuses = []
+    obs.subscribe("robot/health/status/camera_ingest", system.HealthStatus, statuses.append)
+    counter = lambda name: statuses[-1].counters.get(name, 0) if statuses else 0  # noqa: E731
     pub = replay.publisher("hw/camera/raw", sensors.RawRgbdFrame)
-    time.sleep(0.5)
+    wait_for(pub.matched, what="camera ingest's hw/camera/raw subscription")
     pub.put_bytes(b"\x0a\xff\xff")  # garbage first: counted, dropped
+    wait_for(lambda: counter("decode_error:hw/camera/raw") == 1, what="the garbage counted as a decode error")
     bad = raw_frame(0)
     bad.color.data = bad.color.data[:-5]  # wrong size: counted, dropped
     pub.put(bad)
+    wait_for(lambda: counter("bad_frames") >= 1, what="the short frame counted as bad")
+    # hw/camera/raw is latest-wins (a slow consumer skips frames, as from a real camera): one frame at a
+    # time, each once the last came out, so all five are processed whatever the machine's load
     for i in range(1, 6):
         pub.put(raw_frame(i))
-        time.sleep(0.05)
-    assert wait(lambda: len(got) >= 5), f"got {len(got)} frames"
+        wait_for(lambda i=i: len(got) >= i, what=f"processed frame {i} (got {len(got)})")
     m = got[-1]
     assert (m.header.frame_id, m.color.width, m.color.height, m.depth.encoding) == ("camera", 320, 240, "16UC1")
     assert m.header.stamp.seconds == 100
@@ -68,10 +75,9 @@ def test_publishes_processed_frames_from_the_stand_in(stack):
     assert (info.width, info.fx, info.depth_scale) == (320, 262.5, 0.001)
     assert info.pose_base_camera.position.z == pytest.approx(0.29)
 
-    statuses = []
-    obs.subscribe("robot/health/status/camera_ingest", system.HealthStatus, statuses.append)
-    assert wait(lambda: statuses and statuses[-1].counters.get("bad_frames", 0) >= 1, 4)
-    assert statuses[-1].counters["decode_error:hw/camera/raw"] == 1
+    n = len(statuses)
+    wait_for(lambda: len(statuses) > n, what="a health report after the frames")
+    assert counter("decode_error:hw/camera/raw") == 1 and counter("bad_frames") == 1
     assert statuses[-1].state == system.SERVICE_OK
 
 
