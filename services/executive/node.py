@@ -237,6 +237,8 @@ class ExecutiveNode(Node):
 
     def on_tracking(self, m: slam.TrackingState) -> None:
         self.tracking_info = convert.tracking(m)
+        if not self.tracking_info.state.tracked:
+            self.estimator.tracking = False  # VSLAM gives no pose while lost: odometry alone from here
         if self.tracking_info.state is Tracking.LOST and self.nav is not None:
             self._lost_frames += 1
 

@@ -147,9 +147,13 @@ def _open_url(url: str, baud: int) -> Port:
 class MotorBridgeNode(Node):
     name = "motor_bridge"
 
-    def __init__(self, *args, port_factory: PortFactory | None = None, **kw):
+    def __init__(self, *args, port_factory: PortFactory | None = None, monotonic: Callable[[], float] | None = None,
+                 **kw):
         super().__init__(*args, **kw)
         self._port_factory = port_factory or open_serial
+        # the time command timeouts, ramps and telemetry are measured on: the wall's monotonic clock on the
+        # robot; the simulated time in a lockstep scenario run (so a trial does not depend on the machine)
+        self._now = monotonic or time.monotonic
 
     # ------------------------------------------------------------------ setup
     def setup(self) -> None:
@@ -178,7 +182,7 @@ class MotorBridgeNode(Node):
         self._estop = False
         self._blocked = False
         self._applied = (0.0, 0.0)  # ramped (v, w) last sent
-        self._last_send = time.monotonic()
+        self._last_send = self._now()
         self._stopped_reason = "no command yet"
         self._tx_seq = 0
         self._sent: dict[int, float] = {}
@@ -234,7 +238,7 @@ class MotorBridgeNode(Node):
             if self._estop:
                 self._stopped_reason = "e-stop engaged"
                 return  # refused until released
-            self._cmd = (msg.linear, msg.angular, time.monotonic())
+            self._cmd = (msg.linear, msg.angular, self._now())
         self._send_now()
 
     def on_estop(self, msg: drive.EStop) -> None:
@@ -291,7 +295,7 @@ class MotorBridgeNode(Node):
         self._send_now()
 
     def _send_now(self) -> None:
-        v, w, _ = self._target(time.monotonic())
+        v, w, _ = self._target(self._now())
         wheels = core.wheels_from_twist(v, w, self.params)
         self._write_command(wheels.left, wheels.right)
 
@@ -309,7 +313,7 @@ class MotorBridgeNode(Node):
                 self._drop_port_locked()
                 return
             self.n["tx_frames"] += 1
-            self._sent[seq] = time.monotonic()
+            self._sent[seq] = self._now()
             if len(self._sent) > 256:
                 for k in list(self._sent)[:128]:
                     del self._sent[k]
@@ -355,7 +359,7 @@ class MotorBridgeNode(Node):
                 self._reader = _carry_over(self._reader)
                 self.odo.rebase()
                 self._last_tel = None
-                connected_at = time.monotonic()
+                connected_at = self._now()
                 self._last_config = 0.0
                 self.log.info("opened %s at %d baud", s.port, self.baud)
             try:
@@ -371,7 +375,7 @@ class MotorBridgeNode(Node):
                 self._close_port()
                 self._sleep(s.reconnect_period)
                 continue
-            now = time.monotonic()
+            now = self._now()
             if data:
                 self.feed_bytes(data, now)
             since = now - (self._last_tel_time if self._last_tel is not None else connected_at)

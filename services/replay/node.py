@@ -222,28 +222,14 @@ class ReplayNode(Node):
         self.pub_clock.put(m)
 
     def _publish_truth(self, t: float) -> None:
-        x, y, th = self.sim.physics.true_pose()
-        v, w = self.sim.physics.body_velocity()
-        m = sim.TruePose(header=self.header("world", t), linear=v, angular=w)
-        m.pose_world_base.x, m.pose_world_base.y, m.pose_world_base.theta = x, y, th
-        self.pub_pose.put(m)
+        self.pub_pose.put(true_pose_msg(self.header("world", t), self.sim.physics))
 
     def _publish_collision(self, c) -> None:
-        m = sim.Collision(header=self.header("world", c.t), what=c.what)
-        m.pose_world_base.x, m.pose_world_base.y, m.pose_world_base.theta = c.pose
-        m.contact_world.x, m.contact_world.y = c.contact
-        self.pub_coll.put(m)
+        self.pub_coll.put(collision_msg(self.header("world", c.t), c))
         self.log.warning("collision with %s at (%.2f, %.2f)", c.what, *c.contact)
 
     def _publish_frame(self, f) -> None:
-        h, w = f.depth_mm.shape
-        m = sensors.RawRgbdFrame(header=self.header("camera", f.t), device_time=f.t, depth_unit_m=0.001,
-                                 depth_registered=True, device="simulator")
-        m.color.width, m.color.height, m.color.encoding, m.color.step = w, h, "rgb8", w * 3
-        m.color.data = f.rgb.tobytes()
-        m.depth.width, m.depth.height, m.depth.encoding, m.depth.step = w, h, "16UC1", w * 2
-        m.depth.data = f.depth_mm.astype("<u2").tobytes()
-        self.pub_raw.put(m)
+        self.pub_raw.put(raw_frame_msg(self.header("camera", f.t), f))
         self.frames += 1
 
     def _make_true_world(self) -> sim.TrueWorld:
@@ -273,6 +259,33 @@ class ReplayNode(Node):
         if self.standin is not None and self.standin.tcp is not None:
             out.update(self.standin.tcp.counters)
         return out
+
+
+def raw_frame_msg(header, f) -> sensors.RawRgbdFrame:
+    """A rendered frame (replay.sim.Frame) as the camera device delivers it on hw/camera/raw."""
+    h, w = f.depth_mm.shape
+    m = sensors.RawRgbdFrame(header=header, device_time=f.t, depth_unit_m=0.001, depth_registered=True,
+                             device="simulator")
+    m.color.width, m.color.height, m.color.encoding, m.color.step = w, h, "rgb8", w * 3
+    m.color.data = f.rgb.tobytes()
+    m.depth.width, m.depth.height, m.depth.encoding, m.depth.step = w, h, "16UC1", w * 2
+    m.depth.data = f.depth_mm.astype("<u2").tobytes()
+    return m
+
+
+def true_pose_msg(header, physics) -> sim.TruePose:
+    x, y, th = physics.true_pose()
+    v, w = physics.body_velocity()
+    m = sim.TruePose(header=header, linear=v, angular=w)
+    m.pose_world_base.x, m.pose_world_base.y, m.pose_world_base.theta = x, y, th
+    return m
+
+
+def collision_msg(header, c) -> sim.Collision:
+    m = sim.Collision(header=header, what=c.what)
+    m.pose_world_base.x, m.pose_world_base.y, m.pose_world_base.theta = c.pose
+    m.contact_world.x, m.contact_world.y = c.contact
+    return m
 
 
 class _AttachedStandIn:

@@ -40,6 +40,7 @@ import time
 import tty
 from collections import deque
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -126,16 +127,31 @@ class Faults:
         return bytes(out)
 
 
-class StandIn:
-    """The board core, the physics and the paced pty, advanced together in simulated time."""
+class HostLink(Protocol):
+    """The board's end of a serial line that is not a pty (the lockstep scenario runner's in-memory line)."""
 
-    def __init__(self, physics: Physics, core: BoardCore, *, faults: Faults | None = None, baud: int = BAUD):
+    def board_read(self) -> bytes: ...
+    def board_write(self, data: bytes) -> int: ...
+
+
+class StandIn:
+    """The board core, the physics and the paced pty, advanced together in simulated time.
+
+    With `link`, the host's bytes come from and go to that object instead of a pty (same pacing)."""
+
+    def __init__(self, physics: Physics, core: BoardCore, *, faults: Faults | None = None, baud: int = BAUD,
+                 link: HostLink | None = None):
         self.physics, self.core, self.faults = physics, core, faults
-        self.master, self.slave = os.openpty()
-        tty.setraw(self.slave)  # at once: no echo, no CR/LF mapping of binary frames
-        tty.setraw(self.master)
-        os.set_blocking(self.master, False)
-        self.path = os.ttyname(self.slave)
+        self.link = link
+        if link is None:
+            self.master, self.slave = os.openpty()
+            tty.setraw(self.slave)  # at once: no echo, no CR/LF mapping of binary frames
+            tty.setraw(self.master)
+            os.set_blocking(self.master, False)
+            self.path = os.ttyname(self.slave)
+        else:
+            self.master = self.slave = -1
+            self.path = "<in-memory line>"
         self.rx, self.tx = Line(baud), Line(baud)
         self.t = 0.0  # simulated time [s]
         self._next_control = CONTROL_DT
@@ -151,6 +167,8 @@ class StandIn:
 
     def close(self) -> None:
         for fd in (self.master, self.slave):
+            if fd < 0:
+                continue
             try:
                 os.close(fd)
             except OSError:
@@ -162,13 +180,28 @@ class StandIn:
             self.t += TICK
             self._tick()
 
-    def _tick(self) -> None:
+    def _read_host(self) -> bytes:
+        if self.link is not None:
+            return self.link.board_read()
         try:
-            data = os.read(self.master, 4096)
+            return os.read(self.master, 4096)
         except (BlockingIOError, InterruptedError):
-            data = b""
+            return b""
         except OSError:  # EIO: nobody on the other end right now (cannot happen while we hold the slave)
-            data = b""
+            return b""
+
+    def _write_host(self, wire: bytes) -> int:
+        if self.link is not None:
+            return self.link.board_write(wire)
+        try:
+            return os.write(self.master, wire)
+        except (BlockingIOError, InterruptedError):
+            return 0
+        except OSError:
+            return 0
+
+    def _tick(self) -> None:
+        data = self._read_host()
         if data:
             self.bytes_in += len(data)
             self.rx.push(data, self.t)
@@ -185,12 +218,7 @@ class StandIn:
             self.tx.push(out, self.t)
         wire = self.tx.take(self.t)
         if wire:
-            try:
-                n = os.write(self.master, wire)
-            except (BlockingIOError, InterruptedError):
-                n = 0
-            except OSError:
-                n = 0
+            n = self._write_host(wire)
             self.bytes_out += n
             self.tx_dropped += len(wire) - n  # a host that does not read loses bytes, as on a real line
 

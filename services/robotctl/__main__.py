@@ -13,6 +13,7 @@ from robotctl import (
     logs,
     map_tools,
     odom,
+    scenario,
     sim_tools,
     stack,
     tsp,
@@ -32,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     drive.register(sub)
     estop.register(sub)
     map_tools.register(sub)
+    scenario.register(sub)
     vslam.register(sub)
     tsp.register(sub)
     vision_tools.register(sub)

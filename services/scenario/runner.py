@@ -1,0 +1,106 @@
+"""Many trials, one process each (`--workers` at a time), JSON Lines out, a summary with the parameters.
+
+Trial i uses seed S+i. Each trial runs in a fresh process (spawned, one trial per process), so nothing a
+trial leaves behind (caches, global random states of libraries) reaches the next one, and a trial's result
+depends only on its seed and the configuration.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import json
+import multiprocessing as mp
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from scenario.score import summary
+from scenario.trial import TrialConfig
+
+
+def _trial_in_child(cfg: TrialConfig, plot: str | None) -> dict:
+    import logging
+
+    logging.basicConfig(level=logging.ERROR, format="%(name)s: %(message)s")
+    from scenario.trial import run_trial
+
+    res = run_trial(cfg)
+    out = res.json()
+    out["wall_time_s"] = round(res.wall_time, 1)
+    if res.ignored_settings:
+        out["settings_not_taken"] = res.ignored_settings
+    if plot:
+        from scenario.plot import plot_trial
+
+        plot_trial(res, cfg, plot)
+        out["plot"] = plot
+    return out
+
+
+def plot_name(plot: str | None, seed: int, n: int) -> str | None:
+    if not plot:
+        return None
+    if n == 1:
+        return plot
+    p = Path(plot)
+    return str(p.with_name(f"{p.stem}-{seed}{p.suffix or '.png'}"))
+
+
+def route_length(world: str, goal: str) -> float | None:
+    from replay.route import NoRoute, robot_route_radius, shortest_route
+    from replay.world import load_world
+
+    w = load_world(world)
+    try:
+        return shortest_route(w, robot_route_radius(), goal=w.goal(goal)[:2])[0]
+    except NoRoute:
+        return None
+
+
+def run_configs(cfgs: list[TrialConfig], workers: int = 1, plots: list[str | None] | None = None,
+                on_result: Callable[[dict, int, int], None] | None = None) -> list[dict]:
+    """Each configuration as a trial in a fresh process, `workers` at a time; records in the given order."""
+    results: dict[int, dict] = {}
+    plots = plots or [None] * len(cfgs)
+    ctx = mp.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx, max_tasks_per_child=1) as pool:
+        futs = {pool.submit(_trial_in_child, c, pl): (i, c) for i, (c, pl) in enumerate(zip(cfgs, plots, strict=True))}
+        for f in cf.as_completed(futs):
+            i, c = futs[f]
+            try:
+                r = f.result()
+            except Exception as e:  # noqa: BLE001 - a crashed trial is a failed trial with its reason
+                r = {"seed": c.seed, "success": False, "failure_cause": "crash",
+                     "failure_detail": f"{type(e).__name__}: {e}", "path_length_m": 0.0, "time_s": 0.0,
+                     "replans": 0, "proximity_explorations": 0, "frames_lost": 0, "max_pose_error_m": None}
+            results[i] = r
+            if on_result is not None:
+                on_result(r, len(results), len(cfgs))
+    return [results[i] for i in range(len(cfgs))]
+
+
+def run_trials(base: TrialConfig, trials: int, workers: int = 1, plot: str | None = None,
+               on_result: Callable[[dict, int, int], None] | None = None) -> tuple[list[dict], dict]:
+    """Run `trials` trials (seeds base.seed + i); returns (per-trial records in seed order, summary)."""
+    cfgs = [dataclasses.replace(base, seed=base.seed + i) for i in range(trials)]
+    t0 = time.monotonic()
+    ordered = run_configs(cfgs, workers, [plot_name(plot, c.seed, trials) for c in cfgs], on_result)
+    s = summary(ordered, route_length(base.world, base.goal))
+    s.update({"world": base.world, "goal": base.goal, "naive": base.naive, "seed": base.seed,
+              "wall_time_s": round(time.monotonic() - t0, 1), "workers": workers, "parameters": base.params()})
+    return ordered, s
+
+
+def progress_line(r: dict, done: int, total: int) -> str:
+    ok = "success" if r["success"] else f"FAILED ({r['failure_cause']}: {r.get('failure_detail') or ''})"
+    return (f"[{done}/{total}] seed {r['seed']}: {ok}; {r['path_length_m']:.2f} m in {r['time_s']:.1f} s, "
+            f"{r['replans']} replans, {r['proximity_explorations']} proximity explorations, "
+            f"{r['frames_lost']} frames lost, wall {r.get('wall_time_s', 0):.0f} s")
+
+
+def print_json_lines(results: list[dict], s: dict, out=sys.stdout) -> None:
+    for r in results:
+        print(json.dumps(r), file=out)
+    print(json.dumps(s), file=out)

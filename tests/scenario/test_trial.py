@@ -1,0 +1,91 @@
+"""The scenario runner's frame end to end: the real camera ingest, VSLAM, motor bridge (in-memory serial line to the
+firmware core) and executive in lockstep with the simulator, one process per trial; a stand-in planner
+(straight_planner) drives a short goal. Deterministic per seed, and the same with ground truth on the bus."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from scenario.runner import run_configs
+from scenario.trial import TrialConfig
+
+pytestmark = [pytest.mark.slow, pytest.mark.integration]
+
+REPO = Path(__file__).resolve().parents[2]
+HERE = Path(__file__).resolve().parent
+SERVICES = ("camera_ingest", "vslam", "motor_bridge", "executive",
+            "planner=straight_planner:StraightPlanner:StraightPlannerSettings")
+
+
+@pytest.fixture(scope="module")
+def near_world(tmp_path_factory) -> Path:
+    """paper_env1 with one more goal, 1.2 m ahead of the start (a straight line is free)."""
+    text = (REPO / "services/replay/worlds/paper_env1.yaml").read_text()
+    p = tmp_path_factory.mktemp("world") / "near.yaml"
+    p.write_text(text.replace("goals:\n", "goals:\n  near: {x: 2.0, y: 0.9, theta: 0.3}\n", 1))
+    return p
+
+
+def cfg(world: Path, seed: int, **kw) -> TrialConfig:
+    return TrialConfig(world=str(world), goal="near", seed=seed, time_limit=25.0, services=SERVICES, **kw)
+
+
+@pytest.fixture(scope="module")
+def cli_run(near_world, tmp_path_factory):
+    """`robotctl scenario run` as a user runs it (2 trials, 2 workers, JSON and plots); the stand-in planner is
+    chosen through the same service spec the API takes."""
+    out = tmp_path_factory.mktemp("plots")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
+    p = subprocess.run([str(Path(sys.executable).with_name("robotctl")), "scenario", "run", "--world", str(near_world),
+                        "--goal", "near", "--trials", "2", "--seed", "5", "--workers", "2", "--json",
+                        "--time-limit", "25", "--services", ",".join(SERVICES), "--plot", str(out / "trial.png")],
+                       capture_output=True, text=True, timeout=600, cwd=REPO, env=env)
+    assert p.returncode == 0, p.stderr
+    return p, out
+
+
+def test_json_lines_one_per_trial_then_the_summary(cli_run):
+    p, out = cli_run
+    lines = [json.loads(s) for s in p.stdout.strip().splitlines()]
+    assert len(lines) == 3 and [r["seed"] for r in lines[:2]] == [5, 6]
+    for r in lines[:2]:
+        for k in ("seed", "success", "failure_cause", "path_length_m", "time_s", "replans",
+                  "proximity_explorations", "frames_lost", "max_pose_error_m"):
+            assert k in r, k
+        assert r["success"], r
+        assert 1.0 < r["path_length_m"] < 1.6 and r["frames_lost"] == 0 and r["max_pose_error_m"] < 0.2
+        assert Path(r["plot"]).stat().st_size > 10_000
+    s = lines[2]
+    assert s["summary"] is True and s["trials"] == 2 and s["success_rate"] == 1.0 and s["route_length_m"] > 1.0
+    params = s["parameters"]
+    for k in ("lambda", "alpha_max_deg", "lost_threshold", "proximity_floor", "exploration_radius", "tolerance_xy",
+              "tolerance_theta", "frontier_as_obstacles", "resolution", "camera_width", "camera_height",
+              "camera_rate"):
+        assert k in params, k
+    assert (params["camera_width"], params["camera_height"], params["camera_rate"]) == (320, 240, 10.0)
+    assert "[2/2] seed" in p.stderr  # progress as it goes
+
+
+def test_deterministic_per_seed_and_blind_to_ground_truth(cli_run, near_world):
+    p, _ = cli_run
+    first = json.loads(p.stdout.splitlines()[0])
+    again, with_truth = run_configs([cfg(near_world, 5), cfg(near_world, 5, publish_truth=True)], workers=2)
+    drop = ("wall_time_s", "plot")
+    norm = [{k: v for k, v in r.items() if k not in drop} for r in (first, again, with_truth)]
+    assert norm[0] == norm[1], "the same seed gave another run"
+    assert norm[1] == norm[2], "ground truth on the bus changed the outcome"
+    other = json.loads(p.stdout.splitlines()[1])
+    assert other["path_length_m"] != first["path_length_m"]  # another seed: another jittered start
+
+
+def test_a_missing_service_is_a_clear_failure(near_world):
+    bad = dataclasses.replace(cfg(near_world, 1), services=("camera_ingest", "nonexistent"))
+    (r,) = run_configs([bad])
+    assert not r["success"] and r["failure_cause"] == "crash" and "nonexistent" in r["failure_detail"]
