@@ -98,6 +98,7 @@ class NavConfig:
     blocked_radius: float = 0.17  # [m] occupied cells this close to the path ahead block it (footprint disc)
     blocked_skip: float = 0.15  # [m] of path right ahead not checked (the robot's own cells)
     blocked_check_step: float = 0.05  # [m]
+    max_blocked_replans: int = 5  # new paths blocked at once, in a row, before BLOCKED
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -192,6 +193,9 @@ class Navigator:
         self._explore: _Exploration | None = None
         self._recovery: _Recovery | None = None
         self.recoveries = 0
+        self._blocked_in_a_row = 0
+        self._following_since = 0.0
+        self._counted_pose: Pose2 | None = None
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -228,6 +232,7 @@ class Navigator:
                 self._iteration_end(obs, "the plan does not move the robot")
                 return
             self._follower = f
+            self._following_since = obs.now
             self._set(Phase.FOLLOWING, f"following a {'' if res.reaches_goal else 'partial '}path of "
                       f"{len(f.segments)} motions")
         elif res.status in (PlanStatus.NO_VALID_PATH, PlanStatus.START_LOW_FEATURES):
@@ -279,6 +284,11 @@ class Navigator:
         assert f is not None and obs.pose is not None
         blocked = self._path_blocked(obs, f)
         if blocked:
+            fresh = obs.now - self._following_since < 0.5  # the new path was blocked from the start
+            self._blocked_in_a_row = self._blocked_in_a_row + 1 if fresh else 1
+            if self._blocked_in_a_row > self.cfg.max_blocked_replans:
+                return self._finish(False, Cause.BLOCKED, f"{self._blocked_in_a_row} new paths in a row were "
+                                    f"blocked at once (last: {blocked})")
             self._set(Phase.PLANNING, f"replanning: {blocked}")
             return Step(STOP)
         cmd = f.step(obs.pose.pose, dt)
@@ -422,8 +432,11 @@ class Navigator:
         if obs.pose is None:
             return
         p = obs.pose.pose
-        if self._last_pose is not None:
-            self.travelled += _dist(p, self._last_pose)
+        if self._counted_pose is None:
+            self._counted_pose = p
+        elif _dist(p, self._counted_pose) >= 0.02:  # steps of 2 cm: the pose's jitter at a standstill is no travel
+            self.travelled += _dist(p, self._counted_pose)
+            self._counted_pose = p
         self._last_pose = p
         if t is not None and t.state.tracked and t.associated >= self.cfg.well_tracked_points \
                 and not obs.pose.dead_reckoning:

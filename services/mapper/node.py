@@ -17,7 +17,6 @@ pixels are dropped (`depth_pixels_rejected`).
 from __future__ import annotations
 
 import math
-import time
 import uuid
 from collections import Counter, deque
 from typing import Literal
@@ -126,7 +125,7 @@ class MapperNode(Node):
         self.blacklist: tuple[tuple[float, float], ...] = ()
         self.blacklist_radius = 0.0
         self.source_map_id = "odom" if s.pose_source == "odom" else ""
-        self._started = time.monotonic()
+        self._started = self.monotonic()
         self._robot_xy: tuple[float, float] | None = None
         self._new_map("start")
 
@@ -207,11 +206,11 @@ class MapperNode(Node):
     # ---- inputs -------------------------------------------------------------------------------------
     def on_frame(self, msg: sensors.RgbdFrame) -> None:
         self.n["frames_in"] += 1
-        self._frames.append((from_timestamp(msg.header.stamp), time.monotonic(), msg))
+        self._frames.append((from_timestamp(msg.header.stamp), self.monotonic(), msg))
         self._drain()
 
     def on_ir(self, msg: sensors.IrRanges) -> None:
-        self._ir.append((from_timestamp(msg.header.stamp), time.monotonic(), msg))
+        self._ir.append((from_timestamp(msg.header.stamp), self.monotonic(), msg))
         self._drain()
 
     def on_blacklist(self, msg: map.FrontierBlacklist) -> None:
@@ -223,11 +222,11 @@ class MapperNode(Node):
 
     def _waiting_for_map_id(self) -> bool:
         s: MapperSettings = self.settings
-        return s.pose_source == "vslam" and not self.source_map_id and time.monotonic() - self._started < s.map_id_wait
+        return s.pose_source == "vslam" and not self.source_map_id and self.monotonic() - self._started < s.map_id_wait
 
     def _drain(self) -> None:
         """Integrate the queued frames and IR readings whose pose is known (or will never be)."""
-        now = time.monotonic()
+        now = self.monotonic()
         wait = self.settings.frame_wait
         for q, fn in ((self._frames, self._integrate_frame), (self._ir, self._integrate_ir)):
             while q:
@@ -274,7 +273,7 @@ class MapperNode(Node):
                 self.log.info("depth slice %.2f-%.2f m high: %s", self.slice_cfg.z_min, self.slice_cfg.z_max, geo.blind)
             self.mapper.integrate_slice(scan(depth, cam, geo, self.slice_cfg), (x, y, th))
         self.n["frames_integrated"] += 1
-        self._last_integrated = time.monotonic()
+        self._last_integrated = self.monotonic()
         if self.health[0] != State.SERVICE_OK:
             self.set_health(State.SERVICE_OK)
 
@@ -286,7 +285,7 @@ class MapperNode(Node):
         self.n["ir_integrated"] += 1
 
     def _watch(self) -> None:
-        idle = time.monotonic() - self._last_integrated
+        idle = self.monotonic() - self._last_integrated
         if self._last_integrated and idle < 2.0:
             return
         if self.n["frames_in"] == 0:

@@ -109,6 +109,13 @@ class Node:
         else:
             self.bus.timer(period, fn)
 
+    def monotonic(self) -> float:
+        """Seconds for measuring waits and timeouts: the wall's monotonic clock on the robot; on the simulator's
+        or a manual clock that clock's time (a paused or lockstepped simulation does not time out)."""
+        if isinstance(self.clock, ManualClock):
+            return self.clock.now()
+        return time.monotonic()
+
     @property
     def health(self) -> tuple[int, str]:
         return self._state, self._reason

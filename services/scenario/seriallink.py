@@ -38,10 +38,11 @@ class MemorySerial:
 
     def board_write(self, data: bytes) -> int:
         with self._cv:
+            n0 = len(self._to_host)
             self._to_host += data
-            i = self._to_host.rfind(0)
-            if i >= 0:
-                self._releasable = i + 1
+            i = data.rfind(0)
+            if i >= 0:  # a frame ended in these bytes: the reader may take everything up to it
+                self._releasable = n0 + i + 1
                 self._cv.notify_all()
             self.bytes_to_host += len(data)
         return len(data)

@@ -58,9 +58,12 @@ class TrialConfig:
     frontier_as_obstacles: bool = True
     resolution: float = 0.05  # grid cell [m]
     camera_rate: float = 10.0  # [Hz]
-    render_width: int = 640  # the simulated device; camera ingest downsamples by `downsample`
-    render_height: int = 480
-    downsample: int = 2
+    # The images the stack's VSLAM and mapper get are 320x240. The simulator renders them at that size directly
+    # (the robot description's camera scaled to it, for every node); render_width 640 with downsample 2 renders
+    # 640x480 and lets camera ingest downsample, as `make run` does (about 3 times the rendering cost).
+    render_width: int = 320
+    render_height: int = 240
+    downsample: int = 1
     physics_dt: float = 0.002  # [s]
     plan_iterations: int = 3000  # RRT* iterations per plan request (deterministic; no wall-time budget)
     start_jitter_xy: float = 0.03  # [m], uniform in +-
@@ -195,6 +198,12 @@ def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None)
         del os.environ[k]
     wall0 = time.monotonic()
     robot = load_robot()
+    if (cfg.render_width, cfg.render_height) != (robot.camera.width, robot.camera.height):
+        from runtime.camera import CameraModel
+
+        k = CameraModel.from_robot(robot.camera).scaled(cfg.render_width, cfg.render_height)
+        robot = load_robot(overrides={"camera": {"width": k.width, "height": k.height, "fx": k.fx, "fy": k.fy,
+                                                 "cx": k.cx, "cy": k.cy}})
     world0 = load_world(cfg.world)
     start = jittered_start(world0, cfg.seed, cfg)
     world = dataclasses.replace(world0, start=start)
@@ -269,7 +278,7 @@ def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None)
                                      tolerance_theta=cfg.tolerance_theta, time_limit=cfg.time_limit)
         cmd.goal.x, cmd.goal.y, cmd.goal.theta = goal_map
         cmd.constraint.min_map_points = cfg.lam
-        reply = ev.query("robot/mission/command", cmd, mission.MissionCommandReply)
+        reply = ev.query("robot/mission/command", request=cmd, reply_type=mission.MissionCommandReply)
         if not reply.accepted:
             raise RuntimeError(f"the executive refused the goal: {reply.reason}")
 

@@ -260,3 +260,12 @@ def test_frontiers_out_of_reach_or_sight_are_not_faced():
     assert any("toward 1 frontier clusters" in r for r in reasons), reasons
     headings = [e[1][2] for e in w.log if e[4] is Phase.EXPLORING]
     assert min(headings) < -1.4 and max(headings) < 0.05  # faced -90 degrees only
+
+
+def test_paths_blocked_from_the_start_again_and_again_end_the_mission():
+    occ = np.full((40, 60), FREE, np.uint8)
+    occ[18:22, 40:42] = OCCUPIED  # on the straight line to the goal, which the scripted planner keeps returning
+    w = World(direct, grid=GridView(occ, 0.05, (-0.5, -1.0)))
+    nav = Navigator(Goal(2.0, 0.0), NavConfig(max_blocked_replans=3))
+    out = w.run(nav)
+    assert out.cause is Cause.BLOCKED and "blocked at once" in out.reason and nav.replans == 3
