@@ -9,7 +9,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: help native setup system-deps proto proto-check lint check test test-fast test-soak docs docs-check run \
         firmware lock clean \
-        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-mapper bench-planner bench-tsp bench-vslam bench-vision \
+        bench-bus bench-mam bench-sim bench-physics bench-bridge bench-nav bench-mapper bench-planner bench-tsp bench-vslam bench-vision \
         vision-model \
         bench-mam-validation images image-flash \
         up down compose-test clean-images
@@ -20,7 +20,7 @@ help:
 	@echo "make test        run every test (lint, generated-code check, firmware host tests, pytest)"
 	@echo "make test-soak   run the integration suites SOAK_RUNS times (5) beside a busy core; per-test pass counts"
 	@echo "make docs        regenerate the generated parts of docs/ (the bus key and robotctl verb tables)"
-	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp vslam mam-validation vision (last output line is JSON)"
+	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp vslam mam-validation vision nav (last output line is JSON)"
 	@echo "make vision-model  retrain the shipped vision model from simulator pictures (build/vision-train)"
 	@echo "make firmware    build the ATmega2560 firmware and print its size"
 	@echo "make images      build the container images offline (base, wheelhouse, robotstack:<git revision>)"
@@ -113,6 +113,10 @@ bench-physics: $(STAMP)
 
 bench-mapper: $(STAMP)
 	$(PY) -m mapper.bench
+
+# the paper's Table I in the lockstep simulator: 2 worlds x (constrained, naive) x 20 trials, 2 workers
+bench-nav: native
+	$(PY) -m scenario.bench --trials 20 --workers 2
 
 bench-bridge: native
 	$(PY) -m motor_bridge.bench
