@@ -106,7 +106,8 @@ def _settings_mapper(c: TrialConfig) -> dict:
 
 
 def _settings_planner(c: TrialConfig) -> dict:
-    return {"alpha_max_deg": c.alpha_max_deg, "frontier_as_obstacles": c.frontier_as_obstacles}
+    return {"alpha_max_deg": c.alpha_max_deg, "unknown_blocked": c.frontier_as_obstacles,
+            "min_map_points": c.min_map_points}
 
 
 def _settings_motor_bridge(c: TrialConfig) -> dict:
