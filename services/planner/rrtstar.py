@@ -192,10 +192,14 @@ def _finite(v) -> bool:
     return all(math.isfinite(float(a)) for a in v)
 
 
+GOAL_MARGIN = 20.0  # [m] beyond the grid a goal may lie by default (see FeatureRrtStar)
+
+
 class FeatureRrtStar:
     """The planner on one map (a `StateChecker`: grid + MAM model + lambda). Not thread-safe.
 
-    workspace: (x0, y0, x1, y1) [m] goals must lie in (None: the grid's extent).
+    workspace: (x0, y0, x1, y1) [m] goals must lie in (None: the grid's extent grown by GOAL_MARGIN, so that a
+    goal in still unexplored space is planned toward, partially: the paper's most advanced state).
     """
 
     def __init__(self, checker: StateChecker, config: RrtConfig = RrtConfig(),
@@ -206,7 +210,10 @@ class FeatureRrtStar:
         self.checker = checker
         self.config = config
         self.motion_checks = 0
-        self.workspace = workspace if workspace is not None else checker.grid.extent
+        if workspace is None:
+            x0, y0, x1, y1 = checker.grid.extent
+            workspace = (x0 - GOAL_MARGIN, y0 - GOAL_MARGIN, x1 + GOAL_MARGIN, y1 + GOAL_MARGIN)
+        self.workspace = workspace
 
     # ---- motion checks -------------------------------------------------------------------------
     def _edge_valid(self, s0, s1, free_end: bool) -> bool:

@@ -98,7 +98,8 @@ def _settings_camera_ingest(c: TrialConfig) -> dict:
 
 
 def _settings_vslam(c: TrialConfig) -> dict:
-    return {"width": c.image_size[0], "lost_threshold": c.lost_threshold}
+    return {"width": c.image_size[0], "lost_threshold": c.lost_threshold,
+            "local_ba": "inline"}  # a worker process would make the map depend on the machine's timing
 
 
 def _settings_mapper(c: TrialConfig) -> dict:
