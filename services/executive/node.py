@@ -296,6 +296,8 @@ class ExecutiveNode(Node):
         if nav.outcome is not None:
             self._end(active, nav, now)
             return
+        if nav.phase.value != active.phase:
+            self.log.info("mission %s: %s: %s", active.id, nav.phase.value, nav.reason)
         if self.queue.progress(active.id, now, phase=nav.phase.value, reason=nav.reason, replans=nav.replans,
                                proximity_explorations=nav.proximity_explorations, frames_lost=self._lost_frames):
             self.queue.progress(active.id, now, travelled=round(nav.travelled, 2))
