@@ -98,8 +98,8 @@ def base_pose2d(T_map_camera: np.ndarray, T_base_camera: np.ndarray) -> tuple[fl
 def ir_readings(msg: sensors.IrRanges, robot, free_fraction: float = 0.9) -> tuple[list[IrReading], int]:
     """IR beams of an IrRanges message with the sensors' poses from the robot description.
 
-    OK: a hit at the filtered range (the raw range if the filter has none); TOO_FAR: free up to
-    free_fraction of the sensor's maximum range; TOO_NEAR, INVALID, unknown sensors: left out.
+    OK: a hit at the filtered range (the raw range if the filter has none), unless beyond free_fraction of the
+    maximum range (then as TOO_FAR); TOO_FAR: free up to free_fraction of the sensor's maximum range; TOO_NEAR, INVALID, unknown sensors: left out.
     Returns (readings, number left out)."""
     poses = {s.name: s for s in robot.ir_sensors}
     out: list[IrReading] = []
@@ -114,6 +114,11 @@ def ir_readings(msg: sensors.IrRanges, robot, free_fraction: float = 0.9) -> tup
             rng = r.range_filtered if r.range_filtered > 0 else r.range
             if not (math.isfinite(rng) and 0 < rng <= max_r * 1.5):
                 skipped += 1
+                continue
+            if rng > max_r * free_fraction:
+                # at the end of its range the sensor's voltage is mostly noise: an "obstacle" there is as likely
+                # nothing (it drew false walls 0.8 m ahead in open space); such a beam only clears space
+                out.append(IrReading(s.x, s.y, s.yaw, math.nan, False, float(max_r * free_fraction)))
                 continue
             out.append(IrReading(s.x, s.y, s.yaw, float(rng), True, float(max_r)))
         elif r.status == sensors.RANGE_STATUS_TOO_FAR:
