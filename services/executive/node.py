@@ -237,6 +237,8 @@ class ExecutiveNode(Node):
 
     def on_tracking(self, m: slam.TrackingState) -> None:
         self.tracking_info = convert.tracking(m)
+        if not self.tracking_info.state.tracked:
+            self.estimator.tracking = False  # VSLAM gives no pose while lost: odometry alone from here
         if self.tracking_info.state is Tracking.LOST and self.nav is not None:
             self._lost_frames += 1
 
@@ -294,6 +296,8 @@ class ExecutiveNode(Node):
         if nav.outcome is not None:
             self._end(active, nav, now)
             return
+        if nav.phase.value != active.phase:
+            self.log.info("mission %s: %s: %s", active.id, nav.phase.value, nav.reason)
         if self.queue.progress(active.id, now, phase=nav.phase.value, reason=nav.reason, replans=nav.replans,
                                proximity_explorations=nav.proximity_explorations, frames_lost=self._lost_frames):
             self.queue.progress(active.id, now, travelled=round(nav.travelled, 2))
