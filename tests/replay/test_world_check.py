@@ -1,8 +1,9 @@
 """The world check: in both paper worlds the distance-optimal route loses visual tracking near the
 corner because of what the camera sees, and a feature-aware route does not.
 
-640 x 480 frames, poses every 0.1 m / 5 deg (downsampled from 5 cm / 3 deg to keep this test short);
-ORB 1000 features, ratio-test matches between consecutive frames.
+320 x 240 frames (the stack's resolution; `python -m replay.world_check` gives the 640 x 480 figures),
+poses every 0.1 m / 5 deg (downsampled from 5 cm / 3 deg to keep this test short); ORB 1000 features,
+ratio-test matches between consecutive frames.
 """
 
 import math
@@ -18,7 +19,7 @@ cv2.setNumThreads(1)
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_env1", "paper_env2"])
 def test_shortest_route_loses_tracking_and_feature_aware_route_does_not(name):
-    r = check_world(name, width=640, step=0.1, turn_step=math.radians(5), seed=0)
+    r = check_world(name, width=320, step=0.1, turn_step=math.radians(5), seed=0)
     s, f = r["shortest"], r["feature_aware"]
     print(name, r)
     # the shortest route: fewer than 30 matches (ORB-SLAM2's loss rule), close to the corner
@@ -42,9 +43,9 @@ def test_the_loss_comes_from_the_plain_wall():
     plain = "texture: paint_beige}     # outer wall: FEATURELESS"
     assert plain in text
     w = parse_world(text.replace(plain, "texture: wall_gravel}"), "paper_env1_textured.yaml")
-    near = check_world("paper_env1", width=640, step=0.1, turn_step=math.radians(5), world=w,
+    near = check_world("paper_env1", width=320, step=0.1, turn_step=math.radians(5), world=w,
                        routes=("shortest",), within_m=1.5)
-    plain_run = check_world("paper_env1", width=640, step=0.1, turn_step=math.radians(5),
+    plain_run = check_world("paper_env1", width=320, step=0.1, turn_step=math.radians(5),
                             routes=("shortest",), within_m=1.5)
     print(near["shortest"], plain_run["shortest"])
     assert plain_run["shortest"]["min_matches"] < 30
