@@ -59,3 +59,10 @@ services:
       visiting order on robot/planner/tsp; keeps robot/map/grid and robot/vslam/map_points (versioned,
       snapshot queries on a gap). ROBOT_MIN_MAP_POINTS is lambda (60), ROBOT_TIME_BUDGET the RRT* budget (1 s).
     env: {ROBOT_CLOCK: bus}
+  - name: gateway
+    module: gateway
+    doc: >
+      REST gateway (FastAPI on uvicorn, port ROBOT_PORT 8080): goals, status, map, e-stop, events under /api/v1,
+      OpenAPI at /docs. Mirrors the executive's queue; goals and requests in SQLite (ROBOT_DB_PATH); republishes
+      the latched e-stop at 2 Hz. Writes need ROBOT_API_TOKEN (`make run` generates one and prints it).
+    env: {ROBOT_PORT: "8080", ROBOT_DB_PATH: "/tmp/robotstack-${USER}/gateway/gateway.sqlite"}

@@ -1,0 +1,347 @@
+"""The REST API (FastAPI): /api/v1 goals, status, map, e-stop, events, healthz; OpenAPI at /docs.
+
+`create_app(backend, settings)` builds the app around a backend (the gateway node) so that the same
+app runs in uvicorn inside the node and under FastAPI's TestClient in tests. Writes need
+`Authorization: Bearer <token>` (compared in constant time); reads too when `protect_reads` is set;
+/healthz is always open (probes). Every bad input is a 4xx with a message (`detail`) and a code
+(`error`), never a 5xx; request bodies beyond `max_body_bytes` are refused with 413; CORS is off unless
+`cors_origins` names origins. Every write request and every refused request is logged in the database
+with its outcome (a goal and the request that made it in one transaction).
+"""
+
+import asyncio
+import math
+from collections.abc import AsyncIterable
+from typing import Annotated, Any, Protocol
+
+from fastapi import Depends, FastAPI, Header, Path, Query, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse, Response
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from fastapi.sse import EventSourceResponse, ServerSentEvent
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from gateway import convert, models
+from gateway.core import EStopState, GoalRecord, Refused, Workspace, token_matches
+from gateway.events import EventHub
+from gateway.mapimage import LAYERS
+from gateway.store import Request as LogRow
+from gateway.store import body_text
+
+PREFIX = "/api/v1"
+EVENT_KINDS = ("goal", "status", "estop", "health")
+READ_METHODS = ("GET", "HEAD", "OPTIONS")
+BEARER = HTTPBearer(auto_error=False, description="the API token (ROBOT_API_TOKEN)")
+GoalId = Annotated[str, Path(description="the goal's id", max_length=200)]
+
+
+class Backend(Protocol):
+    """What the app needs from the gateway (GatewayNode implements it)."""
+
+    workspace: Workspace
+    events: EventHub
+    mirror_revision: int
+
+    def submit(self, g: GoalRecord, req: LogRow) -> GoalRecord: ...
+    def cancel(self, goal_id: str, req: LogRow) -> GoalRecord: ...
+    def list_goals(self, state: str | None = None) -> list[GoalRecord]: ...
+    def goal(self, goal_id: str) -> GoalRecord | None: ...
+    def set_estop(self, engaged: bool, source: str, reason: str, req: LogRow | None) -> EStopState: ...
+    def status_view(self) -> dict: ...
+    def map_info(self) -> dict | None: ...
+    def map_png(self, layers: tuple[str, ...], scale: int, path: bool, robot: bool) -> bytes | None: ...
+    def healthz(self) -> dict: ...
+    def refused_request(self, req: LogRow) -> None: ...
+
+    @property
+    def estop(self) -> EStopState: ...
+
+
+class ApiError(StarletteHTTPException):
+    def __init__(self, status: int, error: str, detail: str, headers: dict | None = None):
+        super().__init__(status, detail, headers)
+        self.error = error
+
+
+ERRORS = {401: {"model": models.Error, "description": "missing or wrong token"},
+          404: {"model": models.Error}, 409: {"model": models.Error}, 413: {"model": models.Error},
+          422: {"description": "invalid input (the field is named)"}, 429: {"model": models.Error},
+          503: {"model": models.Error, "description": "the executive is not reachable"}}
+
+
+def _pick(*codes: int) -> dict:
+    return {c: ERRORS[c] for c in codes}
+
+
+def _client(request: Request) -> str:
+    c = request.client
+    return f"{c.host}:{c.port}" if c else "?"
+
+
+def _row(request: Request, status: int, body: str = "") -> LogRow:
+    return LogRow(request.method, request.url.path, _client(request), status, "", body=body)
+
+
+def _clean(v: Any) -> Any:
+    """JSON-safe: non-finite floats become their name (a 422 may echo them), bytes become text."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return str(v)
+    if isinstance(v, bytes):
+        return v.decode("utf-8", "replace")
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_clean(x) for x in v]
+    if v is None or isinstance(v, str | int | float | bool):
+        return v
+    return str(v)
+
+
+def _validation_detail(errors) -> list[dict]:
+    return [{"loc": [_clean(p) for p in e.get("loc", ())], "msg": str(e.get("msg", "")), "type": str(e.get("type", ""))}
+            for e in errors]
+
+
+def _where(d: dict) -> str:
+    if d["type"] == "json_invalid":
+        return f"body (character {d['loc'][-1]})" if len(d["loc"]) > 1 else "body"
+    return ".".join(str(p) for p in d["loc"] if p != "body") or "body"
+
+
+def _validation_response(detail: list[dict]) -> JSONResponse:
+    summary = "; ".join(f"{_where(d)}: {d['msg']}" for d in detail)
+    return JSONResponse({"detail": detail, "error": "invalid", "message": summary}, status_code=422)
+
+
+def _event_kinds(types: Annotated[str | None, Query(max_length=100, description="comma-separated of goal, status, "
+                                                   "estop, health (default: all)")] = None) -> frozenset[str] | None:
+    if not types:
+        return None
+    kinds = frozenset(x.strip() for x in types.split(",") if x.strip())
+    bad = sorted(kinds - set(EVENT_KINDS))
+    if bad:
+        raise RequestValidationError([{"loc": ("query", "types"), "type": "value_error",
+                                       "msg": f"unknown event type(s) {bad}; choose from {list(EVENT_KINDS)}"}])
+    return kinds or None
+
+
+def create_app(backend: Backend, settings) -> FastAPI:
+    token: str = settings.token
+    app = FastAPI(title="robotstack gateway", version="1",
+                  description="Goals, status, map, e-stop and events of the robot. Goals are in the `map` frame "
+                              "(metres, radians). Writes need `Authorization: Bearer <token>` (ROBOT_API_TOKEN).",
+                  max_body_size=settings.max_body_bytes)
+    def require_token(cred: Annotated[HTTPAuthorizationCredentials | None, Depends(BEARER)]) -> None:
+        given = cred.credentials if cred is not None else None
+        if given is None:
+            raise ApiError(401, "unauthorized", "missing token: send Authorization: Bearer <token> "
+                                                "(ROBOT_API_TOKEN)", {"WWW-Authenticate": "Bearer"})
+        if not token_matches(given, token):
+            raise ApiError(401, "unauthorized", "wrong token", {"WWW-Authenticate": 'Bearer error="invalid_token"'})
+
+    write = [Depends(require_token)]
+    read = write if settings.protect_reads else []
+
+    # ---- errors: a message and a code, never a 5xx for bad input; refused requests are logged ------------
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(request: Request, exc: RequestValidationError):
+        return _validation_response(_validation_detail(exc.errors()))
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException):
+        error = getattr(exc, "error", None) or {404: "not_found", 405: "method_not_allowed",
+                                                413: "too_large"}.get(exc.status_code, "http_error")
+        detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
+        if exc.status_code == 413:
+            detail = f"request body larger than {settings.max_body_bytes} bytes"
+        return JSONResponse({"detail": detail, "error": error}, status_code=exc.status_code, headers=exc.headers)
+
+    @app.exception_handler(Refused)
+    async def _refused(request: Request, exc: Refused):
+        headers = {"Retry-After": "2"} if exc.http_status in (429, 503) else None
+        return JSONResponse({"detail": exc.reason, "error": exc.error.value}, status_code=exc.http_status,
+                            headers=headers)
+
+    # ---- goals ---------------------------------------------------------------------------------------
+    @app.post(f"{PREFIX}/goals", status_code=202, response_model=models.GoalAccepted, dependencies=write,
+              responses=_pick(401, 409, 413, 422, 429), tags=["goals"],
+              summary="send a goal (map frame); the executive queues it")
+    def post_goal(request: Request, body: models.GoalRequest):
+        problems = backend.workspace.problems(body.x, body.y)
+        if problems:
+            raise RequestValidationError([{"loc": ("body", f), "msg": m, "type": "value_error.workspace"}
+                                          for f, m in problems])
+        g = GoalRecord(id=body.id or "", x=body.x, y=body.y, theta=body.theta, tolerance_xy=body.tolerance_xy,
+                       tolerance_theta=body.tolerance_theta,
+                       min_map_points=body.constraint.min_map_points if body.constraint is not None else None)
+        request.state.logged = True
+        g = backend.submit(g, _row(request, 202, body.model_dump_json(exclude_none=True)))
+        return JSONResponse({"id": g.id, "state": g.state.value}, status_code=202)
+
+    @app.get(f"{PREFIX}/goals", response_model=models.GoalList, dependencies=read, responses=_pick(401, 422),
+             tags=["goals"], summary="every goal the executive has (mirrored), in acceptance order")
+    def get_goals(state: Annotated[models.StateName | None, Query(description="only goals in this state")] = None):
+        return JSONResponse({"goals": [convert.goal_view(g) for g in backend.list_goals(state)],
+                             "queue_revision": backend.mirror_revision})
+
+    @app.get(f"{PREFIX}/goals/{{goal_id}}", response_model=models.Goal, dependencies=read,
+             responses=_pick(401, 404, 422), tags=["goals"], summary="one goal")
+    def get_goal(goal_id: GoalId):
+        g = backend.goal(goal_id)
+        if g is None:
+            raise ApiError(404, "unknown_id", f"no goal {goal_id!r}")
+        return JSONResponse(convert.goal_view(g))
+
+    @app.delete(f"{PREFIX}/goals/{{goal_id}}", response_model=models.Goal, dependencies=write,
+                responses=_pick(401, 404, 409, 422, 503), tags=["goals"],
+                summary="cancel a goal (a queued one at once; the active one stops the robot)")
+    def delete_goal(request: Request, goal_id: GoalId):
+        request.state.logged = True
+        return JSONResponse(convert.goal_view(backend.cancel(goal_id, _row(request, 200))))
+
+    # ---- e-stop --------------------------------------------------------------------------------------
+    @app.get(f"{PREFIX}/estop", response_model=models.EStop, dependencies=read, responses=_pick(401),
+             tags=["e-stop"], summary="the latched e-stop")
+    def get_estop():
+        return JSONResponse(convert.estop_view(backend.estop))
+
+    @app.post(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write, responses=_pick(401, 413, 422),
+              tags=["e-stop"], summary="engage the e-stop (latched until DELETE /estop)")
+    def post_estop(request: Request, body: models.EStopRequest | None = None):
+        request.state.logged = True
+        reason = body.reason if body is not None else ""
+        e = backend.set_estop(True, f"api {_client(request)}", reason,
+                              _row(request, 200, body.model_dump_json() if body else ""))
+        return JSONResponse(convert.estop_view(e))
+
+    @app.delete(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write, responses=_pick(401),
+                tags=["e-stop"], summary="release the e-stop (the robot waits for a new command)")
+    def delete_estop(request: Request):
+        request.state.logged = True
+        return JSONResponse(convert.estop_view(backend.set_estop(False, f"api {_client(request)}", "released",
+                                                                 _row(request, 200))))
+
+    # ---- status, map, events, health ---------------------------------------------------------------------
+    @app.get(f"{PREFIX}/status", response_model=models.Status, dependencies=read, responses=_pick(401),
+             tags=["status"], summary="pose, tracking, path, mission, e-stop and services' health")
+    def get_status():
+        return JSONResponse(_clean(backend.status_view()))
+
+    @app.get(f"{PREFIX}/map", response_model=models.MapInfo, dependencies=read, responses=_pick(401, 404),
+             tags=["map"], summary="the grid's geometry: turn a click on /map.png into a goal")
+    def get_map():
+        info = backend.map_info()
+        if info is None:
+            raise ApiError(404, "no_map", "no grid from the mapper yet")
+        return JSONResponse(info)
+
+    @app.get(f"{PREFIX}/map.png", response_class=Response, dependencies=read,
+             responses={200: {"content": {"image/png": {}}, "description": "the grid as a picture"},
+                        **_pick(401, 404, 422)}, tags=["map"],
+             summary="the grid with the chosen layers, the path and the robot")
+    def get_map_png(layers: Annotated[str, Query(description=f"comma-separated, of {', '.join(LAYERS)}",
+                                                 max_length=100)] = ",".join(LAYERS),
+                    scale: Annotated[int, Query(ge=1, le=8, description="pixels per cell")] = 4,
+                    path: bool = True, robot: bool = True):
+        chosen = tuple(x.strip() for x in layers.split(",") if x.strip())
+        bad = [x for x in chosen if x not in LAYERS]
+        if bad or not chosen:
+            raise RequestValidationError([{"loc": ("query", "layers"), "type": "value_error",
+                                           "msg": f"unknown layer(s) {bad}; choose from {list(LAYERS)}" if bad
+                                           else "no layer chosen"}])
+        png = backend.map_png(chosen, scale, path, robot)
+        if png is None:
+            raise ApiError(404, "no_map", "no grid from the mapper yet")
+        return Response(png, media_type="image/png")
+
+    @app.get(f"{PREFIX}/events", response_class=EventSourceResponse, dependencies=read, responses=_pick(401, 422),
+             tags=["events"], summary="server-sent events: goal, status, estop and health changes")
+    async def get_events(kinds: Annotated[frozenset[str] | None, Depends(_event_kinds)],
+                         duration: Annotated[float, Query(ge=0, le=86400, allow_inf_nan=False,
+                                                          description="close after [s]; 0: stay open")] = 0,
+                         last_event_id: Annotated[str | None, Header(max_length=40)] = None
+                         ) -> AsyncIterable[ServerSentEvent]:
+        last = int(last_event_id) if last_event_id and last_event_id.isdigit() else None
+        limit = duration or settings.events_max_duration
+        if settings.events_max_duration:
+            limit = min(limit, settings.events_max_duration)
+        loop = asyncio.get_running_loop()
+        end = loop.time() + limit if limit else None
+        stream = backend.events.open(kinds, last)
+        try:
+            if last is None:  # the state now, then the changes
+                now_id = str(backend.events.last_id)
+                if kinds is None or "estop" in kinds:
+                    yield ServerSentEvent(event="estop", data=convert.estop_view(backend.estop), id=now_id,
+                                          retry=2000)
+                if kinds is None or "status" in kinds:
+                    yield ServerSentEvent(event="status", data=_clean(backend.status_view()), id=now_id)
+            while True:
+                wait = 15.0 if end is None else end - loop.time()
+                if wait <= 0:
+                    break
+                try:
+                    ev = await asyncio.wait_for(stream.queue.get(), timeout=min(wait, 15.0))
+                except TimeoutError:
+                    continue
+                yield ServerSentEvent(event=ev.kind, data=_clean(ev.data), id=str(ev.id))
+        finally:
+            backend.events.close(stream)
+
+    @app.get(f"{PREFIX}/healthz", response_model=models.Healthz, tags=["status"],
+             summary="is the gateway up (always open, for probes)")
+    def healthz():
+        return JSONResponse(backend.healthz())
+
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
+                           allow_methods=["GET", "POST", "DELETE"], allow_headers=["Authorization", "Content-Type"])
+    return RequestLog(app, backend, settings.max_body_bytes)
+
+
+class RequestLog:
+    """ASGI middleware: log every write and every refused request the handlers did not log themselves;
+    refuse a declared body beyond the limit with a JSON 413 at once (a chunked one is cut off by FastAPI's
+    own limit of the same size)."""
+
+    def __init__(self, app: FastAPI, backend: Backend, max_body: int):
+        self.app, self.backend, self.max_body = app, backend, max_body
+
+    def __getattr__(self, name):  # openapi(), routes, ... of the wrapped app
+        return getattr(self.app, name)
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        state = scope.setdefault("state", {})
+        body = bytearray()
+        status = [0]
+
+        async def rx():
+            msg = await receive()
+            if msg["type"] == "http.request" and len(body) < 4096:
+                body.extend(msg.get("body", b"")[:4096 - len(body)])
+            return msg
+
+        async def tx(msg):
+            if msg["type"] == "http.response.start":
+                status[0] = msg["status"]
+            await send(msg)
+
+        try:
+            length = dict(scope.get("headers") or ()).get(b"content-length", b"0")
+            if not length.isdigit() or int(length) > self.max_body:
+                resp = JSONResponse({"detail": f"request body larger than {self.max_body} bytes",
+                                     "error": "too_large"}, status_code=413)
+                await resp(scope, receive, tx)
+                return
+            await self.app(scope, rx, tx)
+        finally:
+            code = status[0] or 500
+            if not state.get("logged") and (scope["method"] not in READ_METHODS or code >= 400):
+                client = scope.get("client")
+                row = LogRow(scope["method"], scope.get("path", ""), f"{client[0]}:{client[1]}" if client else "?",
+                             code, "refused" if code >= 400 else "done", body=body_text(bytes(body)))
+                await asyncio.get_running_loop().run_in_executor(None, self.backend.refused_request, row)
