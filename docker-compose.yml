@@ -59,6 +59,22 @@ services:
     environment: {<<: *env, ROBOT_SERVICE: executive, ROBOT_STATE_DIR: /var/lib/robot/missions}
     volumes: ["missions:/var/lib/robot/missions"]  # the mission queue, kept across restarts and upgrades
 
+  gateway:
+    <<: *service
+    command: [python, -m, gateway]
+    environment:
+      <<: *env
+      ROBOT_SERVICE: gateway
+      ROBOT_HOST: 0.0.0.0
+      ROBOT_PORT: "8080"
+      ROBOT_DB_PATH: /var/lib/robot/gateway/gateway.sqlite
+      # ROBOT_API_TOKEN from the environment, else the token file on the volume (made at first start:
+      # `docker compose exec gateway cat /var/lib/robot/gateway/api-token`)
+      ROBOT_API_TOKEN: ${ROBOT_API_TOKEN:-}
+      ROBOT_API_TOKEN_FILE: /var/lib/robot/gateway/api-token
+    ports: ["${ROBOT_GATEWAY_PUBLISH:-127.0.0.1:8080}:8080"]  # the REST API (loopback unless told otherwise)
+    volumes: ["gateway:/var/lib/robot/gateway"]  # goals and requests (SQLite), the token
+
   vslam:
     <<: *service
     command: [python, -m, vslam]
@@ -140,3 +156,4 @@ services:
 volumes:
   missions: {}  # executive: the mission queue
   maps: {}  # vslam's saved maps, the mapper's autosave and seed maps
+  gateway: {}  # gateway: goals and requests (SQLite), the API token

@@ -332,7 +332,8 @@ def main(argv: list[str] | None = None) -> int:
                                              quiet=True).stdout) / 1e6)
     name = f"robotstack-ci{os.getpid()}"
     router_port = free_port()
-    env = {"ROBOT_TAG": tag, "ROBOT_ROUTER_PUBLISH": str(router_port), "COMPOSE_PROFILES": PROFILE}
+    env = {"ROBOT_TAG": tag, "ROBOT_ROUTER_PUBLISH": str(router_port), "COMPOSE_PROFILES": PROFILE,
+           "ROBOT_GATEWAY_PUBLISH": f"127.0.0.1:{free_port()}"}
     first = Project(name, [COMPOSE_FILE], env)
     second = Project(f"{name}-second", [SECOND_FILE],
                      {"ROBOT_TAG": tag, "ROBOT_ROUTER": f"tcp/host.docker.internal:{router_port}"})

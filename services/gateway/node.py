@@ -56,12 +56,36 @@ class WorkspaceSettings(BaseModel):
         return self
 
 
+def read_or_make_token(path: Path) -> str:
+    """The token in `path`; when the file does not exist, a new random one written there (mode 0600)."""
+    import secrets
+
+    try:
+        return path.read_text().strip()
+    except FileNotFoundError:
+        pass
+    except OSError as e:
+        raise ValueError(f"api_token_file {path}: {e.strerror}") from None
+    token = secrets.token_urlsafe(24)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(token + "\n")
+    except FileExistsError:  # another process made it first
+        return path.read_text().strip()
+    except OSError as e:
+        raise ValueError(f"api_token_file {path}: cannot write a new token: {e.strerror}") from None
+    return token
+
+
 class GatewaySettings(ServiceSettings):
     service: str = "gateway"
     host: str = Field("127.0.0.1", description="address uvicorn listens on (0.0.0.0 in a container)")
     port: int = Field(8080, ge=1, le=65535, description="HTTP port")
     api_token: SecretStr | None = Field(None, description="bearer token for writes (ROBOT_API_TOKEN)")
-    api_token_file: Path | None = Field(None, description="file holding the token instead (ROBOT_API_TOKEN_FILE)")
+    api_token_file: Path | None = Field(None, description="file holding the token instead (ROBOT_API_TOKEN_FILE); "
+                                        "made with a new random token (mode 0600) when it does not exist")
     protect_reads: bool = Field(False, description="reads need the token too (they are open by default)")
     db_path: Path = Field(default_factory=default_db_path, description="SQLite database of goals and requests")
     max_body_bytes: int = Field(16384, ge=256, le=1 << 20, description="larger request bodies get 413")
@@ -79,13 +103,11 @@ class GatewaySettings(ServiceSettings):
 
     @model_validator(mode="after")
     def _token(self):
+        if self.api_token is not None and not self.api_token.get_secret_value():
+            self.api_token = None  # ROBOT_API_TOKEN="" (compose's default): the file decides
         if self.api_token is None and self.api_token_file is not None:
-            try:
-                text = self.api_token_file.read_text().strip()
-            except OSError as e:
-                raise ValueError(f"api_token_file {self.api_token_file}: {e.strerror}") from None
-            self.api_token = SecretStr(text)
-        if self.api_token is None or not self.api_token.get_secret_value():
+            self.api_token = SecretStr(read_or_make_token(self.api_token_file))
+        if self.api_token is None:
             raise ValueError("no API token: set ROBOT_API_TOKEN or ROBOT_API_TOKEN_FILE (`make run` makes one)")
         if len(self.api_token.get_secret_value()) < 16:
             raise ValueError("the API token is shorter than 16 characters")

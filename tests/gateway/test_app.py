@@ -331,7 +331,14 @@ def test_settings_need_a_token(tmp_path, monkeypatch):
     f.write_text(TOKEN + "\n")
     monkeypatch.setenv("ROBOT_API_TOKEN_FILE", str(f))
     assert load_settings(GatewaySettings).token == TOKEN
-    monkeypatch.setenv("ROBOT_API_TOKEN_FILE", str(tmp_path / "missing"))
+    made = tmp_path / "sub" / "made"  # absent: a new random token is written there, readable by its owner only
+    monkeypatch.setenv("ROBOT_API_TOKEN_FILE", str(made))
+    t = load_settings(GatewaySettings).token
+    assert len(t) >= 16 and made.read_text().strip() == t and (made.stat().st_mode & 0o777) == 0o600
+    assert load_settings(GatewaySettings).token == t  # the same next time
+    monkeypatch.setenv("ROBOT_API_TOKEN", "")  # compose's default: the file decides
+    assert load_settings(GatewaySettings).token == t
+    monkeypatch.setenv("ROBOT_API_TOKEN_FILE", str(tmp_path))  # a directory
     with pytest.raises(SettingsError, match="api_token_file"):
         load_settings(GatewaySettings)
     monkeypatch.setenv("ROBOT_API_TOKEN", TOKEN)
