@@ -127,7 +127,8 @@ services:
     <<: *service
     profiles: [sim]
     command: [python, -m, motor_bridge]
-    environment: {<<: *env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: "socket://replay:5760"}
+    # ROBOT_ESTOP_LATCH: after a (re)start the wheels stay stopped until the gateway's e-stop state arrives
+    environment: {<<: *env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: "socket://replay:5760", ROBOT_ESTOP_LATCH: "true"}
     depends_on:
       router: {condition: service_healthy}
       replay: {condition: service_healthy}
@@ -150,7 +151,7 @@ services:
     <<: *service
     profiles: [robot]
     command: [python, -m, motor_bridge]
-    environment: {<<: *env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: /dev/arduino}
+    environment: {<<: *env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: /dev/arduino, ROBOT_ESTOP_LATCH: "true"}
     devices: ["${ROBOT_ARDUINO:-/dev/arduino}:/dev/arduino"]
 
 volumes:

@@ -19,7 +19,9 @@ services:
       cmd_vel / e-stop -> WHEEL_CMD on the serial port; board telemetry -> robot/drive/odom, ir, imu.
       ROBOT_PORT is the Arduino stand-in's pty link, a fixed path unique per user: replay's embedded
       stand-in makes /tmp/robotstack-$USER/arduino (or the standalone `standin` below). On the robot: /dev/ttyACM0.
-    env: {ROBOT_PORT: "/tmp/robotstack-${USER}/arduino", ROBOT_CLOCK: bus}
+      ROBOT_ESTOP_LATCH: after a (re)start the wheels stay stopped until the current e-stop state arrives (the
+      gateway republishes it at 2 Hz; without the gateway, e.g. `--only standin,motor_bridge`, add it or set false).
+    env: {ROBOT_PORT: "/tmp/robotstack-${USER}/arduino", ROBOT_CLOCK: bus, ROBOT_ESTOP_LATCH: "true"}
   - name: vslam
     module: vslam
     doc: >

@@ -20,6 +20,7 @@ from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.sse import EventSourceResponse, ServerSentEvent
+from pydantic import Field, create_model
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gateway import convert, models
@@ -114,8 +115,14 @@ def _validation_response(detail: list[dict]) -> JSONResponse:
     return JSONResponse({"detail": detail, "error": "invalid", "message": summary}, status_code=422)
 
 
-def _event_kinds(types: Annotated[str | None, Query(max_length=100, description="comma-separated of goal, status, "
-                                                   "estop, health (default: all)")] = None) -> frozenset[str] | None:
+def _list_pattern(names) -> str:
+    one = "|".join(names)
+    return rf"^({one})(,({one}))*$"
+
+
+def _event_kinds(types: Annotated[str | None, Query(max_length=100, pattern=_list_pattern(EVENT_KINDS),
+                                                   description="comma-separated of goal, status, estop, health "
+                                                               "(default: all)")] = None) -> frozenset[str] | None:
     if not types:
         return None
     kinds = frozenset(x.strip() for x in types.split(",") if x.strip())
@@ -140,6 +147,12 @@ def create_app(backend: Backend, settings) -> FastAPI:
         if not token_matches(given, token):
             raise ApiError(401, "unauthorized", "wrong token", {"WWW-Authenticate": 'Bearer error="invalid_token"'})
 
+    # the workspace bounds (a setting) are part of the schema: a goal outside is a 422 naming the field
+    ws = backend.workspace
+    goal_body = create_model(
+        "GoalRequest", __base__=models.GoalRequest, __doc__=models.GoalRequest.__doc__,
+        x=(models.Finite, Field(ge=ws.x_min, le=ws.x_max, description="[m], map frame, within the workspace")),
+        y=(models.Finite, Field(ge=ws.y_min, le=ws.y_max, description="[m], map frame, within the workspace")))
     write = [Depends(require_token)]
     read = write if settings.protect_reads else []
 
@@ -150,12 +163,20 @@ def create_app(backend: Backend, settings) -> FastAPI:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http_error(request: Request, exc: StarletteHTTPException):
+        if exc.status_code == 400:  # a body that does not parse (bad bytes, bad encoding)
+            return _validation_response([{"loc": ["body"], "msg": f"cannot parse the body: {exc.detail}",
+                                          "type": "json_invalid"}])
         error = getattr(exc, "error", None) or {404: "not_found", 405: "method_not_allowed",
                                                 413: "too_large"}.get(exc.status_code, "http_error")
         detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
+        headers = dict(exc.headers or {})
         if exc.status_code == 413:
             detail = f"request body larger than {settings.max_body_bytes} bytes"
-        return JSONResponse({"detail": detail, "error": error}, status_code=exc.status_code, headers=exc.headers)
+        if exc.status_code == 405:
+            allowed = sorted({m for r in app.routes if getattr(r, "path_regex", None) is not None
+                              and r.path_regex.match(request.url.path) for m in (getattr(r, "methods", None) or ())})
+            headers["Allow"] = ", ".join(allowed)
+        return JSONResponse({"detail": detail, "error": error}, status_code=exc.status_code, headers=headers or None)
 
     @app.exception_handler(Refused)
     async def _refused(request: Request, exc: Refused):
@@ -167,7 +188,7 @@ def create_app(backend: Backend, settings) -> FastAPI:
     @app.post(f"{PREFIX}/goals", status_code=202, response_model=models.GoalAccepted, dependencies=write,
               responses=_pick(401, 409, 413, 422, 429), tags=["goals"],
               summary="send a goal (map frame); the executive queues it")
-    def post_goal(request: Request, body: models.GoalRequest):
+    def post_goal(request: Request, body: goal_body):  # type: ignore[valid-type]
         problems = backend.workspace.problems(body.x, body.y)
         if problems:
             raise RequestValidationError([{"loc": ("body", f), "msg": m, "type": "value_error.workspace"}
@@ -241,7 +262,7 @@ def create_app(backend: Backend, settings) -> FastAPI:
                         **_pick(401, 404, 422)}, tags=["map"],
              summary="the grid with the chosen layers, the path and the robot")
     def get_map_png(layers: Annotated[str, Query(description=f"comma-separated, of {', '.join(LAYERS)}",
-                                                 max_length=100)] = ",".join(LAYERS),
+                                                 max_length=100, pattern=_list_pattern(LAYERS))] = ",".join(LAYERS),
                     scale: Annotated[int, Query(ge=1, le=8, description="pixels per cell")] = 4,
                     path: bool = True, robot: bool = True):
         chosen = tuple(x.strip() for x in layers.split(",") if x.strip())

@@ -15,7 +15,7 @@ StateName = Literal["queued", "active", "succeeded", "failed", "canceled"]
 
 
 class Constraint(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     min_map_points: int = Field(60, ge=0, le=100_000,
                                 description="lambda: predicted associated map points every path state keeps; "
                                             "0 turns the feature constraint off")
@@ -24,7 +24,8 @@ class Constraint(BaseModel):
 class GoalRequest(BaseModel):
     """A goal pose in the `map` frame. A goal in unexplored space is valid (the planner explores towards it)."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"x": 1.0, "y": 0.5}]})
+    # strict: "1.5" or true is not a number here (JSON integers are)
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [{"x": 1.0, "y": 0.5}]})
     x: Finite = Field(description="[m], map frame", ge=-1e6, le=1e6)
     y: Finite = Field(description="[m], map frame", ge=-1e6, le=1e6)
     theta: Finite | None = Field(None, ge=-2 * math.pi, le=2 * math.pi,
@@ -77,7 +78,7 @@ class Error(BaseModel):
 
 
 class EStopRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
     reason: str = Field("", max_length=500)
 
 

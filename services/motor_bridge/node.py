@@ -7,7 +7,8 @@ missing device degrades health ("no serial device at X") and is retried every `r
 port that goes away (read or write error, or no telemetry for `stale_reopen` s) is closed and reopened.
 Safety, all in the bridge and none of it needing the executive: wheels stop when cmd_vel stops arriving
 for `cmd_timeout` s, at once on an engaged e-stop (motion refused until it is released and a new command
-arrives), and forward motion is refused while the front IR sensor sees an obstacle closer than
+arrives; with `estop_latch`, a (re)started bridge keeps the wheels stopped until it has received the current
+e-stop state, which the gateway republishes at 2 Hz), and forward motion is refused while the front IR sensor sees an obstacle closer than
 `ir_stop_distance` (backward and turning in place stay allowed). The board's own watchdog (150 ms) stops
 the motors if this process dies.
 """
@@ -62,6 +63,8 @@ class MotorBridgeSettings(ServiceSettings):
     stale_reopen: float = Field(2.0, gt=0, description="reopen the port when no telemetry for [s]")
     ir_stop_distance: float = Field(0.20, ge=0, description="refuse forward motion when front IR < [m]")
     ir_bumper_sensor: str = "front"
+    estop_latch: bool = Field(False, description="after a (re)start, refuse motion until the current e-stop state "
+                              "arrives on robot/safety/estop (the gateway republishes it at 2 Hz)")
     kalman_q: float = Field(0.04, ge=0)
     kalman_r: float = Field(0.01, gt=0)
     imu_calibration_samples: int = Field(25, ge=1, description="samples at rest averaged into a_x0 (eq. 18)")
@@ -180,6 +183,7 @@ class MotorBridgeNode(Node):
         self._reader = bp.FrameReader()
         self._cmd: tuple[float, float, float] | None = None  # (v, w, monotonic receipt)
         self._estop = False
+        self._estop_known = not s.estop_latch  # latched: nothing moves before the e-stop state is known
         self._blocked = False
         self._applied = (0.0, 0.0)  # ramped (v, w) last sent
         self._last_send = self._now()
@@ -193,7 +197,7 @@ class MotorBridgeNode(Node):
         self._clamp_logged = 0.0
         self._board: dict[str, int] = {}
         self.n = {k: 0 for k in ("telemetry", "odom", "tx_frames", "tx_errors", "cmd_vel", "cmd_clamped",
-                                 "cmd_timeouts", "estop_engaged", "bumper_refusals", "reconnects", "port_lost",
+                                 "cmd_timeouts", "estop_engaged", "cmd_before_estop_state", "bumper_refusals", "reconnects", "port_lost",
                                  "board_resets", "sync_bytes")}
         self._syncing = False
 
@@ -235,6 +239,10 @@ class MotorBridgeNode(Node):
     def on_cmd_vel(self, msg: drive.VelocityCommand) -> None:
         with self._lock:
             self.n["cmd_vel"] += 1
+            if not self._estop_known:
+                self.n["cmd_before_estop_state"] += 1
+                self._stopped_reason = "waiting for the e-stop state (robot/safety/estop)"
+                return
             if self._estop:
                 self._stopped_reason = "e-stop engaged"
                 return  # refused until released
@@ -243,11 +251,17 @@ class MotorBridgeNode(Node):
 
     def on_estop(self, msg: drive.EStop) -> None:
         with self._lock:
-            was = self._estop
+            was, first = self._estop, not self._estop_known
             self._estop = bool(msg.engaged)
+            self._estop_known = True
             if self._estop:
                 self._cmd = None
                 self._applied = (0.0, 0.0)
+        if first:
+            self.log.info("e-stop state received from %s: %s", msg.source or "?",
+                          "ENGAGED: the wheels stay stopped" if msg.engaged else "released: motion allowed")
+            if self.health[1].startswith("waiting for the e-stop state"):
+                self.set_health(State.SERVICE_OK)
         if msg.engaged:
             self._write_command(0.0, 0.0)  # at once, not at the next tick
             if not was:
@@ -262,9 +276,9 @@ class MotorBridgeNode(Node):
         with self._lock:
             dt = now - self._last_send
             self._last_send = now
-            if self._estop:
+            if self._estop or not self._estop_known:
                 self._applied = (0.0, 0.0)
-                return 0.0, 0.0, "e-stop engaged"
+                return 0.0, 0.0, "e-stop engaged" if self._estop else "waiting for the e-stop state"
             if self._cmd is None:
                 self._applied = (0.0, 0.0)
                 return 0.0, 0.0, self._stopped_reason
@@ -460,7 +474,11 @@ class MotorBridgeNode(Node):
         tilt = self.tilt.update(imu.accel[0], imu.accel[2]) if imu.present else math.nan
         self.imu_pub.put(convert.imu(self.header(convert.IMU_FRAME, stamp), imu, tilt))
 
-        if self.health[0] != State.SERVICE_OK:
+        if not self._estop_known:
+            if self.health[0] != State.SERVICE_DEGRADED or not self.health[1].startswith("waiting for the e-stop"):
+                self.set_health(State.SERVICE_DEGRADED, "waiting for the e-stop state on robot/safety/estop "
+                                                        "(the gateway republishes it): the wheels stay stopped")
+        elif self.health[0] != State.SERVICE_OK:
             self.set_health(State.SERVICE_OK)
 
     def _send_config(self) -> None:

@@ -13,6 +13,7 @@ from robotctl import (
     logs,
     map_tools,
     odom,
+    rest,
     scenario,
     sim_tools,
     stack,
@@ -32,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     odom.register(sub)
     drive.register(sub)
     estop.register(sub)
+    rest.register(sub)
     map_tools.register(sub)
     scenario.register(sub)
     vslam.register(sub)

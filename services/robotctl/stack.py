@@ -161,6 +161,21 @@ class Supervisor:
         self.say("run", f"all stopped in {time.monotonic() - t0:.2f} s")
 
 
+def write_token_file(token: str) -> Path | None:
+    """The development token where robotctl looks for it (/tmp/robotstack-$USER/api-token, mode 0600)."""
+    path = Path(f"/tmp/robotstack-{os.environ.get('USER') or getpass.getuser()}") / "api-token"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(token + "\n")
+        os.replace(tmp, path)
+        return path
+    except OSError:
+        return None
+
+
 def cmd_run(args) -> int:
     try:
         stack = load_stack(args.stack)
@@ -186,8 +201,9 @@ def cmd_run(args) -> int:
         return 2
     sup = Supervisor(stack, port, args.grace)
     stop = threading.Event()
-    token = os.environ.get("ROBOT_API_TOKEN") or secrets.token_urlsafe(16)
+    token = os.environ.get("ROBOT_API_TOKEN") or secrets.token_urlsafe(24)
     os.environ["ROBOT_API_TOKEN"] = token
+    token_file = write_token_file(token)
 
     def on_signal(signum, _frame) -> None:
         stop.set()
@@ -196,7 +212,13 @@ def cmd_run(args) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     sup.say("run", f"stack {args.stack.name}: router on tcp/127.0.0.1:{port}, services: "
                    f"{', '.join(s.name for s in chosen) or '(none)'}")
-    sup.say("run", f"development API token: {token}   (ROBOT_API_TOKEN)")
+    api = "http://127.0.0.1:8080/api/v1"
+    sup.say("run", f"development API token: {token}   (ROBOT_API_TOKEN; also in {token_file} for robotctl)")
+    if any(s.module == "gateway" for s in chosen):
+        sup.say("run", f"  send a goal:  curl -X POST {api}/goals -H 'Authorization: Bearer {token}' "
+                       "-H 'Content-Type: application/json' -d '{\"x\": 1.0, \"y\": 0.0}'")
+        sup.say("run", f"  watch events: curl -N {api}/events      (OpenAPI: http://127.0.0.1:8080/docs; "
+                       "robotctl goal 1 0, robotctl goals, robotctl status)")
     sup.start("router", "router", [], {}, "1")
     if not wait_port(port, 10.0):
         sup.say("run", f"router did not open port {port} within 10 s")

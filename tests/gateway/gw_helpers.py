@@ -91,3 +91,72 @@ class Rig:
         self.node.stop()
         if self.executive is not None:
             self.executive.stop()
+
+
+# ---- over HTTP (a real uvicorn: the gateway as a process) ---------------------------------------------------------
+
+class Api:
+    """A small HTTP client of the gateway (stdlib only): JSON in and out, the token on writes."""
+
+    def __init__(self, port: int, token: str = TOKEN):
+        self.base, self.token = f"http://127.0.0.1:{port}/api/v1", token
+
+    def request(self, method: str, path: str, body=None, auth: bool = True, timeout: float = 10.0):
+        import json
+        import urllib.error
+        import urllib.request
+
+        data = None if body is None else (body if isinstance(body, bytes) else json.dumps(body).encode())
+        req = urllib.request.Request(self.base + path, data=data, method=method)
+        if data is not None:
+            req.add_header("Content-Type", "application/json")
+        if auth:
+            req.add_header("Authorization", f"Bearer {self.token}")
+        try:
+            with urllib.request.urlopen(req, timeout=timeout) as r:
+                raw, status, ctype = r.read(), r.status, r.headers.get("content-type", "")
+        except urllib.error.HTTPError as e:
+            raw, status, ctype = e.read(), e.code, e.headers.get("content-type", "")
+        return status, (json.loads(raw) if "json" in ctype else raw)
+
+    def up(self) -> bool:
+        try:
+            return self.request("GET", "/healthz", timeout=1.0)[0] == 200
+        except OSError:
+            return False
+
+    def events(self, query: str = "", timeout: float = 30.0):
+        """Iterate over (event, data) of /events until the server closes the stream."""
+        import json
+        import urllib.request
+
+        with urllib.request.urlopen(f"{self.base}/events{query}", timeout=timeout) as r:
+            kind, data = None, []
+            for raw in r:
+                line = raw.decode().rstrip("\r\n")
+                if line.startswith("event:"):
+                    kind = line[6:].strip()
+                elif line.startswith("data:"):
+                    data.append(line[5:].strip())
+                elif not line and data:
+                    yield kind, json.loads("\n".join(data))
+                    kind, data = None, []
+
+
+def start_gateway(stack, db, port: int, **env):
+    e = {"ROBOT_PORT": str(port), "ROBOT_DB_PATH": str(db), "ROBOT_API_TOKEN": TOKEN, "ROBOT_HEALTH_PERIOD": "0.3",
+         "ROBOT_SYNC_PERIOD": "0.3"}
+    e.update(env)
+    p = stack.start("gateway", ["-m", "gateway"], e, wait_alive=False)
+    api = Api(port)
+    wait_for(lambda: api.up() or p.popen.poll() is not None, timeout=60, what="the gateway's HTTP server")
+    assert p.popen.poll() is None, p.output()
+    return p, api
+
+
+def start_executive(stack, state_dir, **env):
+    e = {"ROBOT_STATE_DIR": str(state_dir), "ROBOT_STATUS_PERIOD": "0.2", "ROBOT_POSE_TIMEOUT": "600"}
+    e.update(env)
+    p = stack.start("executive", ["-m", "executive"], e, wait_alive=False)
+    stack.wait_alive("executive", p, timeout=60)
+    return p

@@ -98,6 +98,7 @@ def test_bad_goal_is_a_4xx_naming_the_field_and_writes_no_goal(rig, body, field,
     assert r.status_code == status, r.text
     j = r.json()
     assert j["error"] == "invalid" and field in j["message"], j
+    assert any(d["loc"][-1] == field or field == "body" for d in j["detail"]), j
     assert rig.node.store.goals() == [] and rig.executive.queue.missions(include_finished=True) == []
     wait_for(lambda: rig.node.store.request_count() == n0 + 1, what="the refused request in the log")
     assert rig.node.store.requests(1)[0]["status"] == status

@@ -178,6 +178,39 @@ def test_timeout_estop_and_bumper(rig):
     assert rig.node.counters()["bumper_refusals"] > 0
 
 
+def test_latched_estop_keeps_a_started_bridge_stopped_until_the_state_arrives():
+    r = Rig(stale_reopen=30.0, estop_latch=True)
+    try:
+        wait_for(lambda: r.dev.opens == 1, what="port opened")
+        r.telemetry()
+        wait_for(lambda: (h := r.node.health)[0] == system.SERVICE_DEGRADED and "e-stop state" in h[1],
+                 what="degraded: waiting for the e-stop state")
+        for _ in range(5):  # an executive commanding before any e-stop state is known
+            r.cmd.put(drive.VelocityCommand(linear=0.2))
+            time.sleep(0.03)
+        wait_for(lambda: r.node.counters()["cmd_before_estop_state"] == 5, what="the refused commands")
+        assert all(c.left_mrad_s == c.right_mrad_s == 0 for c in r.dev.port.wheel_commands())
+        r.estop.put(drive.EStop(engaged=True, source="gateway", reason="latched"))  # the current state: engaged
+        wait_for(lambda: r.node.counters()["estop_engaged"] == 1, what="the engaged state")
+        r.cmd.put(drive.VelocityCommand(linear=0.2))
+        holds_for(lambda: r.last().left_mrad_s == 0, 0.2, what="stopped while engaged")
+        r.estop.put(drive.EStop(engaged=False, source="gateway"))
+        wait_for(lambda: r.cmd.put(drive.VelocityCommand(linear=0.2)) or r.last().left_mrad_s == 4000,
+                 what="moving once released")
+        r.telemetry()
+        wait_for(lambda: r.node.health[0] == system.SERVICE_OK, what="ok once the state is known")
+    finally:
+        r.close()
+    r = Rig(stale_reopen=30.0, estop_latch=True)  # a release as the first state allows motion at once
+    try:
+        wait_for(lambda: r.dev.opens == 1, what="port opened")
+        r.estop.put(drive.EStop(engaged=False, source="gateway"))
+        wait_for(lambda: r.cmd.put(drive.VelocityCommand(linear=0.2)) or r.last().left_mrad_s == 4000,
+                 what="moving after a released state")
+    finally:
+        r.close()
+
+
 FIXTURES = REPO_ROOT / "firmware" / "fixtures"
 
 
