@@ -11,7 +11,7 @@ export PYTHONDONTWRITEBYTECODE := 1
         firmware lock clean \
         bench-bus bench-mam bench-sim bench-physics bench-bridge bench-nav bench-mapper bench-planner bench-tsp bench-vslam bench-vision \
         vision-model \
-        bench-mam-validation images image-flash \
+        bench-mam-validation bench-gateway images image-flash \
         up down compose-test clean-images
 
 help:
@@ -74,7 +74,7 @@ test: setup check
 # are the tests that depend on timing. A new service adds its suite here. Each service's tests should
 # take about 2 minutes at most on a 2-core machine, so the whole suite stays under about 10.
 SOAK_SUITES := tests/runtime tests/motor_bridge tests/replay tests/stack tests/camera_ingest tests/firmware \
-               tests/vslam tests/mapper tests/planner tests/executive tests/deploy
+               tests/vslam tests/mapper tests/planner tests/executive tests/gateway tests/deploy
 SOAK_RUNS ?= 5
 test-soak: native
 	$(PY) tests/support/soak.py --runs $(SOAK_RUNS) $(SOAK_SUITES)
@@ -120,6 +120,10 @@ bench-nav: native
 
 bench-bridge: native
 	$(PY) -m motor_bridge.bench
+
+# GET /status with wrk (50 connections) and POST /estop to a zero wheel command, the stack running
+bench-gateway: native
+	$(PY) -m gateway.bench
 
 # ORB-SLAM3 (pyorbslam3) in a virtual environment of its own: it can never move the stack's numpy or OpenCV
 ORBSLAM3_VENV := .venv-orbslam3

@@ -130,7 +130,8 @@ class GatewayNode(Node):
         self.events = EventHub()
         self.n = {k: 0 for k in ("submits", "accepted", "refused", "pending", "handed_over", "cancels", "syncs",
                                  "sync_errors", "auth_failures", "bad_requests", "estop_engaged", "estop_released",
-                                 "estop_foreign_release_ignored", "grid_gaps", "bad_inputs", "db_errors")}
+                                 "estop_foreign_release_ignored", "grid_gaps", "bad_inputs", "db_errors", "requests",
+                                 "server_errors")}
         self._mutex = threading.RLock()  # goals, e-stop, latest inputs
         self._cmd_lock = threading.Lock()  # one conversation with the executive at a time
         self.goals: dict[str, GoalRecord] = {g.id: g for g in self.store.goals()}
@@ -652,6 +653,11 @@ class GatewayNode(Node):
         state, reason = self.health
         return {"status": "ok" if state == State.SERVICE_OK else "degraded", "reason": reason,
                 "executive_reachable": self.executive_reachable, "database": str(self.settings.db_path)}
+
+    def count_request(self, status: int) -> None:
+        self.n["requests"] += 1
+        if status >= 500:
+            self.n["server_errors"] += 1
 
     def refused_request(self, req: Request) -> None:
         """Log a request refused before any handler ran (auth, validation, size)."""

@@ -33,7 +33,7 @@ def register(sub) -> None:
 
 
 def cmd_estop(args) -> int:
-    if not args.bus:
+    if not getattr(args, "bus", False):
         token = find_token(args)
         try:
             if args.release:
@@ -50,7 +50,7 @@ def cmd_estop(args) -> int:
             print(f"robotctl estop: warning: the gateway refused ({e}); engaging on the bus (the gateway adopts it)",
                   file=sys.stderr)
         else:
-            if args.json:
+            if getattr(args, "json", False):
                 print(json.dumps(out))
             else:
                 print("e-stop released (through the gateway)" if not out["engaged"] else
@@ -68,7 +68,7 @@ def cmd_estop(args) -> int:
             time.sleep(0.1)
     finally:
         bus.close()
-    if args.json:
+    if getattr(args, "json", False):
         print(json.dumps({"engaged": not args.release, "source": source, "reason": args.reason, "via": "bus"}))
     else:
         print("e-stop released (on the bus)" if args.release else

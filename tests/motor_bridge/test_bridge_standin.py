@@ -88,8 +88,8 @@ def test_drive_timeout_and_estop(stack, tmp_path):
     assert estop_pwm < 0.2
     assert estop_stop < 0.5  # the wheels coast down (motor time constant 0.07 s)
     assert moved_while_engaged < 0.002
-    # released by the operator tool, as a person would: `robotctl estop --release`
-    args = argparse.Namespace(release=True, reason="", repeat=3, connect=stack.endpoint)
+    # released by the operator tool, as a person would without a gateway: `robotctl estop --release --bus`
+    args = argparse.Namespace(release=True, reason="", repeat=3, connect=stack.endpoint, bus=True, json=False)
     assert robotctl_estop.cmd_estop(args) == 0
     before = obs.last()
     ex.drive(0.0, 0.8, 1.0)  # turn in place after the release
