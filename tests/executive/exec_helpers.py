@@ -3,19 +3,8 @@
 from __future__ import annotations
 
 import threading
-import time
 
-
-def wait_for(pred, timeout: float = 5.0, what: str = "condition", poll: float = 0.01):
-    """Poll `pred` until it returns a truthy value (returned) or `timeout` passes (AssertionError)."""
-    end = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v:
-            return v
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-        time.sleep(poll)
+from support.wait import wait_for  # noqa: F401  (re-exported for the executive's tests)
 
 
 class Collector:

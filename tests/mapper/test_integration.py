@@ -14,6 +14,7 @@ import pytest
 from mapper.convert import GridMirror, planar_T
 from mapper.core import CellState
 from replay.world import load_world
+from support.wait import wait_for
 from runtime.bus import Qos, Role
 from runtime.msgs import common, drive, map, sim, slam, system
 from runtime.robot import load_robot
@@ -21,13 +22,6 @@ from runtime.robot import load_robot
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 
-def wait_for(pred, timeout, what):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
 def test_mapper_over_zenoh_maps_the_simulated_maze(stack, tmp_path):

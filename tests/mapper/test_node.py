@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -13,6 +14,7 @@ from mapper_helpers import CAM, T_BC, box_scan, planar  # noqa: I001 (tests/mapp
 from mapper.convert import GridMirror
 from mapper.core import CellState
 from mapper.node import MapperNode, MapperSettings
+from support.wait import wait_for as _wait_for
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.clock import to_timestamp
 from runtime.msgs import common, drive, map, sensors, slam, system
@@ -20,14 +22,9 @@ from runtime.robot import load_robot
 
 ROBOT = load_robot()
 
+wait_for = functools.partial(_wait_for, timeout=30.0)  # octree integration is slow under load
 
-def wait_for(pred, timeout=30.0, what="condition"):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f"timed out waiting for {what}")
+
 
 
 def rgbd(t: float, depth_m: np.ndarray, metres: bool = False) -> sensors.RgbdFrame:

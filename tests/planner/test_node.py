@@ -12,6 +12,7 @@ from planner_helpers import world
 
 import mam.convert
 from planner.node import PlannerNode, PlannerSettings
+from support.wait import wait_for
 from runtime import codec
 from runtime.bus import Hub, InProcBus
 from runtime.clock import ManualClock
@@ -40,14 +41,6 @@ def points_msg(points, version=1, map_id="m1"):
     return m
 
 
-def wait_for(pred, timeout=10.0):
-    t = time.monotonic() + timeout
-    while time.monotonic() < t:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.01)
-    raise AssertionError("condition not met in time")
 
 
 class Rig:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from vision_helpers import CAM, ROBOT, capture, obj, world
 
+from support.wait import wait_for
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.clock import to_timestamp
 from runtime.msgs import sensors, slam, system, vision
@@ -18,13 +19,6 @@ from vision.node import VisionNode, VisionSettings
 POSE_MAP = (1.0, 2.0, 0.5)  # the robot in map; the world frame of the rendered scene is base-aligned
 
 
-def wait_for(pred, timeout=10.0, what="condition"):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def rgbd_msg(rgb, depth_m, stamp, seq) -> sensors.RgbdFrame:

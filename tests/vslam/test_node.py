@@ -12,6 +12,7 @@ import pytest
 import vslam_helpers as H  # noqa: I001
 
 import mam.convert
+from support.wait import wait_for
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.clock import to_timestamp
 from runtime.msgs import common, drive, sensors, slam, system
@@ -42,13 +43,6 @@ def odom_msg(seq, i, t0=10.0) -> drive.Odometry:
     return m
 
 
-def wait_for(pred, timeout=10.0, what="condition"):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 class Rig:
@@ -99,9 +93,14 @@ def rig():
 
 def test_node_publishes_pose_tracking_and_versioned_map_points(rig):
     seq = H.corridor()
-    for i in range(12):
+    # the snapshot goes out on the first map tick with points; the frames tracked after it change the
+    # points (times visible and found), so a delta must follow however fast the frames were tracked
+    for i in range(6):
         rig.feed(seq, i)
-    wait_for(lambda: len(rig.points) >= 2, 5, "two map-point messages")
+    wait_for(lambda: len(rig.points) >= 1, 10, "the first map-point message")
+    for i in range(6, 12):
+        rig.feed(seq, i)
+    wait_for(lambda: len(rig.points) >= 2, 10, "two map-point messages")
     with rig.lock:
         tracking, poses, points = list(rig.tracking), list(rig.poses), list(rig.points)
     assert [t.state for t in tracking] == [slam.TRACKING_STATE_OK] * 12
