@@ -14,10 +14,10 @@ import pytest
 from mapper.convert import GridMirror, planar_T
 from mapper.core import CellState
 from replay.world import load_world
-from support.wait import wait_for
 from runtime.bus import Qos, Role
 from runtime.msgs import common, drive, map, sim, slam, system
 from runtime.robot import load_robot
+from support.wait import wait_for
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 

@@ -14,11 +14,11 @@ from mapper_helpers import CAM, T_BC, box_scan, planar  # noqa: I001 (tests/mapp
 from mapper.convert import GridMirror
 from mapper.core import CellState
 from mapper.node import MapperNode, MapperSettings
-from support.wait import wait_for as _wait_for
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.clock import to_timestamp
 from runtime.msgs import common, drive, map, sensors, slam, system
 from runtime.robot import load_robot
+from support.wait import wait_for as _wait_for
 
 ROBOT = load_robot()
 

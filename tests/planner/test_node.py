@@ -4,7 +4,6 @@ TSP queries, bad input as typed errors; on the in-process bus, and once as a pro
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -12,12 +11,12 @@ from planner_helpers import world
 
 import mam.convert
 from planner.node import PlannerNode, PlannerSettings
-from support.wait import wait_for
 from runtime import codec
 from runtime.bus import Hub, InProcBus
 from runtime.clock import ManualClock
 from runtime.msgs import common, planning, slam
 from runtime.msgs import map as map_pb
+from support.wait import wait_for
 
 LAM = 8
 

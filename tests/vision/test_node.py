@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 
 import numpy as np
 import pytest
 from vision_helpers import CAM, ROBOT, capture, obj, world
 
-from support.wait import wait_for
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.clock import to_timestamp
 from runtime.msgs import sensors, slam, system, vision
+from support.wait import wait_for
 from vision.node import VisionNode, VisionSettings
 
 POSE_MAP = (1.0, 2.0, 0.5)  # the robot in map; the world frame of the rendered scene is base-aligned

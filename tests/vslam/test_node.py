@@ -12,10 +12,10 @@ import pytest
 import vslam_helpers as H  # noqa: I001
 
 import mam.convert
-from support.wait import wait_for
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.clock import to_timestamp
 from runtime.msgs import common, drive, sensors, slam, system
+from support.wait import wait_for
 from vslam.node import VslamNode, VslamSettings
 
 
