@@ -3,7 +3,8 @@
 Sequences (written by the simulator as TUM folders, 20 Hz, 0.3 m/s, 1 rad/s, seed 0; cached in
 --cache): the shortest routes and the `detour` waypoints of paper_env1 and paper_env2, and the `loop`
 of maze, at 640x480; the maze loop again at 320x240 (the stack's configuration). Per sequence and
-system: time per frame from decoded image in to pose out (features included; median, p95), ATE RMSE
+system: time per frame from decoded image in to pose out (features included; median, p95; wall clock, and
+ours also in CPU time of the tracking process, which a loaded machine inflates less), ATE RMSE
 after rigid alignment (whole sequence, and up to the first loop event), fraction of frames tracked,
 and where tracking was lost. ORB-SLAM3 (pyorbslam3, 1000 features, the small vocabulary of
 vslam/orbslam3/) runs in its own virtual environment (--orbslam3-python). Last line: one JSON object.
@@ -82,8 +83,10 @@ def run_ours(folder: TumFolder, cam: CameraModel, local_ba: str) -> list[dict]:
     try:
         for i in range(len(folder.frames)):
             t, rgb, depth = folder.load(i, 5000.0)
+            c0 = time.process_time()
             r = tr.track(FrameInput(t, rgb, depth))
-            out.append({"t": t, "ms": r.track_time * 1000.0, "tracked": r.T_map_camera is not None,
+            cpu = (time.process_time() - c0) * 1000.0
+            out.append({"t": t, "ms": r.track_time * 1000.0, "cpu_ms": cpu, "tracked": r.T_map_camera is not None,
                         "lost": r.state == State.LOST, "pose": r.T_map_camera, "event": ""})
     finally:
         tr.close()
@@ -123,7 +126,8 @@ def summarise(rows: list[dict], folder: TumFolder, seq: Seq, T_bc: np.ndarray) -
     s = {"frames": len(rows), "tracked_fraction": float(np.mean([r["tracked"] for r in rows])),
          "track_ms_median": float(np.median(ms)), "track_ms_p95": float(np.percentile(ms, 95)),
          "ate_rmse_m": ate_rmse(est, gt), "ate_rmse_m_before_loop": ate_rmse(est, gt, first_loop),
-         "first_loop_t": first_loop, "path_m": path, "frames_lost": int(lost.sum()), "ms": ms}
+         "first_loop_t": first_loop, "path_m": path, "frames_lost": int(lost.sum()), "ms": ms,
+         "cpu_ms": np.array([r.get("cpu_ms", math.nan) for r in rows])}
     if seq.world in CORNERS:
         d = np.linalg.norm(xy - np.array(CORNERS[seq.world]), axis=1)
         near = np.flatnonzero(d <= 1.0)
@@ -191,6 +195,7 @@ def main(argv: list[str] | None = None) -> int:
         summary["orbslam3_track_ms_median"] = round(float(np.median(np.concatenate([b["ms"] for _, _, b in full]))), 2)
         summary["track_ms_p95"] = round(float(np.percentile(np.concatenate([o["ms"] for _, o, _ in full]), 95)), 2)
         summary["orbslam3_track_ms_p95"] = round(float(np.percentile(np.concatenate([b["ms"] for _, _, b in full]), 95)), 2)
+        summary["track_cpu_ms_median"] = round(float(np.median(np.concatenate([o["cpu_ms"] for _, o, _ in full]))), 2)
         summary["track_time_ratio_vs_orbslam3"] = round(summary["track_ms_median"] / summary["orbslam3_track_ms_median"], 3)
     if kept:
         summary["ate_rmse_m"] = round(max(o["ate_rmse_m"] for _, o, _ in kept), 4)
@@ -212,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     if small:
         _, o, b = small[0]
         summary["track_ms_median_320"] = round(o["track_ms_median"], 2)
+        summary["track_cpu_ms_median_320"] = round(float(np.median(o["cpu_ms"])), 2)
         summary["ate_rmse_m_320"] = round(o["ate_rmse_m"], 4)
         summary["orbslam3_track_ms_median_320"] = round(b["track_ms_median"], 2)
         summary["orbslam3_ate_rmse_m_320"] = round(b["ate_rmse_m"], 4)

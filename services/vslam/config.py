@@ -35,6 +35,11 @@ class VslamConfig:
         predicted in view found (a repeated poster alone does not relocalise).
     reloc_max_dist, reloc_max_angle: with odometry, a relocalised pose must lie this close to the dead-reckoned one
         [m] + 5 % of the distance driven while lost, [rad].
+    recover_below: a frame whose predicted pose finds fewer than this times lost_threshold inliers is tried again
+        from the last pose with wide windows and by descriptor matching and PnP (ORB-SLAM's TrackReferenceKeyFrame).
+    reloc_max_speed, reloc_max_turn_rate: without odometry, a relocalised pose must lie within reloc_max_dist +
+        reloc_max_speed * t [m] and reloc_max_angle + reloc_max_turn_rate * t [rad] of the last tracked pose, t the
+        seconds since it (the robot's limits, 0.3 m/s and 1 rad/s, with a margin).
     """
 
     n_features: int = 1000
@@ -65,6 +70,9 @@ class VslamConfig:
     reloc_min_inliers: int = 100
     reloc_max_dist: float = 0.5
     reloc_max_angle: float = math.radians(20)
+    recover_below: float = 1.5
+    reloc_max_speed: float = 0.5
+    reloc_max_turn_rate: float = 1.5
     reloc_max_candidates: int = 5
     reloc_min_found_ratio: float = 0.1
     ba_window: int = 10

@@ -346,7 +346,39 @@ class Tracker:
         T, pids, visible, n_match = self._track_against(
             feats, T_pred, seed_pids, last.feats.octave[seed], c.motion_window_px * self.px,
             (3.0 if recently else c.local_window) * self.px)
+        if np.count_nonzero(pids >= 0) < c.recover_below * c.lost_threshold:
+            got = self._recover(f, feats, seed_pids, last.feats.octave[seed])
+            if got is not None and np.count_nonzero(got[1] >= 0) > np.count_nonzero(pids >= 0):
+                self.counters["recovered"] += 1
+                T, pids, visible, n_match = got
         return self._finish(f, feats, t0, problems, T, pids, visible, n_match, State.OK)
+
+    def _recover(self, f: FrameInput, feats: Features, seed_pids: np.ndarray, seed_hint: np.ndarray):
+        """The predicted pose found too few points (a turn started or stopped, a jolt): ORB-SLAM's
+        TrackReferenceKeyFrame. The last frame's and the reference keyframe's points matched by descriptor
+        alone, a PnP, then the local map from there; and the last pose itself with wide windows. The best that
+        the robot could have reached since the last frame wins."""
+        c = self.cfg
+        last = self.last
+        dt = max(f.stamp - last.stamp, 0.0)
+        tries = [self._track_against(feats, last.T_cw, seed_pids, seed_hint, 3.0 * c.motion_window_px * self.px,
+                                     3.0 * self.px)]
+        pids = seed_pids
+        if self.ref_kf is not None and self.ref_kf.id in self.map.keyframes:
+            p = self.ref_kf.points
+            pids = np.unique(np.concatenate([seed_pids, p[p >= 0]]))
+            pids = pids[~self.map.bad[pids]]
+        T = self._pnp_points(feats, pids)
+        if T is not None:
+            tries.append(self._track_against(feats, T, pids, np.full(len(pids), -1), 2.0 * c.motion_window_px * self.px,
+                                             3.0 * self.px))
+        best = None
+        for got in tries:
+            n = int(np.count_nonzero(got[1] >= 0))
+            if n >= c.lost_threshold and self._reachable(got[0], last.T_cw, dt) and (
+                    best is None or n > np.count_nonzero(best[1] >= 0)):
+                best = got
+        return best
 
     def _finish(self, f, feats, t0, problems, T, pids, visible, n_match, ok_state: State) -> TrackResult:
         m = self.map
@@ -546,7 +578,12 @@ class Tracker:
                 if n_inl >= c.reloc_min_inliers and self._consistent(T, T_dr, driven):
                     return self._relocalized(f, feats, t0, problems, T, pid_of_kp, visible, n_match)
         # 2. appearance: descriptor matches against keyframes, PnP, then the covisible map must agree
-        for kf in self._candidates_appearance(T_dr):
+        # without odometry, a pose the robot cannot have reached since its last tracked frame is refused (the
+        # maze's walls repeat one texture tile: a wall seen from 90 or 180 degrees away matched as well)
+        bound = None
+        if T_dr is None and self.last is not None:
+            bound = self.last.T_cw, max(f.stamp - self.last.stamp, 0.0)
+        for kf in self._candidates_appearance(T_dr, bound[0] if bound else None):
             T = self._pnp_keyframe(feats, kf)
             if T is None:
                 continue
@@ -563,6 +600,9 @@ class Tracker:
             if T_dr is not None and not self._consistent(T2, T_dr, driven):
                 self.counters["reloc_rejected_odometry"] += 1
                 continue
+            if bound is not None and not self._reachable(T2, *bound):
+                self.counters["reloc_rejected_motion"] += 1
+                continue
             return self._relocalized(f, feats, t0, problems, T2, pid_of_kp, visible, n_match)
         return res_none
 
@@ -571,6 +611,13 @@ class Tracker:
         dT = T @ inv(T_dr)
         dist = float(np.linalg.norm(inv(T)[:3, 3] - inv(T_dr)[:3, 3]))
         return dist <= c.reloc_max_dist + 0.05 * driven and rotation_angle(dT[:3, :3]) <= c.reloc_max_angle
+
+    def _reachable(self, T: np.ndarray, T_last: np.ndarray, dt: float) -> bool:
+        """Could the camera have moved from T_last to T in dt seconds (the platform's speed limits)?"""
+        c = self.cfg
+        dist = float(np.linalg.norm(inv(T)[:3, 3] - inv(T_last)[:3, 3]))
+        ang = rotation_angle((T @ inv(T_last))[:3, :3])
+        return dist <= c.reloc_max_dist + c.reloc_max_speed * dt and ang <= c.reloc_max_angle + c.reloc_max_turn_rate * dt
 
     def _relocalized(self, f, feats, t0, problems, T, pid_of_kp, visible, n_match) -> TrackResult:
         self.relocalized_at = self.frame_index
@@ -594,24 +641,29 @@ class Tracker:
         order = order[dirs[order] @ z > 0.5][: self.cfg.max_local_keyframes]
         return [kfs[i] for i in ids[order].tolist()]
 
-    def _candidates_appearance(self, T_dr: np.ndarray | None) -> list[KeyFrame]:
+    def _candidates_appearance(self, T_dr: np.ndarray | None, T_last: np.ndarray | None = None) -> list[KeyFrame]:
+        """Keyframes to match: near the dead-reckoned pose with odometry; else the ones near the last tracked
+        pose first, then the map in turns (a few per frame)."""
         kfs = self.map.keyframes
-        if T_dr is not None:
-            return self._candidates_near(T_dr)[: self.cfg.reloc_max_candidates]
-        ids = sorted(kfs)
         n = self.cfg.reloc_max_candidates
+        if T_dr is not None:
+            return self._candidates_near(T_dr)[:n]
+        out = self._candidates_near(T_last)[:n] if T_last is not None else []
+        have = {kf.id for kf in out}
+        ids = [i for i in sorted(kfs) if i not in have]
         if len(ids) <= n:
-            return [kfs[i] for i in ids]
-        out = [kfs[ids[(self._reloc_cursor + k) % len(ids)]] for k in range(n)]
+            return out + [kfs[i] for i in ids]
+        out += [kfs[ids[(self._reloc_cursor + k) % len(ids)]] for k in range(n)]
         self._reloc_cursor = (self._reloc_cursor + n) % len(ids)
         return out
 
     def _pnp_keyframe(self, feats: Features, kf: KeyFrame) -> np.ndarray | None:
+        pids = kf.points[kf.points >= 0]
+        return self._pnp_points(feats, pids[~self.map.bad[pids]])
+
+    def _pnp_points(self, feats: Features, pids: np.ndarray) -> np.ndarray | None:
+        """T_cw from the frame's features matched to map points pids by descriptor (ratio test) and PnP RANSAC."""
         m = self.map
-        kps = np.flatnonzero(kf.points >= 0)
-        pids = kf.points[kps]
-        g = ~m.bad[pids]
-        pids = pids[g]
         if len(pids) < 15 or len(feats) < 15:
             return None
         D = kernels.hamming_matrix(feats.desc64, m.desc[pids].view(np.uint64))

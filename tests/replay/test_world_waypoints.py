@@ -40,7 +40,11 @@ def test_maze_loop_is_closed_long_and_clear_of_the_walls():
     poses = np.array(waypoint_poses(w.waypoints["loop"], 0.05, math.radians(3)))
     length = float(np.sum(np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1)))
     assert length >= 10.0
-    assert poses[-1][:2] == pytest.approx(poses[0][:2]) and poses[0] == pytest.approx(w.start)
+    assert poses[-1][:2] == pytest.approx(poses[0][:2])
+    # in the west corridor, beside the robot's start (0.1 m north of it: facing the south wall from the start
+    # itself the camera would stop 0.4 m from it, at the edge of its depth range)
+    assert math.hypot(poses[0][0] - w.start[0], poses[0][1] - w.start[1]) <= 0.15 and poses[0][2] == pytest.approx(
+        w.start[2])
     assert clearance(w, poses[:, :2]) > robot_route_radius()
 
 

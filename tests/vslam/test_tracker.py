@@ -180,3 +180,27 @@ def test_saved_map_loads_with_its_id_and_relocalises(tmp_path, corridor_run):
             break
     assert r.state == State.RELOCALIZED and tr2.map.map_id == m.map_id
     assert H.pose_error(r.T_map_camera, seq.true_map_camera(i))[0] < 0.05
+
+
+def test_without_odometry_a_relocalisation_the_robot_cannot_have_reached_is_refused():
+    """A repeated texture or poster can match a frame far from where the robot was lost: without odometry the
+    relocalised pose must lie within what the robot can drive and turn since its last tracked frame."""
+    seq = H.corridor()
+    n = len(seq)
+    tr = Tracker(seq.camera, local_ba="inline")
+    for i in range(n):
+        assert tr.track(seq.frame(i, odom=False)).state == State.OK
+    last = seq.frame(n - 1, odom=False).stamp
+    assert tr.track(FrameInput(last + 0.05, np.zeros_like(seq.rgb[0]), seq.depth[0])).state == State.LOST
+    # the view from the start of the corridor, 1.5 m back, 0.1 s after the last tracked frame: refused
+    for k in range(3):
+        r = tr.track(FrameInput(last + 0.1 + 0.05 * k, seq.rgb[0], seq.depth[0]))
+        assert r.state == State.LOST and r.T_map_camera is None
+    assert tr.counters["reloc_rejected_motion"] >= 1
+    # the same view 5 s later is reachable: relocalised there, in the same map
+    for k in range(3):
+        r = tr.track(FrameInput(last + 5.0 + 0.05 * k, seq.rgb[0], seq.depth[0]))
+        if r.state == State.RELOCALIZED:
+            break
+    assert r.state == State.RELOCALIZED
+    assert H.pose_error(r.T_map_camera, seq.true_map_camera(0))[0] < 0.05

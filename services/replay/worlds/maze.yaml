@@ -45,9 +45,13 @@ goals:
 waypoints:
   # up the west corridor and back: a short sequence for offline VSLAM tests
   west_corridor: [[0.5, 0.5, 1.5708], [0.5, 2.6, 1.5708], [0.5, 2.6, -1.5708], [0.5, 0.6, -1.5708]]
-  # a closed drive of 11.2 m through the corridors, back to the start (make bench-vslam): up the west
-  # corridor, east over the end of the x = 1 wall, down the middle corridor, turn round looking east under
-  # the x = 2 wall, and the same way back (the maze has no cycle: every inner wall hangs on the outer one)
-  loop: [[0.5, 0.5, 1.5708], [0.5, 2.8, 1.5708], [0.5, 2.8, 0.0], [1.5, 2.8, 0.0], [1.5, 2.8, -1.5708],
-         [1.5, 0.6, -1.5708], [1.5, 0.6, 0.0], [1.5, 0.6, 1.5708], [1.5, 2.8, 1.5708], [1.5, 2.8, 3.1416],
-         [0.5, 2.8, 3.1416], [0.5, 2.8, -1.5708], [0.5, 0.5, -1.5708]]
+  # a closed drive of 10.5 m through the corridors, back to the start (make bench-vslam): up the west
+  # corridor, east over the end of the x = 1 wall, down the middle corridor, turn round looking east under the
+  # end of the x = 2 wall, and the same way back (the maze has no cycle: every inner wall hangs on the outer one).
+  # It starts 0.1 m north of the robot's start and never stops the camera closer than 0.5 m to the wall it faces:
+  # at the turns of an earlier loop (0.3-0.4 m) the wall filled the view inside or at the edge of the depth
+  # camera's 0.35 m minimum range, a few features and no depth, where no RGB-D SLAM tracks; and it never drives
+  # facing the low-contrast `board` wall at x = 1 from across the middle corridor (24-50 ORB features).
+  loop: [[0.5, 0.6, 1.5708], [0.5, 2.6, 1.5708], [0.5, 2.6, 0.2187], [1.4, 2.8, 0.2187], [1.4, 2.8, -1.5708],
+         [1.4, 0.6, -1.5708], [1.4, 0.6, 0.0], [1.6, 0.6, 0.0], [1.6, 0.6, 1.5708], [1.6, 2.8, 1.5708],
+         [1.6, 2.8, 3.339], [0.6, 2.6, -2.9442], [0.6, 2.6, -1.6208], [0.5, 0.6, -1.6208]]
