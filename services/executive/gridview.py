@@ -53,6 +53,25 @@ class GridView:
         not_end = ~((r == rb[0]) & (c == cb[0]))
         return not bool(np.any(((st == OCCUPIED) | (st == UNEXPLORED)) & not_end))
 
+    def clearance(self, x: float, y: float, within: float = 1.0) -> float:
+        """Distance [m] from (x, y) to the nearest occupied cell (its box), `within` at most (inf beyond)."""
+        res = self.resolution
+        r, c, _ = self.cells(np.array([x]), np.array([y]))
+        k = int(math.ceil(within / res)) + 1
+        h, w = self.occupancy.shape
+        r0, r1, c0, c1 = max(0, r[0] - k), min(h, r[0] + k + 1), max(0, c[0] - k), min(w, c[0] + k + 1)
+        if r0 >= r1 or c0 >= c1:
+            return math.inf
+        rr, cc = np.nonzero(self.occupancy[r0:r1, c0:c1] == OCCUPIED)
+        if rr.size == 0:
+            return math.inf
+        cx = self.origin[0] + (cc + c0 + 0.5) * res
+        cy = self.origin[1] + (rr + r0 + 0.5) * res
+        dx = np.maximum(np.abs(x - cx) - 0.5 * res, 0.0)
+        dy = np.maximum(np.abs(y - cy) - 0.5 * res, 0.0)
+        d = float(np.sqrt(dx * dx + dy * dy).min())
+        return d if d <= within else math.inf
+
     def blocked(self, xs: np.ndarray, ys: np.ndarray, radius: float) -> tuple[bool, tuple[float, float] | None]:
         """(True, where) if an occupied cell lies within `radius` of one of the points (the robot's disc)."""
         xs, ys = np.asarray(xs, float), np.asarray(ys, float)

@@ -31,6 +31,7 @@ from enum import StrEnum
 import numpy as np
 
 from executive.follow import STOP, Command, FollowerConfig, Motion, PathFollower, Waypoint
+from executive.gridview import FREE as _FREE
 from executive.gridview import GridView
 from executive.missions import Cause
 from executive.pose import Pose2, PoseEstimate, wrap
@@ -82,6 +83,7 @@ class Goal:
 class NavConfig:
     proximity_floor: int = 100  # associated map points below which proximity exploration stops
     exploration_radius: float = 1.5  # r [m]
+    far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
     time_limit: float = 240.0  # [s] of robot time per mission
     no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
     progress_epsilon: float = 0.10  # [m] closer than the best so far by this much counts as progress
@@ -99,6 +101,8 @@ class NavConfig:
     blocked_skip: float = 0.15  # [m] of path right ahead not checked (the robot's own cells)
     blocked_check_step: float = 0.05  # [m]
     max_blocked_replans: int = 5  # new paths blocked at once, in a row, before BLOCKED
+    backoff_distance: float = 0.15  # [m] along its axis, away from the obstacle, when the start is too close
+    max_backoffs: int = 3  # back-offs without a plan in between before the start's occupancy counts as a failure
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -196,6 +200,8 @@ class Navigator:
         self._blocked_in_a_row = 0
         self._following_since = 0.0
         self._counted_pose: Pose2 | None = None
+        self._backing_off = False  # the follower drives a back-off move, not a plan
+        self._backoffs = 0
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -221,10 +227,23 @@ class Navigator:
     def plan_result(self, res: PlanResult, obs: Observation) -> None:
         """The planner's answer to the last PlanAsk."""
         self._plan_pending = False
+        self._backing_off = False
         if self.outcome is not None or self.phase is not Phase.PLANNING:
             return
+        if res.status is PlanStatus.START_OCCUPIED and self._backoffs < self.cfg.max_backoffs:
+            move = self._backoff(obs)
+            if move is not None:
+                self._backoffs += 1
+                self._plan_failures = 0
+                self._follower, self._backing_off = move, True
+                self._following_since = obs.now
+                self._set(Phase.FOLLOWING, f"backing off {self.cfg.backoff_distance:g} m from the obstacle before "
+                          f"replanning ({res.message})")
+                return
         if res.status in (PlanStatus.OK, PlanStatus.PARTIAL):
             self._plan_failures = 0
+            self._backoffs = 0
+            self._backing_off = False
             self.path = list(res.path)
             self.planned_paths.append(self.path)
             f = PathFollower(self.path, self.cfg.follower)
@@ -249,6 +268,30 @@ class Navigator:
                 return
             self._retry_at = obs.now + self.cfg.plan_retry_delay
             self.reason = f"planner: {res.status.value}: {res.message}; retrying"
+
+    def _backoff(self, obs: Observation) -> PathFollower | None:
+        """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
+        whichever gains more clearance from the occupied cells; None when neither does."""
+        if obs.grid is None or obs.pose is None:
+            return None
+        x, y, th = obs.pose.pose
+        d = self.cfg.backoff_distance
+        here = obs.grid.clearance(x, y)
+        best = None
+        for sign, motion in ((1.0, Motion.FORWARD), (-1.0, Motion.BACKWARD)):
+            pts = [(x + sign * f * d * math.cos(th), y + sign * f * d * math.sin(th)) for f in (0.25, 0.5, 0.75, 1.0)]
+            cl = [obs.grid.clearance(px, py) for px, py in pts]
+            if min(cl) < min(here, self.cfg.blocked_radius) - 1e-9 or cl[-1] <= here + 0.02:
+                continue
+            if obs.grid.state_at(np.array([pts[-1][0]]), np.array([pts[-1][1]]))[0] != _FREE:
+                continue
+            if best is None or cl[-1] > best[0]:
+                best = (cl[-1], pts[-1], motion)
+        if best is None:
+            return None
+        _, (tx, ty), motion = best
+        f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(tx, ty, th, motion)], self.cfg.follower)
+        return f if f.segments else None
 
     def take_blacklist(self) -> list[tuple[float, float]] | None:
         """The blacklist if it changed since the last call (to publish), else None."""
@@ -295,6 +338,10 @@ class Navigator:
         if cmd.off_path:
             self._set(Phase.PLANNING, f"replanning: {cmd.off_path}")
             return Step(STOP)
+        if cmd.done and self._backing_off:
+            self._backing_off = False
+            self._set(Phase.PLANNING, "replanning after backing off")
+            return Step(STOP)
         if cmd.done:
             if self._reached(obs):
                 return self._finish(True, Cause.REACHED, self._reached_words(obs))
@@ -308,6 +355,9 @@ class Navigator:
         cmd = ex.step(obs, dt)
         if cmd is None:
             self._explore = None
+            if ex.faced == 0 and not ex.turned:
+                # nothing was explored: wait a little for the maps to change rather than replanning on the same
+                self._retry_at = obs.now + self.cfg.plan_retry_delay
             self._set(Phase.PLANNING, f"replanning after proximity exploration ({ex.summary()})")
             return Step(STOP)
         return Step(cmd)
@@ -348,13 +398,18 @@ class Navigator:
         self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
 
     def _exploration_targets(self, obs: Observation) -> list[float]:
-        """Headings toward the frontier clusters within r that are in line of sight and not blacklisted."""
+        """Headings toward the frontier clusters within r that are in line of sight and not blacklisted; when
+        there is none, toward the `far_targets` nearest ones in line of sight further away (rotating in place
+        costs nothing, and standing with nothing to explore only waits for the maps to change)."""
+        near = self._targets(obs, 0.0, self.cfg.exploration_radius)
+        return near or self._targets(obs, self.cfg.exploration_radius, math.inf)[: self.cfg.far_targets]
+
+    def _targets(self, obs: Observation, r0: float, r1: float) -> list[float]:
         p = obs.pose.pose
-        r = self.cfg.exploration_radius
         out: list[tuple[float, float]] = []
-        for fr in obs.frontiers:
+        for fr in sorted(obs.frontiers, key=lambda f: _dist(p, f.centroid)):
             c = fr.centroid
-            if _dist(p, c) >= r or _dist(p, c) < 1e-3:
+            if not r0 <= _dist(p, c) < r1 or _dist(p, c) < 1e-3:
                 continue
             if any(_dist(c, b) < self.cfg.blacklist_radius for b in self.blacklist):
                 continue
@@ -363,6 +418,8 @@ class Navigator:
             self._count_attempt(c)
             out.append((abs(wrap(math.atan2(c[1] - p[1], c[0] - p[0]) - p[2])),
                         math.atan2(c[1] - p[1], c[0] - p[0])))
+            if math.isinf(r1) and len(out) >= self.cfg.far_targets:
+                break
         out.sort()
         return [h for _, h in out]
 
@@ -409,6 +466,7 @@ class Navigator:
                          f"{self.recoveries + 1}th time in this mission: giving up")
             return
         self._follower = None
+        self._backing_off = False
         self._explore = None
         self._recovery = _Recovery(here, self._well, self._retrace_target(here), obs.now, self.cfg, why, obs.grid)
         self._set(Phase.RECOVERING, f"{why} at ({here[0]:.2f}, {here[1]:.2f}): stopped, recovering")
@@ -511,6 +569,7 @@ class _Exploration:
         self._returning = False
         self._net = 0.0  # rotation so far [rad], unwrapped
         self._last_theta = start[2]
+        self.turned = False  # a turn was started
 
     def summary(self) -> str:
         s = f"faced {self.faced} of {self.faced + len(self.todo) + (1 if self._turn and not self._returning else 0)}"
@@ -529,6 +588,7 @@ class _Exploration:
             if not self._returning and self.todo:
                 h = self.todo.pop(0)
                 self._turn = _turn_path(pose, wrap(h - pose[2]), self.fcfg)
+                self.turned = True
                 self._turn_started = obs.now
             elif not self._returning:
                 self._begin_return(pose, obs.now)

@@ -10,7 +10,7 @@ subspace weighs 0), so RRT* minimises the length the robot drives; turning in pl
 After the budget (wall time, or an iteration count for deterministic runs) the path is shortened by
 OMPL's PathSimplifier (vertex reduction and shortcuts, each new edge checked by the same validator),
 intermediate headings are dropped where turning straight to the next edge is valid (so the robot
-does not turn to a sampled heading and back), and the result is certified along the motion model at
+does not turn to a sampled heading and back), and so is the final heading of a partial path, and the result is certified along the motion model at
 (`certify_step`, `certify_angle_step`) (1 cm and 1 degree by default): every pose the robot passes
 through, sampled as `planner.motion.path_samples` defines. A part that fails certification cuts the
 path there, so a returned path never breaks a constraint at the certified resolution.
@@ -210,6 +210,7 @@ class FeatureRrtStar:
         self.checker = checker
         self.config = config
         self.motion_checks = 0
+        self.exempt: tuple[float, float] | None = None  # the start's position when its own heading is below lambda
         if workspace is None:
             x0, y0, x1, y1 = checker.grid.extent
             workspace = (x0 - GOAL_MARGIN, y0 - GOAL_MARGIN, x1 + GOAL_MARGIN, y1 + GOAL_MARGIN)
@@ -221,7 +222,7 @@ class FeatureRrtStar:
         for m in edge_motions(s0, s1, c.allow_backward, free_end):
             self.motion_checks += 1
             poses, mask = edge_poses(s0, m, s1[:2], c.check_step, c.check_angle_step, c.mam_stride)
-            if self.checker.valid(poses, mask, c.lambda_margin):
+            if self.checker.valid(poses, mask, c.lambda_margin, self.exempt):
                 return True
         return False
 
@@ -229,7 +230,7 @@ class FeatureRrtStar:
         """Check the motion prev -> states at the certify resolution: (ok, mam per state, segment minima)."""
         c = self.config
         poses, seg = path_samples([prev, *states], c.certify_step, c.certify_angle_step)
-        ok, m = self.checker.valid_each(poses)
+        ok, m = self.checker.valid_each(poses, self.exempt)
         if not ok.all():
             return False, np.zeros(0), np.zeros(0)
         n = len(states) + 1
@@ -261,10 +262,21 @@ class FeatureRrtStar:
                                 f"{ch.config.occupied_radius:.3f} m of an occupied cell")
         if not ch.grid_valid(s)[0]:
             raise StartOccupied(f"start ({q.start[0]:.3f}, {q.start[1]:.3f}) is in unexplored or frontier space")
+        self.exempt = None
         if ch.constrained:
             m = int(ch.mam(s)[0])
-            if m < ch.config.min_map_points:
-                raise StartLowFeatures(f"start predicts {m} associated map points, below lambda = {ch.config.min_map_points}")
+            lam = ch.config.min_map_points
+            if m < lam:
+                # The robot is where it is: the start is taken as given (the tracker, not the model, says how
+                # well it tracks there), and so is turning in place at it; from the first straight motion on,
+                # every pose keeps lambda. Refused only when no heading at the start's position keeps it.
+                ring = np.array([(q.start[0], q.start[1], q.start[2] + a)
+                                 for a in np.arange(0.0, 2 * math.pi, self.config.check_angle_step)])
+                best = int(ch.mam(ring).max())
+                if best < lam:
+                    raise StartLowFeatures(f"start predicts {m} associated map points, at most {best} at any "
+                                           f"heading, below lambda = {lam}")
+                self.exempt = (float(q.start[0]), float(q.start[1]))
         if not ch.occupied_clear(np.array([q.goal], np.float64))[0]:
             raise GoalOccupied(f"goal ({gx:.3f}, {gy:.3f}) is within {ch.config.occupied_radius:.3f} m of an occupied cell")
 
@@ -296,7 +308,8 @@ class FeatureRrtStar:
         planner_self = self
 
         def state_valid(s) -> bool:
-            return bool(planner_self.checker.valid(np.array([[s.getX(), s.getY(), s.getYaw()]])))
+            return bool(planner_self.checker.valid(np.array([[s.getX(), s.getY(), s.getYaw()]]),
+                                                   exempt=planner_self.exempt))
 
         class _Validator(ob.MotionValidator):
             def checkMotion(self, s1, s2, *args):  # noqa: N802 (OMPL's name)
@@ -434,8 +447,12 @@ class FeatureRrtStar:
             target = nodes[i]
             last = i == n - 1
             at_goal = last and target[0] == gx and target[1] == gy
-            if last:
-                choices = [at_goal and q.goal_heading_free]
+            if last and at_goal:
+                choices = [q.goal_heading_free]
+            elif last:
+                # the most advanced state of a partial path: its sampled heading means nothing, and turning to it
+                # at the end only risks facing fewer features; keep the arrival heading where that is valid
+                choices = [True, False]
             else:
                 choices = [False] if force_fixed else [True, False]
             placed = None

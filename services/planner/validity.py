@@ -129,13 +129,18 @@ class StateChecker:
                 self._cache[keys[i]] = v
         return out
 
-    def valid(self, poses: np.ndarray, mam_mask: np.ndarray | None = None, margin: int = 0) -> bool:
+    def valid(self, poses: np.ndarray, mam_mask: np.ndarray | None = None, margin: int = 0,
+              exempt: tuple[float, float] | None = None) -> bool:
         """Whether every pose of the batch is valid (stops at the first failure found).
 
         The search's test: the grid conditions with radii grown by `search_margin`, so that poses
         sampled at most 2 * search_margin apart on a straight line certify the whole line.
+        exempt: poses at this position (the robot's own, turning in place there) need not keep lambda.
         """
         poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
+        if exempt is not None:
+            away = ~_at(poses, exempt)
+            mam_mask = away if mam_mask is None else (np.asarray(mam_mask, bool) & away)
         n = len(poses)
         self.stats.poses += n
         if n == 0:
@@ -161,13 +166,23 @@ class StateChecker:
             stride //= 2
         return True
 
-    def valid_each(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(valid (N,) bool, mam (N,) int64 or -1 where not evaluated): every pose decided."""
+    def valid_each(self, poses: np.ndarray, exempt: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(valid (N,) bool, mam (N,) int64 or -1 where not evaluated): every pose decided.
+
+        exempt: poses at this position need not keep lambda (see `valid`)."""
         poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
         ok = self.grid_valid(poses)
         m = np.full(len(poses), -1, np.int64)
         if self.model is not None and ok.any():
             m[ok] = self.mam(poses[ok])
             if self.constrained:
-                ok &= m >= self.config.min_map_points
+                keeps = m >= self.config.min_map_points
+                if exempt is not None:
+                    keeps |= _at(poses, exempt)
+                ok &= keeps
         return ok, m
+
+
+def _at(poses: np.ndarray, xy: tuple[float, float], eps: float = 1e-6) -> np.ndarray:
+    """(N,) bool: the poses at position xy (turning in place there)."""
+    return (np.abs(poses[:, 0] - xy[0]) <= eps) & (np.abs(poses[:, 1] - xy[1]) <= eps)

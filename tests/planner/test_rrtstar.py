@@ -107,6 +107,20 @@ def test_bad_requests_give_typed_errors():
         planner(lam=10_000).plan(q())
 
 
+def test_start_facing_too_few_points_is_planned_from_with_a_turn_in_place_first():
+    # at START's position the heading -60 deg predicts 2 points (< lambda = 8), other headings up to 23: the
+    # robot is there, so the path starts from it, turning in place, and keeps lambda from its first straight on
+    start = (START[0], START[1], math.radians(-60.0))
+    p = planner()
+    assert int(p.checker.mam(np.array([start]))[0]) < LAMBDA
+    r = p.plan(q(start=start, seed=2))
+    assert r.code in (PlanCode.OK, PlanCode.PARTIAL) and len(r.states) > 2
+    assert r.states[0].mam < LAMBDA and r.states[1].motion == Motion.TURN
+    away = [s for s in r.states if math.hypot(s.x - start[0], s.y - start[1]) > 1e-6]
+    assert away and all(s.mam >= LAMBDA and s.segment_min_mam >= LAMBDA for s in away[1:])
+    assert all(s.mam >= LAMBDA for s in away)
+
+
 def test_start_in_unexplored_space_is_refused():
     grid = with_unexplored(world()[0], 0.0)
     with pytest.raises(StartOccupied, match="unexplored"):
