@@ -201,6 +201,7 @@ class Navigator:
         self._following_since = 0.0
         self._counted_pose: Pose2 | None = None
         self._backing_off = False  # the follower drives a back-off move, not a plan
+        self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
 
     # ---- public ---------------------------------------------------------------------------------
@@ -395,6 +396,7 @@ class Navigator:
             # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
         self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, self.cfg.follower)
+        self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
 
     def _exploration_targets(self, obs: Observation) -> list[float]:
@@ -415,13 +417,28 @@ class Navigator:
                 continue
             if obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), fr.target):
                 continue
+            h = math.atan2(c[1] - p[1], c[0] - p[0])
+            if self._beyond_a_floor_stop(p, h):
+                continue
             self._count_attempt(c)
-            out.append((abs(wrap(math.atan2(c[1] - p[1], c[0] - p[0]) - p[2])),
-                        math.atan2(c[1] - p[1], c[0] - p[0])))
+            out.append((abs(wrap(h - p[2])), h))
             if math.isinf(r1) and len(out) >= self.cfg.far_targets:
                 break
         out.sort()
         return [h for _, h in out]
+
+    def _beyond_a_floor_stop(self, p: Pose2, h: float) -> bool:
+        """Whether turning (the short way) from p's heading to h passes a heading where an exploring turn from
+        about here, the same way round, already met the map-point floor (it would only meet it again)."""
+        turn = wrap(h - p[2])
+        for x, y, th_from, th_stop in self._floor_stops:
+            if math.hypot(p[0] - x, p[1] - y) > self.cfg.blacklist_radius:
+                continue
+            stop = wrap(th_stop - p[2])  # where it stopped, relative to the heading now
+            if abs(wrap(th_stop - th_from)) > 1e-3 and (stop * turn > 0) and abs(stop) <= abs(turn) + 1e-9 \
+                    and (wrap(th_stop - th_from) * turn > 0):
+                return True
+        return False
 
     def _count_attempt(self, c: tuple[float, float]) -> None:
         for a in self._attempts:
@@ -570,6 +587,8 @@ class _Exploration:
         self._net = 0.0  # rotation so far [rad], unwrapped
         self._last_theta = start[2]
         self.turned = False  # a turn was started
+        self.floor_stops: list[tuple[float, float, float, float]] = []  # (x, y, turned from, stopped at)
+        self._turn_from = start[2]
 
     def summary(self) -> str:
         s = f"faced {self.faced} of {self.faced + len(self.todo) + (1 if self._turn and not self._returning else 0)}"
@@ -583,11 +602,13 @@ class _Exploration:
         if not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
                 and t.associated < self.floor:
             self.stopped_by_floor = True
+            self.floor_stops.append((pose[0], pose[1], self._turn_from, pose[2]))
             self._begin_return(pose, obs.now)
         if self._turn is None:
             if not self._returning and self.todo:
                 h = self.todo.pop(0)
                 self._turn = _turn_path(pose, wrap(h - pose[2]), self.fcfg)
+                self._turn_from = pose[2]
                 self.turned = True
                 self._turn_started = obs.now
             elif not self._returning:

@@ -269,3 +269,51 @@ def test_paths_blocked_from_the_start_again_and_again_end_the_mission():
     nav = Navigator(Goal(2.0, 0.0), NavConfig(max_blocked_replans=3))
     out = w.run(nav)
     assert out.cause is Cause.BLOCKED and "blocked at once" in out.reason and nav.replans == 3
+
+
+def test_a_start_too_close_to_an_obstacle_backs_off_along_the_axis_then_replans():
+    occ = np.full((40, 40), FREE, np.uint8)
+    occ[:, 23] = OCCUPIED  # a wall at x ~ 0.15..0.2, right ahead
+    grid = GridView(occ, 0.05, (-1.0, -1.0))
+
+    def planner(world, start, goal):
+        if grid.clearance(start[0], start[1]) < 0.213:
+            return PlanResult(PlanStatus.START_OCCUPIED, message="start within 0.213 m of an occupied cell")
+        return direct(world, start, goal)
+
+    w = World(planner, grid=grid)
+    nav = Navigator(Goal(-0.4, -0.6))
+    out = w.run(nav)
+    assert out.success, out
+    assert w.plans[1].start[0] < -0.1  # replanned from where it backed off to
+    first_turn = next(i for i, e in enumerate(w.log) if e[3] != 0.0)
+    assert any(e[2] < 0 for e in w.log[:first_turn])  # drove backward before turning: the view kept
+
+
+def test_a_start_too_close_with_no_way_to_back_off_fails_as_a_plan_failure():
+    occ = np.full((40, 40), FREE, np.uint8)
+    occ[:, 23] = OCCUPIED
+    occ[:, 16] = OCCUPIED  # walls ahead and behind
+    w = World(lambda *a: PlanResult(PlanStatus.START_OCCUPIED, message="start occupied"),
+              grid=GridView(occ, 0.05, (-1.0, -1.0)))
+    out = w.run(Navigator(Goal(0.0, -0.6)))
+    assert out.cause is Cause.PLAN_FAILED and "start occupied" in out.reason
+
+
+def test_a_turn_that_met_the_floor_is_not_tried_again_from_the_same_place():
+    calls = {"n": 0}
+
+    def planner(world, start, goal):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
+        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
+
+    points = lambda p: 80 if wrap(p[2]) > math.radians(40) else 400  # noqa: E731
+    w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=4, blacklist_attempts=10))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS and nav.proximity_explorations >= 3
+    turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
+    starts = [i for i, e in enumerate(turning) if i == 0 or turning[i - 1][0] < e[0] - 2 * DT]
+    assert len(starts) == 1, "turned toward the same frontier again from where the floor had stopped it"
