@@ -32,6 +32,7 @@ import numpy as np
 
 from executive.follow import STOP, Command, FollowerConfig, Motion, PathFollower, Waypoint
 from executive.gridview import FREE as _FREE
+from executive.gridview import UNEXPLORED as _UNEXPLORED
 from executive.gridview import GridView
 from executive.missions import Cause
 from executive.pose import Pose2, PoseEstimate, wrap
@@ -87,6 +88,7 @@ class NavConfig:
     time_limit: float = 240.0  # [s] of robot time per mission
     no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
     progress_epsilon: float = 0.10  # [m] closer than the best so far by this much counts as progress
+    progress_known: float = 0.05  # ... and so does a known (explored) part of the grid this much larger than before
     pose_timeout: float = 30.0  # [s] without a trusted VSLAM pose at the start: NO_POSE
     tracking_timeout: float = 1.5  # [s] without a tracking report while moving: treated as lost
     plan_retries: int = 3  # consecutive failed plan requests before PLAN_FAILED
@@ -188,6 +190,7 @@ class Navigator:
         self._plan_failures = 0
         self._retry_at = 0.0
         self._best = math.inf
+        self._known = 0  # known grid cells at the last progress
         self._stall = 0
         self._last_pose: Pose2 | None = None
         self._last_lost_stamp = -math.inf
@@ -380,8 +383,13 @@ class Navigator:
     def _iteration_end(self, obs: Observation, why: str) -> None:
         """A round of Algorithm 1 ended short of the goal: check progress, then proximity exploration."""
         d = self._goal_distance(obs)
-        if d < self._best - self.cfg.progress_epsilon:
-            self._best, self._stall = d, 0
+        known = int(np.count_nonzero(obs.grid.occupancy != _UNEXPLORED)) if obs.grid is not None else 0
+        # a goal behind a wall is approached the way round it, further from it for a while: what the robot
+        # learnt of the map counts as progress too
+        learnt = known > self._known * (1.0 + self.cfg.progress_known)
+        if d < self._best - self.cfg.progress_epsilon or learnt:
+            self._best, self._stall = min(d, self._best), 0
+            self._known = max(known, self._known)
         else:
             self._stall += 1
             if self._stall >= self.cfg.no_progress_iterations:

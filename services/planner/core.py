@@ -12,7 +12,7 @@ when either changes: the checker's cache belongs to one version) and answers:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -50,6 +50,7 @@ class CoreConfig:
     cache: bool = False
     cost_weight: float = 1.0
     workspace: tuple[float, float, float, float] | None = None
+    optimistic: bool = True  # goal in unexplored space: plan toward where the optimistic route leaves known space
 
 
 class PlannerCore:
@@ -99,7 +100,50 @@ class PlannerCore:
         rrt = FeatureRrtStar(ch, self.config.rrt, self.config.workspace)
         if planner == "astar":
             return self._plan_astar(rrt, q)
+        if self.config.optimistic and not ch.grid_valid(np.array([q.goal], np.float64))[0]:
+            rrt.validate(q)
+            sub = self._subgoal(grid, q)
+            if sub is not None:
+                try:
+                    res = rrt.plan(replace(q, goal=sub, tolerance_theta=math.pi, allow_partial=True))
+                except NoValidPath:
+                    res = None
+                if res is not None:
+                    last = res.states[-1]
+                    dist = math.hypot(last.x - q.goal[0], last.y - q.goal[1])
+                    res.code, res.reaches_goal, res.distance_to_goal = PlanCode.PARTIAL, False, dist
+                    res.message = (f"goal not reached (it is not in valid space): path toward where the optimistic "
+                                   f"route leaves known space, ({sub[0]:.2f}, {sub[1]:.2f}); ends {dist:.2f} m "
+                                   f"from the goal")
+                    return res
         return rrt.plan(q)
+
+    def _subgoal(self, grid: PlanningGrid, q: PlanQuery) -> tuple[float, float, float] | None:
+        """Where the shortest route to the goal that may cross unexplored space (the optimistic assumption of
+        navigation in unknown space) leaves the known, valid part of the grid; None when that is at the start or
+        there is no such route. So a goal behind a wall is approached the way round it, not by the state
+        closest to it in straight line (env2's local minimum below the goal)."""
+        gs = gridsearch.GridSearch(grid, self.config.occupied_radius, self.config.cost_weight, through_unknown=True)
+        rows, cols = grid.shape
+        gr, gc = grid.cell_of(q.goal[0], q.goal[1])
+        gr, gc = min(max(int(gr), 0), rows - 1), min(max(int(gc), 0), cols - 1)
+        gx, gy = grid.cell_center(np.array([gr]), np.array([gc]))
+        try:
+            r = gs.search(q.start[:2], (float(gx[0]), float(gy[0])))
+        except gridsearch.RouteError:
+            return None
+        pts = r.points
+        ch = self._checker
+        ok = ch.grid_valid(np.column_stack([pts, np.zeros(len(pts))]), search=True)
+        bad = np.flatnonzero(~ok)
+        k = int(bad[bad > 0][0]) if np.any(bad > 0) else len(pts)
+        k -= int(round(0.1 / grid.resolution))  # a little back from the edge of what is known
+        if k <= 0 or math.hypot(pts[k - 1][0] - q.start[0], pts[k - 1][1] - q.start[1]) < 0.1:
+            return None
+        x, y = pts[k - 1]
+        px, py = pts[max(0, k - 3)]
+        heading = math.atan2(y - py, x - px) if (x, y) != (px, py) else q.start[2]
+        return float(x), float(y), float(heading)
 
     def _plan_astar(self, rrt: FeatureRrtStar, q: PlanQuery) -> PlanResult:
         """Grid A* from start to goal, as the motion the robot drives (turn, straight, ..., final turn)."""
