@@ -132,3 +132,23 @@ def test_cache_changes_nothing():
     b = planner(cache=False).plan(q(seed=3, iteration_budget=500))
     assert [s.pose for s in a.states] == [s.pose for s in b.states]
     assert np.all([s.mam for s in a.states] == np.array([s.mam for s in b.states]))
+
+
+def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it():
+    """Beyond x = 2.5 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
+    The state closest to it in straight line is against the wall's lower part, a dead end; the optimistic route
+    goes round the wall's end, so the path heads there."""
+    from planner.core import CoreConfig, PlannerCore
+    from planner_helpers import RADIUS, camera
+
+    g, pts, _ = world()
+    grid = with_unexplored(g, 2.55)
+    core = PlannerCore(CoreConfig(RADIUS, LAMBDA), camera())
+    r = core.plan(q(goal=(3.5, 0.6, 0.0), seed=1), grid, pts, ("test", 1))
+    assert r.code == PlanCode.PARTIAL and not r.reaches_goal and "optimistic" in r.message
+    last = r.states[-1]
+    assert last.y > 1.6, f"ended at ({last.x:.2f}, {last.y:.2f}): not toward the wall's end"
+    assert violations(r, grid=grid) == []
+    straight = CoreConfig(RADIUS, LAMBDA, optimistic=False)
+    r0 = PlannerCore(straight, camera()).plan(q(goal=(3.5, 0.6, 0.0), seed=1), grid, pts, ("test", 1))
+    assert r0.states[-1].y < 1.6  # the old objective: against the wall, below the goal
