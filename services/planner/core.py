@@ -119,31 +119,43 @@ class PlannerCore:
         return rrt.plan(q)
 
     def _subgoal(self, grid: PlanningGrid, q: PlanQuery) -> tuple[float, float, float] | None:
-        """Where the shortest route to the goal that may cross unexplored space (the optimistic assumption of
-        navigation in unknown space) leaves the known, valid part of the grid; None when that is at the start or
-        there is no such route. So a goal behind a wall is approached the way round it, not by the state
-        closest to it in straight line (env2's local minimum below the goal)."""
-        gs = gridsearch.GridSearch(grid, self.config.occupied_radius, self.config.cost_weight, through_unknown=True)
+        """The known, valid place reachable from the start (in known space) that is nearest to the goal along
+        routes that may cross unexplored space (the optimistic assumption of navigation in unknown space); None
+        when that is no nearer than the start or there is no such route. So a goal behind a wall is approached
+        the way round it, not by the state nearest to it in straight line (env2's dead end below the goal)."""
+        from scipy import ndimage
+
+        gs = gridsearch.GridSearch(grid, self.config.occupied_radius, 0.0, through_unknown=True)
         rows, cols = grid.shape
         gr, gc = grid.cell_of(q.goal[0], q.goal[1])
         gr, gc = min(max(int(gr), 0), rows - 1), min(max(int(gc), 0), cols - 1)
+        if not gs.passable[gr, gc]:  # the goal (or the grid's edge toward it) within the robot's radius of a wall
+            pr, pc = np.nonzero(gs.passable)
+            if pr.size == 0:
+                return None
+            i = int(np.argmin((pr - gr) ** 2 + (pc - gc) ** 2))
+            gr, gc = int(pr[i]), int(pc[i])
         gx, gy = grid.cell_center(np.array([gr]), np.array([gc]))
+        off = math.hypot(q.goal[0] - float(gx[0]), q.goal[1] - float(gy[0]))  # goal beyond the grid's edge
         try:
-            r = gs.search(q.start[:2], (float(gx[0]), float(gy[0])))
+            togo = gs.distances_from(float(gx[0]), float(gy[0])) + off
         except gridsearch.RouteError:
             return None
-        pts = r.points
-        ch = self._checker
-        ok = ch.grid_valid(np.column_stack([pts, np.zeros(len(pts))]), search=True)
-        bad = np.flatnonzero(~ok)
-        k = int(bad[bad > 0][0]) if np.any(bad > 0) else len(pts)
-        k -= int(round(0.1 / grid.resolution))  # a little back from the edge of what is known
-        if k <= 0 or math.hypot(pts[k - 1][0] - q.start[0], pts[k - 1][1] - q.start[1]) < 0.1:
+        r, c = np.mgrid[0:rows, 0:cols]
+        xc, yc = grid.cell_center(r.ravel(), c.ravel())
+        known = self._checker.grid_valid(np.column_stack([xc, yc, np.zeros(xc.size)]), search=True).reshape(rows, cols)
+        sr, sc = (int(v) for v in grid.cell_of(q.start[0], q.start[1]))
+        known[sr, sc] = True
+        labels, _ = ndimage.label(known, structure=np.ones((3, 3)))
+        reach = labels == labels[sr, sc]
+        cost = np.where(reach, togo, np.inf)
+        k = int(np.argmin(cost))
+        if not np.isfinite(cost.flat[k]) or cost.flat[k] > togo[sr, sc] - 0.1:
             return None
-        x, y = pts[k - 1]
-        px, py = pts[max(0, k - 3)]
-        heading = math.atan2(y - py, x - px) if (x, y) != (px, py) else q.start[2]
-        return float(x), float(y), float(heading)
+        x, y = float(xc[k]), float(yc[k])
+        if math.hypot(x - q.start[0], y - q.start[1]) < 0.1:
+            return None
+        return x, y, math.atan2(y - q.start[1], x - q.start[0])
 
     def _plan_astar(self, rrt: FeatureRrtStar, q: PlanQuery) -> PlanResult:
         """Grid A* from start to goal, as the motion the robot drives (turn, straight, ..., final turn)."""

@@ -162,10 +162,18 @@ class GridSearch:
                     heapq.heappush(heap, (nd, (rr, cc)))
         raise RouteError("no_unexplored", "no reachable cell next to unexplored space")
 
-    def travel_costs(self, points) -> np.ndarray:
-        """(N, N) shortest passable path lengths [m] between points (inf where none), scipy's Dijkstra."""
-        from scipy.sparse import coo_matrix
+    def distances_from(self, x: float, y: float) -> np.ndarray:
+        """(rows, cols) shortest passable path lengths [m] from the cell of (x, y) to every cell (inf where none)."""
         from scipy.sparse.csgraph import dijkstra
+
+        c = self.cell(x, y)
+        if not self._inside(*c) or not self.passable[c]:
+            raise RouteError("start_blocked", f"cell {c} is not passable")
+        rows, cols = self.grid.shape
+        return dijkstra(self._graph(), indices=c[0] * cols + c[1]).reshape(rows, cols)
+
+    def _graph(self):
+        from scipy.sparse import coo_matrix
 
         rows, cols = self.grid.shape
         idx = np.arange(rows * cols).reshape(rows, cols)
@@ -185,7 +193,16 @@ class GridSearch:
             src.append(ia)
             dst.append(ib)
             w.append(np.full(len(ia), res * (math.sqrt(2.0) if dr and dc else 1.0)))
-        G = coo_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), shape=(rows * cols,) * 2).tocsr()
+        return coo_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), shape=(rows * cols,) * 2).tocsr()
+
+    def travel_costs(self, points) -> np.ndarray:
+        """(N, N) shortest passable path lengths [m] between points (inf where none), scipy's Dijkstra."""
+        from scipy.sparse.csgraph import dijkstra
+
+        rows, cols = self.grid.shape
+        idx = np.arange(rows * cols).reshape(rows, cols)
+        P = self.passable
+        G = self._graph()
         cells = [self.cell(*p) for p in np.asarray(points, dtype=np.float64).reshape(-1, 2)]
         for k, cl in enumerate(cells):
             if not self._inside(*cl) or not P[cl]:
