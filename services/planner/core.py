@@ -50,7 +50,7 @@ class CoreConfig:
     cache: bool = False
     cost_weight: float = 1.0
     workspace: tuple[float, float, float, float] | None = None
-    optimistic: bool = True  # goal in unexplored space: plan toward where the optimistic route leaves known space
+    optimistic: bool = True  # goal in unexplored space: plan toward the known place nearest it along optimistic routes
 
 
 class PlannerCore:
@@ -100,7 +100,7 @@ class PlannerCore:
         rrt = FeatureRrtStar(ch, self.config.rrt, self.config.workspace)
         if planner == "astar":
             return self._plan_astar(rrt, q)
-        if self.config.optimistic and not ch.grid_valid(np.array([q.goal], np.float64))[0]:
+        if self.config.optimistic and q.allow_partial and not ch.grid_valid(np.array([q.goal], np.float64))[0]:
             rrt.validate(q)
             sub = self._subgoal(grid, q)
             if sub is not None:
@@ -112,9 +112,9 @@ class PlannerCore:
                     last = res.states[-1]
                     dist = math.hypot(last.x - q.goal[0], last.y - q.goal[1])
                     res.code, res.reaches_goal, res.distance_to_goal = PlanCode.PARTIAL, False, dist
-                    res.message = (f"goal not reached (it is not in valid space): path toward where the optimistic "
-                                   f"route leaves known space, ({sub[0]:.2f}, {sub[1]:.2f}); ends {dist:.2f} m "
-                                   f"from the goal")
+                    res.message = (f"goal not reached (it is not in valid space): path toward the known place "
+                                   f"nearest it along optimistic routes, ({sub[0]:.2f}, {sub[1]:.2f}); ends "
+                                   f"{dist:.2f} m from the goal")
                     return res
         return rrt.plan(q)
 
