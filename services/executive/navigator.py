@@ -84,6 +84,7 @@ class Goal:
 class NavConfig:
     proximity_floor: int = 100  # associated map points below which proximity exploration stops
     exploration_radius: float = 1.5  # r [m]
+    exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
     time_limit: float = 240.0  # [s] of robot time per mission
     no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
@@ -403,7 +404,8 @@ class Navigator:
         if obs.tracking is not None and obs.tracking.associated < floor:
             # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
-        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, self.cfg.follower)
+        fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
+        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg)
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
 

@@ -35,6 +35,9 @@ from planner.rrtstar import (
 from planner.validity import StateChecker, ValidityConfig
 
 PLANNERS = ("rrtstar_feature", "rrtstar", "astar")
+# Optimistic routes count a step through unexplored space this many times its length: a wall not seen yet is
+# probably there, so a short cut through the unknown is worth a look only when it is much shorter.
+UNKNOWN_FACTOR = 3.0
 
 
 @dataclass(frozen=True)
@@ -138,7 +141,7 @@ class PlannerCore:
         gx, gy = grid.cell_center(np.array([gr]), np.array([gc]))
         off = math.hypot(q.goal[0] - float(gx[0]), q.goal[1] - float(gy[0]))  # goal beyond the grid's edge
         try:
-            togo = gs.distances_from(float(gx[0]), float(gy[0])) + off
+            togo = gs.distances_from(float(gx[0]), float(gy[0]), UNKNOWN_FACTOR) + off
         except gridsearch.RouteError:
             return None
         r, c = np.mgrid[0:rows, 0:cols]

@@ -162,17 +162,18 @@ class GridSearch:
                     heapq.heappush(heap, (nd, (rr, cc)))
         raise RouteError("no_unexplored", "no reachable cell next to unexplored space")
 
-    def distances_from(self, x: float, y: float) -> np.ndarray:
-        """(rows, cols) shortest passable path lengths [m] from the cell of (x, y) to every cell (inf where none)."""
+    def distances_from(self, x: float, y: float, unknown_factor: float = 1.0) -> np.ndarray:
+        """(rows, cols) shortest passable path lengths [m] from the cell of (x, y) to every cell (inf where none);
+        steps into unexplored cells count `unknown_factor` times their length."""
         from scipy.sparse.csgraph import dijkstra
 
         c = self.cell(x, y)
         if not self._inside(*c) or not self.passable[c]:
             raise RouteError("start_blocked", f"cell {c} is not passable")
         rows, cols = self.grid.shape
-        return dijkstra(self._graph(), indices=c[0] * cols + c[1]).reshape(rows, cols)
+        return dijkstra(self._graph(unknown_factor), indices=c[0] * cols + c[1]).reshape(rows, cols)
 
-    def _graph(self):
+    def _graph(self, unknown_factor: float = 1.0):
         from scipy.sparse import coo_matrix
 
         rows, cols = self.grid.shape
@@ -192,7 +193,10 @@ class GridSearch:
             ib = idx[max(0, dr): rows + min(0, dr) or None, max(0, dc): cols + min(0, dc) or None][ok]
             src.append(ia)
             dst.append(ib)
-            w.append(np.full(len(ia), res * (math.sqrt(2.0) if dr and dc else 1.0)))
+            wk = np.full(len(ia), res * (math.sqrt(2.0) if dr and dc else 1.0))
+            if unknown_factor != 1.0:
+                wk = np.where(self.unknown.ravel()[ib] | self.unknown.ravel()[ia], wk * unknown_factor, wk)
+            w.append(wk)
         return coo_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), shape=(rows * cols,) * 2).tocsr()
 
     def travel_costs(self, points) -> np.ndarray:
