@@ -127,25 +127,33 @@ class PlannerCore:
         when that is no nearer than the start or there is no such route. So a goal behind a wall is approached
         the way round it, not by the state nearest to it in straight line (env2's dead end below the goal)."""
         from scipy import ndimage
+        from scipy.sparse import coo_matrix, vstack
+        from scipy.sparse import hstack as sp_hstack
+        from scipy.sparse.csgraph import dijkstra
 
         gs = gridsearch.GridSearch(grid, self.config.occupied_radius, 0.0, through_unknown=True)
         rows, cols = grid.shape
-        gr, gc = grid.cell_of(q.goal[0], q.goal[1])
-        gr, gc = min(max(int(gr), 0), rows - 1), min(max(int(gc), 0), cols - 1)
-        if not gs.passable[gr, gc]:  # the goal (or the grid's edge toward it) within the robot's radius of a wall
-            pr, pc = np.nonzero(gs.passable)
-            if pr.size == 0:
-                return None
-            i = int(np.argmin((pr - gr) ** 2 + (pc - gc) ** 2))
-            gr, gc = int(pr[i]), int(pc[i])
-        gx, gy = grid.cell_center(np.array([gr]), np.array([gc]))
-        off = math.hypot(q.goal[0] - float(gx[0]), q.goal[1] - float(gy[0]))  # goal beyond the grid's edge
-        try:
-            togo = gs.distances_from(float(gx[0]), float(gy[0]), UNKNOWN_FACTOR) + off
-        except gridsearch.RouteError:
-            return None
+        n = rows * cols
         r, c = np.mgrid[0:rows, 0:cols]
         xc, yc = grid.cell_center(r.ravel(), c.ravel())
+        # a virtual source: the goal's cell when it lies in the grid, else every passable cell on the grid's edge at
+        # the cost of a straight line through unexplored space from it to the goal (outside the grid nothing is known)
+        gr, gc = (int(v) for v in grid.cell_of(q.goal[0], q.goal[1]))
+        if 0 <= gr < rows and 0 <= gc < cols and gs.passable[gr, gc]:
+            seeds, cost0 = np.array([gr * cols + gc]), np.zeros(1)
+        else:
+            edge = np.zeros((rows, cols), bool)
+            edge[0, :] = edge[-1, :] = edge[:, 0] = edge[:, -1] = True
+            if 0 <= gr < rows and 0 <= gc < cols:  # a goal cell within the robot's radius of a wall: the cells round it
+                edge[max(0, gr - 4):gr + 5, max(0, gc - 4):gc + 5] = True
+            seeds = np.flatnonzero((edge & gs.passable).ravel())
+            if seeds.size == 0:
+                return None
+            cost0 = UNKNOWN_FACTOR * np.hypot(xc[seeds] - q.goal[0], yc[seeds] - q.goal[1])
+        G = gs._graph(UNKNOWN_FACTOR)
+        src = coo_matrix((cost0 + 1e-9, (np.zeros(seeds.size, np.int64), seeds)), shape=(1, n + 1))
+        G = vstack([sp_hstack([G, coo_matrix((n, 1))]), src]).tocsr()
+        togo = dijkstra(G, indices=n)[:n].reshape(rows, cols)
         known = self._checker.grid_valid(np.column_stack([xc, yc, np.zeros(xc.size)]), search=True).reshape(rows, cols)
         sr, sc = (int(v) for v in grid.cell_of(q.start[0], q.start[1]))
         known[sr, sc] = True
