@@ -5,7 +5,9 @@ Pure: numpy and OpenCV on plain values, no bus. Per frame (all of it vectorised 
 1. Bad input first: a frame without depth, over- or under-exposed, is reported with its reason and gives
    no detections.
 2. Floor removal (report 6.2 steps 2-4): the floor plane predicted from the camera's mount and the IMU's
-   tilt is refined by RANSAC on the depth (`vision.floor`); no floor in view gives no detections. Points
+   tilt is refined by RANSAC on the depth (`vision.floor`; the level mount is fitted too and the better
+   supported plane kept, since braking reads as tilt; each frame's RANSAC seeded by its stamp, so a frame's
+   result does not depend on the frames before it); no floor in view gives no detections. Points
    within a noise-dependent tolerance of it are floor; points above `max_height` or beyond `max_range`
    are not objects. Pixels without depth stay possible objects (hollow ones return none) as long as
    their ray meets the floor within range.
@@ -145,7 +147,8 @@ class Recognizer:
     def __init__(self, model: VisionModel | None, config: VisionConfig | None = None,
                  rng: np.random.Generator | None = None):
         self.config = config or VisionConfig()
-        self.rng = rng if rng is not None else np.random.default_rng(0)
+        rng = rng if rng is not None else np.random.default_rng(0)
+        self._seed = int(rng.integers(0, 2 ** 63))
         self.model = model
         self.classifier = PixelClassifier(model.colour) if model is not None else None
         self._floor_key: tuple | None = None
@@ -207,10 +210,18 @@ class Recognizer:
             return FrameResult(NO_DEPTH, f"no depth: {frac:.1%} of the pixels have a return", []), None, []
         t_checks = time.perf_counter()
         # ---- floor
-        T0 = tilted_mount(cam.T_base_camera, frame.tilt) if frame.tilt else cam.T_base_camera
-        predicted = plane_from_mount(T0)
         pts = cam.backproject(depth).astype(np.float32)
-        fit = fit_floor(pts, predicted, self.rng, cfg.floor)
+        rng = self._frame_rng(frame)
+        T0 = cam.T_base_camera
+        fit = fit_floor(pts, plane_from_mount(T0), rng, cfg.floor)
+        if frame.tilt:
+            # The IMU's tilt (eq. 18) is the accelerometer's forward reading: while braking the deceleration
+            # reads as tilt too (2 m/s^2 is 0.2 rad), far more than the body pitches. So the tilted mount is
+            # fitted beside the level one, and the plane with more floor behind it wins.
+            Tt = tilted_mount(cam.T_base_camera, frame.tilt)
+            tilted = fit_floor(pts, plane_from_mount(Tt), rng, cfg.floor)
+            if tilted.refined and (not fit.refined or tilted.inliers > fit.inliers):
+                fit, T0 = tilted, Tt
         if not fit.refined:
             return FrameResult(NO_FLOOR, f"floor not in view ({fit.candidates} points near the expected floor, "
                                f"{fit.inliers} on a plane)", [], fit, None), None, []
@@ -254,6 +265,11 @@ class Recognizer:
         return FrameResult(OK, "", [], fit, T, timings, len(cands)), ctx, cands
 
     # ---- parts ------------------------------------------------------------------------------------
+    def _frame_rng(self, frame: Frame) -> np.random.Generator:
+        """RANSAC's generator for this frame: seeded by the recognizer's seed and the frame's stamp, so a frame
+        gives the same floor whatever frames came (or were skipped) before it."""
+        return np.random.default_rng([self._seed, int(round(frame.stamp * 1e6)) & 0xFFFFFFFFFFFF])
+
     def _ray_range(self, cam: CameraModel, plane: FloorPlane) -> np.ndarray:
         key = (cam, np.round(plane.n, 4).tobytes(), round(plane.h, 4))
         if key not in self._ray_cache:

@@ -87,7 +87,7 @@ class VisionNode(Node):
                                depth=50)
         if s.use_imu_tilt:
             self.bus.subscribe("robot/drive/imu", sensors.Imu, self.on_imu)
-        self.tilt = (0.0, -1e9)
+        self.tilts: deque[tuple[float, float]] = deque(maxlen=64)  # (stamp, tilt) of the latest IMU readings
         self._bad_run = 0
         self._last_reason = ""
         self._last_frame_wall = time.monotonic()
@@ -103,7 +103,16 @@ class VisionNode(Node):
 
     # ---- inputs ---------------------------------------------------------------------------------
     def on_imu(self, m: sensors.Imu) -> None:
-        self.tilt = (convert.tilt_from_imu(m), from_timestamp(m.header.stamp))
+        self.tilts.append((from_timestamp(m.header.stamp), convert.tilt_from_imu(m)))
+
+    def tilt_at(self, stamp: float) -> float:
+        """The IMU tilt nearest the frame's stamp (not the newest: which reading is newest when a frame
+        arrives depends on the machine's load), 0 when none is within tilt_max_age."""
+        s: VisionSettings = self.settings
+        if not s.use_imu_tilt or not self.tilts:
+            return 0.0
+        t, tilt = min(self.tilts, key=lambda st: abs(st[0] - stamp))
+        return tilt if abs(t - stamp) <= s.tilt_max_age else 0.0
 
     def on_pose(self, p) -> None:
         stamp, pose, cov, ok = p
@@ -142,9 +151,7 @@ class VisionNode(Node):
             self._publish(m, stamp, result, None, t0)
             self._account(result)
             return
-        tilt, t_tilt = self.tilt
-        if not s.use_imu_tilt or abs(stamp - t_tilt) > s.tilt_max_age:
-            tilt = 0.0
+        tilt = self.tilt_at(stamp)
         result = self.recognizer.process(Frame(rgb, depth, self.camera_for(rgb.shape[1], rgb.shape[0]), tilt, stamp))
         self.frames += 1
         self._account(result)

@@ -82,6 +82,33 @@ def test_tilt_from_the_imu_rotates_the_predicted_floor():
     assert [d.label for d in res.detections] == ["blue_cube"]
 
 
+@pytest.mark.parametrize("tilt", [0.12, 0.2])
+def test_braking_read_as_tilt_does_not_lose_the_floor(tilt):
+    """The IMU's tilt (eq. 18) is the accelerometer's forward reading, so braking at 1-2 m/s^2 reads as
+    0.1-0.2 rad while the camera stays nearly level (the maze test saw no_floor from this): the level floor
+    is still found and the same object named."""
+    f = frame(world([obj("cube", "red", 0.7, 0.0)], floor="floor_grey"))
+    res = recognizer().process(Frame(f.rgb, f.depth, CAM, tilt=tilt))
+    assert res.status == core.OK, res.reason
+    assert res.floor.plane.h == pytest.approx(0.29, abs=0.005)
+    assert [d.label for d in res.detections] == ["red_cube"]
+
+
+def test_a_frame_gives_the_same_result_whatever_came_before():
+    """RANSAC is seeded per frame (by its stamp): skipped or extra frames before it change nothing."""
+    w = world([obj("ball", "blue", 0.7, -0.1)], floor="floor_grey")
+    f = frame(w, seed=1)
+    f.stamp = 12.3
+    a = recognizer().process(f)
+    rec = recognizer()
+    for seed in range(3):
+        rec.process(frame(w, seed=seed))
+    b = rec.process(f)
+    assert a.floor.inliers == b.floor.inliers and np.array_equal(a.floor.plane.n, b.floor.plane.n)
+    assert [(d.label, tuple(d.position_base)) for d in a.detections] == \
+        [(d.label, tuple(d.position_base)) for d in b.detections]
+
+
 def test_bad_input_is_reported_and_gives_no_detections():
     rec = recognizer()
     f = frame(world([obj("cube", "red", 0.6, 0.0)]))
