@@ -109,18 +109,36 @@ def test_frames_become_detections_and_one_tracked_object_in_map(rig):
     assert o.first_seen.seconds == 10 and rig.objs[-1].header.frame_id == "map"
 
 
-def test_a_frame_waits_for_its_pose(rig):
-    """VSLAM may finish a frame after vision: the sighting is placed once the pose after it arrives."""
-    w = world([obj("ball", "blue", 0.7, 0.0)])
-    for i in range(3):
-        rgb, depth = capture(w, seed=i)
-        rig.send(rgbd_msg(rgb, depth, 20.0 + 0.1 * i, i + 1))
-    assert not any(x.in_map for m in rig.dets for x in m.detections)  # no pose yet
-    assert rig.node.tracker.tracks == []
-    for t in (19.95, 20.05, 20.15, 20.25):
-        rig.poses.put(pose_msg(t, POSE_MAP))
-    wait_for(lambda: rig.objs and rig.objs[-1].objects, what="the object once poses came")
-    assert rig.objs[-1].objects[0].label == "blue_ball" and rig.objs[-1].objects[0].sightings == 3
+def test_a_frame_waits_for_its_pose():
+    """VSLAM may finish a frame after vision: the sighting is placed once the pose after it arrives. (A frame
+    waits `pose_wait` of wall time; a loaded machine took more than the default 1 s over the three frames
+    and dropped the first, so the wait here is long.)"""
+    rig = Rig(pose_wait=60.0)
+    try:
+        w = world([obj("ball", "blue", 0.7, 0.0)])
+        for i in range(3):
+            rgb, depth = capture(w, seed=i)
+            rig.send(rgbd_msg(rgb, depth, 20.0 + 0.1 * i, i + 1))
+        assert not any(x.in_map for m in rig.dets for x in m.detections)  # no pose yet
+        assert rig.node.tracker.tracks == []
+        for t in (19.95, 20.05, 20.15, 20.25):
+            rig.poses.put(pose_msg(t, POSE_MAP))
+        wait_for(lambda: rig.objs and rig.objs[-1].objects, what="the object once poses came")
+        assert rig.objs[-1].objects[0].label == "blue_ball" and rig.objs[-1].objects[0].sightings == 3
+        assert rig.node.no_pose == 0
+    finally:
+        rig.close()
+
+
+def test_a_frame_whose_pose_never_comes_is_dropped_and_counted():
+    rig = Rig(pose_wait=0.2)
+    try:
+        rgb, depth = capture(world([obj("ball", "blue", 0.7, 0.0)]))
+        rig.send(rgbd_msg(rgb, depth, 30.0, 1))
+        wait_for(lambda: rig.node.no_pose == 1, what="the frame dropped for want of a pose")
+        assert rig.node.tracker.tracks == [] and not rig.node.pending
+    finally:
+        rig.close()
 
 
 def test_bad_frames_are_counted_reported_and_lose_nothing(rig):
@@ -145,6 +163,26 @@ def test_bad_frames_are_counted_reported_and_lose_nothing(rig):
         rig.poses.put(pose_msg(5.55 + 0.1 * i, POSE_MAP))
     wait_for(lambda: rig.health[-1].state == system.SERVICE_OK, what="ok again")
     assert rig.dets[-1].detections[0].label == "red_cube"
+
+
+@pytest.mark.parametrize("case,status,reason", [("over", "over_exposed", "over-exposed"),
+                                                 ("under", "under_exposed", "under-exposed"),
+                                                 ("wall", "no_floor", "floor not in view")])
+def test_unusable_images_put_the_reason_in_the_health_status(rig, case, status, reason):
+    """Blown-out or dark pictures, a camera facing a wall: no detections, the reason in the health status."""
+    if case == "wall":
+        rgb, depth = capture(world([], wall_at=0.45))
+    else:
+        rgb, depth = capture(world([obj("cube", "red", 0.6, 0.05)]))
+        rgb = np.full_like(rgb, 255) if case == "over" else (rgb // 20).astype(np.uint8)
+    for i in range(3):
+        rig.poses.put(pose_msg(3.0 + 0.1 * i, POSE_MAP))
+        m = rig.send(rgbd_msg(rgb, depth, 3.0 + 0.1 * i, i + 1))
+        assert (m.status, len(m.detections)) == (status, 0) and reason in m.reason
+    wait_for(lambda: rig.health and rig.health[-1].state == system.SERVICE_DEGRADED
+             and reason in rig.health[-1].reason and rig.health[-1].counters.get(f"frames_{status}") == 3,
+             what=f"degraded: {reason}")
+    assert rig.node.tracker.tracks == []
 
 
 def test_the_debug_image_on_request(rig):
