@@ -10,7 +10,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 .PHONY: help native setup system-deps proto proto-check lint check test test-fast test-soak docs docs-check run \
         firmware lock clean \
         bench-bus bench-mam bench-sim bench-physics bench-bridge bench-nav bench-mapper bench-planner bench-tsp bench-vslam bench-vision \
-        vision-model \
+        vision-model planner-snapshots \
         bench-mam-validation bench-gateway images image-flash \
         up down compose-test clean-images
 
@@ -21,6 +21,7 @@ help:
 	@echo "make test-soak   run the integration suites SOAK_RUNS times (5) beside a busy core; per-test pass counts"
 	@echo "make docs        regenerate the generated parts of docs/ (the bus key and robotctl verb tables)"
 	@echo "make bench-NAME  benchmarks: bus mam sim bridge mapper planner tsp vslam mam-validation vision nav (last output line is JSON)"
+	@echo "make planner-snapshots  re-record the map snapshots of bench-planner (4 scenario trials)"
 	@echo "make vision-model  retrain the shipped vision model from simulator pictures (build/vision-train)"
 	@echo "make firmware    build the ATmega2560 firmware and print its size"
 	@echo "make images      build the container images offline (base, wheelhouse, robotstack:<git revision>)"
@@ -101,6 +102,11 @@ bench-tsp: $(STAMP)
 
 bench-planner: $(STAMP)
 	$(PY) -m planner.bench
+
+# the map snapshots bench-planner plans on: lockstep scenario trials recorded to services/planner/snapshots/
+planner-snapshots: $(STAMP)
+	$(PY) -m planner.snapshots record
+	$(PY) -m planner.snapshots record --naive
 
 bench-mam: $(STAMP)
 	$(PY) -m mam.bench

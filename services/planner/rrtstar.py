@@ -105,7 +105,8 @@ class RrtConfig:
     returned path's; mam_stride: the search evaluates the MAM on every mam_stride-th pose of a motion (and
     its last) and on every turn pose, the grid tests on all; lambda_margin: the search asks for lambda +
     lambda_margin (certification for lambda), so that fewer paths fail certification; allow_backward: straight parts may be driven in reverse; simplify_time [s]: budget
-    of the shortening after planning (0 = none); rewire_factor: OMPL's k-nearest rewiring factor.
+    of the shortening after planning (0 = none); rewire_factor: OMPL's k-nearest rewiring factor; stop_at_first:
+    end the search as soon as an exact solution exists (not the service's setting: the benchmark's solvability run).
     """
 
     range: float = 1.0
@@ -119,6 +120,7 @@ class RrtConfig:
     allow_backward: bool = True
     simplify_time: float = 0.25
     rewire_factor: float = 1.1
+    stop_at_first: bool = False  # end the search at the first exact solution (the benchmark's solvability run)
 
     def __post_init__(self) -> None:
         for name in ("range", "check_step", "check_angle_step", "certify_step", "certify_angle_step"):
@@ -355,6 +357,8 @@ class FeatureRrtStar:
             if first[0] < 0 and math.isfinite(rrt.bestCost().value()):
                 first[0] = time.perf_counter() - t_start
                 first_iter[0] = int(rrt.numIterations())
+            if c.stop_at_first and first[0] >= 0:
+                return True
             if iters > 0 and rrt.numIterations() >= iters:
                 return True
             return time.perf_counter() >= deadline

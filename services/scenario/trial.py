@@ -187,8 +187,10 @@ def jittered_start(world, seed: int, cfg: TrialConfig) -> tuple[float, float, fl
     return x + dx, y + dy, math.remainder(th + dth, 2 * math.pi)
 
 
-def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None) -> TrialResult:
-    """Run one trial in this process and score it."""
+def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None,
+              attach: Callable[[LockstepHub], None] | None = None) -> TrialResult:
+    """Run one trial in this process and score it. `attach(hub)`, when given, runs once the nodes are up
+    (before the goal is sent), e.g. to put an evaluator's recorder on the hub (planner.snapshots)."""
     from boardproto.boardcore import DEFAULT_LIB, BoardCore, load
     from replay.node import collision_msg, raw_frame_msg, true_pose_msg
     from replay.sim import SimConfig, Simulator
@@ -269,6 +271,8 @@ def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None)
                 rec.planned_paths.append([(s.pose.x, s.pose.y, s.pose.theta) for s in m.path.states])
 
     ev.subscribe("robot/mission/status", mission.MissionStatus, on_status, qos=Qos.RELIABLE)
+    if attach is not None:
+        attach(hub)
     hub.drain(quiet)
 
     goal_map = world_to_map(start, (gx, gy, gth if gth is not None else 0.0))
