@@ -122,43 +122,48 @@ class PlanningGrid:
 
 
 @numba.njit(**_JIT)
-def _clear_kernel(xs, ys, ox, oy, res, pad, status, mask, off_r, off_c, r2, outside_blocked, out):
+def _point_clear(px, py, ox, oy, res, pad, status, mask, off_r, off_c, r2, outside_blocked):
     rows, cols = status.shape
+    c = math.floor((px - ox) / res) + pad
+    r = math.floor((py - oy) / res) + pad
+    if r < 0 or r >= rows or c < 0 or c >= cols:
+        return not outside_blocked
+    st = status[r, c]
+    if st == 0:
+        return True
+    if st == 1:
+        return False
+    for m in range(off_r.shape[0]):
+        rr = r + off_r[m]
+        cc = c + off_c[m]
+        if rr < 0 or rr >= rows or cc < 0 or cc >= cols:
+            continue
+        if not mask[rr, cc]:
+            continue
+        x0 = ox + (cc - pad) * res
+        x1 = ox + (cc - pad + 1) * res
+        y0 = oy + (rr - pad) * res
+        y1 = oy + (rr - pad + 1) * res
+        dx = max(x0 - px, 0.0, px - x1)
+        dy = max(y0 - py, 0.0, py - y1)
+        if dx * dx + dy * dy < r2:
+            return False
+    return True
+
+
+@numba.njit(**_JIT)
+def _clear_kernel(xs, ys, ox, oy, res, pad, status, mask, off_r, off_c, r2, outside_blocked, out):
     for k in range(xs.shape[0]):
-        fx = (xs[k] - ox) / res
-        fy = (ys[k] - oy) / res
-        c = math.floor(fx) + pad
-        r = math.floor(fy) + pad
-        if r < 0 or r >= rows or c < 0 or c >= cols:
-            out[k] = not outside_blocked
-            continue
-        st = status[r, c]
-        if st == 0:
-            out[k] = True
-            continue
-        if st == 1:
-            out[k] = False
-            continue
-        ok = True
-        px = xs[k]
-        py = ys[k]
-        for m in range(off_r.shape[0]):
-            rr = r + off_r[m]
-            cc = c + off_c[m]
-            if rr < 0 or rr >= rows or cc < 0 or cc >= cols:
-                continue
-            if not mask[rr, cc]:
-                continue
-            x0 = ox + (cc - pad) * res
-            x1 = ox + (cc - pad + 1) * res
-            y0 = oy + (rr - pad) * res
-            y1 = oy + (rr - pad + 1) * res
-            dx = max(x0 - px, 0.0, px - x1)
-            dy = max(y0 - py, 0.0, py - y1)
-            if dx * dx + dy * dy < r2:
-                ok = False
-                break
-        out[k] = ok
+        out[k] = _point_clear(xs[k], ys[k], ox, oy, res, pad, status, mask, off_r, off_c, r2, outside_blocked)
+
+
+@numba.njit(**_JIT)
+def _first_blocked_kernel(poses, ox, oy, res, pad, status, mask, off_r, off_c, r2, outside_blocked):
+    for k in range(poses.shape[0]):
+        if not _point_clear(poses[k, 0], poses[k, 1], ox, oy, res, pad, status, mask, off_r, off_c, r2,
+                            outside_blocked):
+            return k
+    return -1
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,6 +223,13 @@ class DiscClearance:
         _clear_kernel(xs, ys, self.origin[0], self.origin[1], self.resolution, self._pad, self._status,
                       self._mask, self._off[0], self._off[1], self.radius * self.radius, self.outside_masked, out)
         return out
+
+    def all_clear(self, poses: np.ndarray) -> bool:
+        """Whether the disc at every row (x, y, ...) of poses (N, >= 2) float64 C-contiguous keeps clear
+        (the same test as `clear`, stopping at the first blocked pose)."""
+        return _first_blocked_kernel(poses, self.origin[0], self.origin[1], self.resolution, self._pad, self._status,
+                                     self._mask, self._off[0], self._off[1], self.radius * self.radius,
+                                     self.outside_masked) < 0
 
 
 def _shift_any(padded: np.ndarray, dr: np.ndarray, dc: np.ndarray) -> np.ndarray:

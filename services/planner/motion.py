@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, replace
 from enum import IntEnum
 
+import numba
 import numpy as np
 
 _EPS_D = 1e-9  # [m] shorter straight parts are none
@@ -126,7 +127,43 @@ def edge_poses(s0, m: EdgeMotion, s1_xy, step: float, angle_step: float,
                straight_stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """Poses (N, 3) along one way of driving an edge, s0 itself left out (the search's discretisation),
     and a mask of the poses to evaluate the MAM on: every turn pose, every straight_stride-th straight
-    pose and the last one."""
+    pose and the last one. (Compiled; equal bit for bit to `edge_poses_reference`.)"""
+    return _edge_poses_kernel(float(s0[0]), float(s0[1]), float(s0[2]), float(m.turn1), float(m.heading),
+                              float(m.length), float(s1_xy[0]), float(s1_xy[1]), float(m.turn2), float(step),
+                              float(angle_step), int(straight_stride))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _edge_poses_kernel(x0, y0, th0, turn1, heading, length, x1, y1, turn2, step, angle_step, stride):
+    n1 = max(1, math.ceil(abs(turn1) / angle_step)) if abs(turn1) > _EPS_A else 0
+    n2 = max(1, math.ceil(length / step)) if length > _EPS_D else 0
+    n3 = max(1, math.ceil(abs(turn2) / angle_step)) if abs(turn2) > _EPS_A else 0
+    out = np.empty((n1 + n2 + n3, 3))
+    mask = np.ones(n1 + n2 + n3, np.bool_)
+    i = 0
+    for k in range(1, n1 + 1):
+        out[i, 0] = x0
+        out[i, 1] = y0
+        out[i, 2] = th0 + turn1 * (k / n1)
+        i += 1
+    for k in range(1, n2 + 1):
+        t = k / n2
+        out[i, 0] = x0 + (x1 - x0) * t
+        out[i, 1] = y0 + (y1 - y0) * t
+        out[i, 2] = heading
+        mask[i] = (k - 1) % stride == stride - 1 or k == n2
+        i += 1
+    for k in range(1, n3 + 1):
+        out[i, 0] = x1
+        out[i, 1] = y1
+        out[i, 2] = heading + turn2 * (k / n3)
+        i += 1
+    return out, mask
+
+
+def edge_poses_reference(s0, m: EdgeMotion, s1_xy, step: float, angle_step: float,
+               straight_stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """`edge_poses` in numpy (the definition the compiled kernel is tested equal to, bit for bit)."""
     x0, y0, th0 = s0
     x1, y1 = s1_xy
     parts, masks = [], []

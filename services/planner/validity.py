@@ -66,6 +66,7 @@ class StateChecker:
     cache_size: int = 200_000
     search_margin: float = 0.0
     stats: CheckStats = field(default_factory=CheckStats)
+    mam_strides: tuple[int, ...] = (32, 8, 1)  # the coarse-to-fine order of the MAM tests (ends with 1)
 
     def __post_init__(self) -> None:
         if self.config.min_map_points > 0 and self.model is None:
@@ -140,7 +141,7 @@ class StateChecker:
         self.stats.poses += n
         if n == 0:
             return True
-        if not self.grid_valid(poses, search=True).all():
+        if not (self._occ_s.all_clear(poses) and (self._unk_s is None or self._unk_s.all_clear(poses))):
             self.stats.grid_rejected += 1
             return False
         if not self.constrained:
@@ -150,15 +151,13 @@ class StateChecker:
             poses = poses[mam_mask]
             n = len(poses)
         done = np.zeros(n, bool)
-        stride = 8
-        while stride >= 1:
+        for stride in self.mam_strides:
             idx = np.flatnonzero(~done[::stride]) * stride if stride > 1 else np.flatnonzero(~done)
             if len(idx):
                 if (self.mam(poses[idx]) < lam).any():
                     self.stats.mam_rejected += 1
                     return False
                 done[idx] = True
-            stride //= 2
         return True
 
     def valid_each(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

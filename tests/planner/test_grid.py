@@ -30,6 +30,11 @@ def test_disc_clearance_equals_brute_force(radius, outside):
     got = dc.clear(pts[:, 0], pts[:, 1])
     want = np.array([disc_clear_reference(mask, res, origin, radius, outside, x, y) for x, y in pts])
     assert np.array_equal(got, want), np.flatnonzero(got != want)[:5]
+    # the search's batch test: all clear exactly when every pose of the batch is
+    poses = np.column_stack([pts, np.zeros(len(pts))])
+    for k in range(0, len(pts), 37):
+        batch = np.ascontiguousarray(poses[k:k + 5])
+        assert dc.all_clear(batch) == bool(want[k:k + 5].all())
 
 
 def test_touching_is_not_overlapping():

@@ -42,3 +42,17 @@ def test_path_samples_cover_every_part_at_the_resolution():
     assert np.max(np.hypot(*np.diff(straight[:-1, :2], axis=0).T)) <= 0.01 + 1e-12
     assert np.all(straight[:, 2] == 1.0)
     assert abs(path_length(s) - 0.5) < 1e-12
+
+
+def test_compiled_edge_poses_equal_the_numpy_definition_bit_for_bit():
+    from planner.motion import edge_poses, edge_poses_reference
+
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        s0 = (*rng.uniform(-3, 3, 2), rng.uniform(-math.pi, math.pi))
+        s1 = (*(s0[:2] + rng.normal(0, 1, 2) * rng.choice([0.0, 1e-12, 1.0])), rng.uniform(-math.pi, math.pi))
+        for m in edge_motions(s0, s1, True, bool(rng.integers(2))):
+            for stride in (1, 3):
+                a, am = edge_poses(s0, m, s1[:2], 0.02, math.radians(2.0), stride)
+                b, bm = edge_poses_reference(s0, m, s1[:2], 0.02, math.radians(2.0), stride)
+                assert a.shape == b.shape and np.array_equal(a, b) and np.array_equal(am, bm)
