@@ -23,8 +23,9 @@ query is solvable when that run reaches the goal (certified) or, if the first so
 when a full-length rerun does. Figures over the solvable queries: time to the first exact solution (median,
 p95; a query whose budget ends without one counts as the budget), the path length after the budget over the
 denominator (the shortest collision-free path known for the same footprint on the same grid through explored
-space: the shorter of grid A* shortened by line-of-sight tests at 1 cm with the exact footprint test, and the
-naive planner's path; an upper bound of the true shortest, so ratios are slightly flattering), the same for
+space: the shortest of grid A* shortened over points every 5 cm along it by line-of-sight tests at 1 cm with
+the exact footprint test (`denominator`), the naive planner's path and the constrained one; an upper bound of
+the true shortest, so ratios are slightly flattering), the same for
 the naive planner, and violations: poses of the returned constrained paths that the independent re-check
 (`planner.recheck`, 1 cm and 1 degree, the MAM library's exact kernel) finds below lambda, in collision or
 in unexplored space. Prints a table, then as its very last line one JSON object.
@@ -43,7 +44,7 @@ import numpy as np
 
 import mam
 from mam import synthetic
-from planner.grid import CELL_FREE, CELL_OCCUPIED, PlanningGrid
+from planner.grid import CELL_FREE, CELL_OCCUPIED, DiscClearance, PlanningGrid
 from planner.gridsearch import GridSearch
 from planner.recheck import recheck
 from planner.rrtstar import FeatureRrtStar, PlanFailure, PlanQuery, RrtConfig, search_margin_for
@@ -82,29 +83,39 @@ def world_maps(name: str, n_points: int, seed: int, res: float = 0.05):
     return grid, points, w
 
 
-def denominator(grid: PlanningGrid, radius: float, start, goal) -> float:
-    """Shortest collision-free path length [m] on the grid for the disc through explored space: A*, then
-    line-of-sight shortening (the footprint and unexplored-space tests of the planner's states, every 1 cm)."""
+def denominator(grid: PlanningGrid, radius: float, start, goal, tolerance: float = 0.15, spacing: float = 0.05) -> float:
+    """Shortest collision-free path length [m] on the grid for the disc through explored space, as well as this
+    finds it: grid A* (8-connected, through explored cells), then the shortest polyline over points every
+    `spacing` along it whose straight parts pass the footprint and unexplored-space tests of the planner's
+    states every 1 cm (dynamic programming over all visible pairs), ending at the first of those points within
+    `tolerance` of the goal (as the planner's paths may: the goal region)."""
     gs = GridSearch(grid, radius, cost_weight=0.0)
     r = gs.search(start, goal)
     pts = np.vstack([start, r.points[1:-1], goal])
-    ch = StateChecker(grid, ValidityConfig(radius, 0.0, True, 0))
+    occ = DiscClearance(grid.occupied, grid.resolution, grid.origin, radius, False)
+    unk = DiscClearance(grid.unknown, grid.resolution, grid.origin, 0.0, True)
+    samples = [pts[0]]
+    for p0, p1 in zip(pts[:-1], pts[1:], strict=True):
+        n = max(1, int(math.ceil(math.dist(p0, p1) / spacing)))
+        samples.extend(p0 + (p1 - p0) * (k / n) for k in range(1, n + 1))
+    S = np.array(samples)
+    inside = np.flatnonzero(np.hypot(*(S - np.asarray(goal)).T) <= tolerance)
+    S = S[: int(inside[0]) + 1] if len(inside) else S
 
     def visible(a, b) -> bool:
         n = max(2, int(math.ceil(math.dist(a, b) / 0.01)) + 1)
         t = np.linspace(0.0, 1.0, n)[:, None]
-        q = a + (b - a) * t
-        return bool(ch.grid_valid(np.column_stack([q, np.zeros(n)])).all())
+        q = np.ascontiguousarray(np.column_stack([a + (b - a) * t, np.zeros(n)]))
+        return occ.all_clear(q) and unk.all_clear(q)
 
-    out = [pts[0]]
-    i = 0
-    while i < len(pts) - 1:
-        j = len(pts) - 1
-        while j > i + 1 and not visible(pts[i], pts[j]):
-            j -= 1
-        out.append(pts[j])
-        i = j
-    return float(sum(math.dist(a, b) for a, b in zip(out, out[1:], strict=False)))
+    best = np.full(len(S), math.inf)
+    best[0] = 0.0
+    for j in range(1, len(S)):
+        for i in range(j):
+            d = best[i] + math.dist(S[i], S[j])
+            if d < best[j] and (i == j - 1 or visible(S[i], S[j])):
+                best[j] = d
+    return float(best[-1])
 
 
 def node_config() -> tuple[RrtConfig, mam.MamConfig, float]:
@@ -282,13 +293,15 @@ def main(argv: list[str] | None = None) -> int:
         solvable = reached(ind)
         rec = {"world": wname, "query": label, "start": start, "goal": goal, "solvable": solvable}
         try:
-            denom = denominator(grid, radius, np.array(start[:2]), np.array(goal[:2]))
+            denom = denominator(grid, radius, np.array(start[:2]), np.array(goal[:2]), 0.15)
         except Exception:  # noqa: BLE001 - RouteError: the goal is not in explored free space
             denom = math.nan
-        if reached(naive):
-            denom = naive.length if not math.isfinite(denom) else min(denom, naive.length)
+        grid_denom = denom
+        for other in (naive, con):  # collision-free paths for the same footprint on the same grid too
+            if reached(other):
+                denom = other.length if not math.isfinite(denom) else min(denom, other.length)
         ok = not isinstance(con, PlanFailure)
-        rec.update(denominator=denom, code=con.code.name)
+        rec.update(denominator=denom, grid_denominator=grid_denom, code=con.code.name)
         if ok:
             rec["first"] = con.first_solution_time if con.first_solution_time >= 0 else math.inf
             rec["length"] = con.length if con.reaches_goal else math.nan

@@ -8,7 +8,7 @@ A pose (x, y, theta) [m, m, rad] of base_link in map is valid when
 3. the MAM predicts at least `min_map_points` (lambda) associated map points (0 = constraint off).
 
 `StateChecker.valid(poses)` decides a batch: the cheap grid tests for all poses first, then the MAM
-only for the poses that passed, in a coarse-to-fine order (every 8th pose, then every 4th, ...) so
+only for the poses that passed, in a coarse-to-fine order (`mam_strides`: every 32nd pose, then every 8th, then the rest) so
 that a failing motion is usually found after a few MAM evaluations; the MAM itself prunes exactly
 (mam.model). An optional cache keeps exact MAM values of poses seen before (keyed by their exact
 floats); it belongs to one map version.
