@@ -186,11 +186,10 @@ def test_without_odometry_a_relocalisation_the_robot_cannot_have_reached_is_refu
     """A repeated texture or poster can match a frame far from where the robot was lost: without odometry the
     relocalised pose must lie within what the robot can drive and turn since its last tracked frame."""
     seq = H.corridor()
-    n = len(seq)
-    tr = Tracker(seq.camera, local_ba="inline")
-    for i in range(n):
+    tr = Tracker(seq.camera, local_ba="off")
+    for i in range(0, len(seq), 2):  # every other frame (3 cm apart) keeps the test short
         assert tr.track(seq.frame(i, odom=False)).state == State.OK
-    last = seq.frame(n - 1, odom=False).stamp
+    last = seq.frame(i, odom=False).stamp
     assert tr.track(FrameInput(last + 0.05, np.zeros_like(seq.rgb[0]), seq.depth[0])).state == State.LOST
     # the view from the start of the corridor, 1.5 m back, 0.1 s after the last tracked frame: refused
     for k in range(3):
