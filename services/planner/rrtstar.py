@@ -15,6 +15,14 @@ does not turn to a sampled heading and back), and the result is certified along 
 through, sampled as `planner.motion.path_samples` defines. A part that fails certification cuts the
 path there, so a returned path never breaks a constraint at the certified resolution.
 
+Before the search, the grid A* path (on the cost layer) is turned into the robot's motion and certified the same
+way (`grid_seed`): when it reaches the goal under every constraint it is a first solution, and it is returned
+if the search finds nothing shorter that reaches the goal. Optionally (`restart_iterations` > 0; off by default) the search restarts with a fresh tree until the first
+solution, after that many iterations, then twice as many, and so on (the RNG goes on, so a seed still gives one
+result): it shortens the heavy tail of the iterations to a first solution on feature-poor maps (a tree whose state
+nearest the goal cannot connect to it wastes every goal sample), but delays the solutions that need one big tree.
+Once a tree has a solution it grows and rewires until the budget ends.
+
 When the goal cannot be reached (unexplored, or not under the constraints, or not within the
 budget) the tree's state closest to the goal is returned (the paper's "most advanced state"),
 marked PARTIAL, if the request allows it.
@@ -121,6 +129,9 @@ class RrtConfig:
     simplify_time: float = 0.25
     rewire_factor: float = 1.1
     stop_at_first: bool = False  # end the search at the first exact solution (the benchmark's solvability run)
+    restart_iterations: int = 0  # a new tree after this many iterations without a solution, then 2x, ... (0: never)
+    grid_seed: bool = True  # try the grid A* path first (a first solution when it keeps every constraint)
+    seed_cost_weight: float = 1.0  # the seed's grid search step cost 1 + w * cost / 254
 
     def __post_init__(self) -> None:
         for name in ("range", "check_step", "check_angle_step", "certify_step", "certify_angle_step"):
@@ -129,6 +140,8 @@ class RrtConfig:
                 raise ValueError(f"RrtConfig.{name} must be finite and > 0, got {v!r}")
         if not (isinstance(self.mam_stride, int) and self.mam_stride >= 1):
             raise ValueError(f"RrtConfig.mam_stride must be an integer >= 1, got {self.mam_stride!r}")
+        if not (isinstance(self.restart_iterations, int) and self.restart_iterations >= 0):
+            raise ValueError(f"RrtConfig.restart_iterations must be an integer >= 0, got {self.restart_iterations!r}")
         if not (isinstance(self.lambda_margin, int) and self.lambda_margin >= 0):
             raise ValueError(f"RrtConfig.lambda_margin must be an integer >= 0, got {self.lambda_margin!r}")
         if not 0.0 <= self.goal_bias <= 1.0:
@@ -342,53 +355,95 @@ class FeatureRrtStar:
 
         goal_region = _Goal(si)
         ss.setGoal(goal_region)
-        rrt = og.RRTstar(si)
-        rrt.setRange(c.range)
-        rrt.setGoalBias(c.goal_bias)
-        rrt.setRewireFactor(c.rewire_factor)
-        ss.setPlanner(rrt)
-        ss.setup()
         first = [-1.0]
         first_iter = [-1]
         deadline = t_start + q.time_budget if q.time_budget > 0 else math.inf
         iters = int(q.iteration_budget)
+        done_iters = [0]  # iterations of the trees given up before the current one
+        attempt_limit = [math.inf]
+
+        def new_tree(limit: float):
+            p = og.RRTstar(si)
+            p.setRange(c.range)
+            p.setGoalBias(c.goal_bias)
+            p.setRewireFactor(c.rewire_factor)
+            ss.setPlanner(p)
+            ss.setup()
+            attempt_limit[0] = limit
+            return p
+
+        # Restarts while there is no solution yet: a fresh tree (the RNG goes on) after restart_iterations, then
+        # twice as many, ... The first solution's iteration count is heavy-tailed (a tree whose nearest node to the
+        # goal cannot connect wastes every goal sample); once a tree has a solution it grows until the budget.
+        rrt = new_tree(c.restart_iterations if c.restart_iterations > 0 else math.inf)
+
+        def total() -> int:
+            return done_iters[0] + int(rrt.numIterations())
 
         def stop() -> bool:
             if first[0] < 0 and math.isfinite(rrt.bestCost().value()):
                 first[0] = time.perf_counter() - t_start
-                first_iter[0] = int(rrt.numIterations())
+                first_iter[0] = total()
             if c.stop_at_first and first[0] >= 0:
                 return True
-            if iters > 0 and rrt.numIterations() >= iters:
+            if iters > 0 and total() >= iters:
+                return True
+            if first[0] < 0 and rrt.numIterations() >= attempt_limit[0]:
                 return True
             return time.perf_counter() >= deadline
 
-        ss.solve(ob.PlannerTerminationCondition(stop))
-        stop()
-        n_iter = int(rrt.numIterations())
+        seed = self._grid_seed(q) if c.grid_seed else None
+        if seed is not None:
+            first[0] = time.perf_counter() - t_start
+            first_iter[0] = 0
+        restarts = 0
+        while True:
+            ss.solve(ob.PlannerTerminationCondition(stop))
+            stop()
+            if (first[0] >= 0 or rrt.numIterations() < attempt_limit[0] or time.perf_counter() >= deadline
+                    or (iters > 0 and total() >= iters)):
+                break
+            done_iters[0] += int(rrt.numIterations())
+            restarts += 1
+            rrt = new_tree(attempt_limit[0] * 2)
+        n_iter = total()
         pdef = ss.getProblemDefinition()
         exact = bool(pdef.hasExactSolution())
-        if not pdef.hasSolution():
+        if not pdef.hasSolution() and seed is None:
             raise NoValidPath("no valid motion from the start", n_iter, time.perf_counter() - t_start)
-        path = ss.getSolutionPath()
-        if c.simplify_time > 0 and path.getStateCount() > 2:
-            ps = og.PathSimplifier(si)
-            t_simp = time.perf_counter() + c.simplify_time
-            ps.reduceVertices(path)
-            if time.perf_counter() < t_simp:
-                ps.partialShortcutPath(path)
-            if time.perf_counter() < t_simp:
+
+        def reaches_goal(sts: list[PathState]) -> bool:
+            e = sts[-1]
+            return (math.hypot(e.x - gx, e.y - gy) <= q.tolerance_xy
+                    and (free_goal or abs(wrap(e.theta - gth)) <= q.tolerance_theta))
+
+        if pdef.hasSolution() and (exact or seed is None):
+            path = ss.getSolutionPath()
+            if c.simplify_time > 0 and path.getStateCount() > 2:
+                ps = og.PathSimplifier(si)
+                t_simp = time.perf_counter() + c.simplify_time
                 ps.reduceVertices(path)
-        nodes = [(path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw())
-                 for i in range(path.getStateCount())]
-        states, cut = self._build_path(nodes, q)
+                if time.perf_counter() < t_simp:
+                    ps.partialShortcutPath(path)
+                if time.perf_counter() < t_simp:
+                    ps.reduceVertices(path)
+            nodes = [(path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw())
+                     for i in range(path.getStateCount())]
+            states, cut = self._build_path(nodes, q)
+            seeded = seed is not None and (not reaches_goal(states) or path_length(seed) < path_length(states))
+        else:
+            seeded = True
+        if seeded:
+            states, cut, exact = seed, False, True
         t_plan = time.perf_counter() - t_start
         last = states[-1]
         dist = math.hypot(last.x - gx, last.y - gy)
-        reaches = dist <= q.tolerance_xy and (free_goal or abs(wrap(last.theta - gth)) <= q.tolerance_theta)
+        reaches = reaches_goal(states)
         stats = dict(vars(self.checker.stats))
         stats["motion_checks"] = self.motion_checks
         stats["first_solution_iteration"] = first_iter[0]
+        stats["restarts"] = restarts
+        stats["grid_seed"] = "returned" if seeded else ("found" if seed is not None else "none")
         res = PlanResult(
             code=PlanCode.OK if reaches else PlanCode.PARTIAL,
             states=states,
@@ -418,6 +473,33 @@ class FeatureRrtStar:
         if self._goal_state_valid(q):
             raise Timeout(f"no path to the goal within the budget ({n_iter} iterations); {res.message}", n_iter, t_plan)
         raise NoValidPath(res.message, n_iter, t_plan)
+
+    def _grid_seed(self, q: PlanQuery) -> list[PathState] | None:
+        """The grid A* path (planner.gridsearch, on the cost layer) as the motion the robot drives, certified
+        like every returned path; the states if it reaches the goal under every constraint, else None."""
+        from planner.gridsearch import GridSearch, RouteError
+
+        ch = self.checker
+        gs = getattr(ch, "_seed_search", None)
+        if gs is None:
+            gs = GridSearch(ch.grid, ch.config.occupied_radius, self.config.seed_cost_weight)
+            ch._seed_search = gs  # one per checker: the checker belongs to one grid version
+        try:
+            r = gs.search(q.start[:2], q.goal[:2])
+        except RouteError:
+            return None
+        pts = r.points.copy()
+        pts[0] = q.start[:2]
+        pts[-1] = q.goal[:2]
+        nodes = [tuple(float(v) for v in q.start)] + [(float(x), float(y), 0.0) for x, y in pts[1:]]
+        nodes[-1] = tuple(float(v) for v in q.goal)
+        states, _cut = self._build_path(nodes, q)
+        last = states[-1]
+        if math.hypot(last.x - q.goal[0], last.y - q.goal[1]) > q.tolerance_xy:
+            return None
+        if not q.goal_heading_free and abs(wrap(last.theta - q.goal[2])) > q.tolerance_theta:
+            return None
+        return states
 
     def _goal_state_valid(self, q: PlanQuery) -> bool:
         return bool(self.checker.valid(np.array([q.goal], np.float64)))

@@ -118,3 +118,22 @@ def test_cache_changes_nothing():
     b = planner(cache=False).plan(q(seed=3, iteration_budget=500))
     assert [s.pose for s in a.states] == [s.pose for s in b.states]
     assert np.all([s.mam for s in a.states] == np.array([s.mam for s in b.states]))
+
+
+def test_grid_seed_is_a_first_solution_that_keeps_every_constraint():
+    r = planner().plan(q(goal=(2.0, 0.8, 0.0), iteration_budget=1, seed=3))
+    assert r.code == PlanCode.OK and r.reaches_goal and r.exact
+    assert r.stats["grid_seed"] in ("found", "returned") and r.stats["first_solution_iteration"] == 0
+    assert violations(r) == []
+
+
+def test_restarts_keep_a_seed_deterministic():
+    from planner.rrtstar import RrtConfig
+
+    cfg = RrtConfig(restart_iterations=50, grid_seed=False)
+    a = planner(config=cfg).plan(q(seed=7, iteration_budget=600))
+    b = planner(config=cfg).plan(q(seed=7, iteration_budget=600))
+    assert [s.pose for s in a.states] == [s.pose for s in b.states]
+    assert a.iterations == b.iterations == 600
+    assert a.stats["restarts"] == b.stats["restarts"] >= 1 or a.stats["first_solution_iteration"] < 50
+    assert violations(a) == []
