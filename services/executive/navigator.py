@@ -31,6 +31,8 @@ from enum import StrEnum
 import numpy as np
 
 from executive.follow import STOP, Command, FollowerConfig, Motion, PathFollower, Waypoint
+from executive.gridview import FREE as _FREE
+from executive.gridview import UNEXPLORED as _UNEXPLORED
 from executive.gridview import GridView
 from executive.missions import Cause
 from executive.pose import Pose2, PoseEstimate, wrap
@@ -82,9 +84,12 @@ class Goal:
 class NavConfig:
     proximity_floor: int = 100  # associated map points below which proximity exploration stops
     exploration_radius: float = 1.5  # r [m]
+    exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
+    far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
     time_limit: float = 240.0  # [s] of robot time per mission
     no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
     progress_epsilon: float = 0.10  # [m] closer than the best so far by this much counts as progress
+    progress_known: float = 0.05  # ... and so does a known (explored) part of the grid this much larger than before
     pose_timeout: float = 30.0  # [s] without a trusted VSLAM pose at the start: NO_POSE
     tracking_timeout: float = 1.5  # [s] without a tracking report while moving: treated as lost
     plan_retries: int = 3  # consecutive failed plan requests before PLAN_FAILED
@@ -99,6 +104,8 @@ class NavConfig:
     blocked_skip: float = 0.15  # [m] of path right ahead not checked (the robot's own cells)
     blocked_check_step: float = 0.05  # [m]
     max_blocked_replans: int = 5  # new paths blocked at once, in a row, before BLOCKED
+    backoff_distance: float = 0.15  # [m] along its axis, away from the obstacle, when the start is too close
+    max_backoffs: int = 3  # back-offs without a plan in between before the start's occupancy counts as a failure
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -184,6 +191,7 @@ class Navigator:
         self._plan_failures = 0
         self._retry_at = 0.0
         self._best = math.inf
+        self._known = 0  # known grid cells at the last progress
         self._stall = 0
         self._last_pose: Pose2 | None = None
         self._last_lost_stamp = -math.inf
@@ -196,6 +204,9 @@ class Navigator:
         self._blocked_in_a_row = 0
         self._following_since = 0.0
         self._counted_pose: Pose2 | None = None
+        self._backing_off = False  # the follower drives a back-off move, not a plan
+        self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
+        self._backoffs = 0
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -221,10 +232,23 @@ class Navigator:
     def plan_result(self, res: PlanResult, obs: Observation) -> None:
         """The planner's answer to the last PlanAsk."""
         self._plan_pending = False
+        self._backing_off = False
         if self.outcome is not None or self.phase is not Phase.PLANNING:
             return
+        if res.status is PlanStatus.START_OCCUPIED and self._backoffs < self.cfg.max_backoffs:
+            move = self._backoff(obs)
+            if move is not None:
+                self._backoffs += 1
+                self._plan_failures = 0
+                self._follower, self._backing_off = move, True
+                self._following_since = obs.now
+                self._set(Phase.FOLLOWING, f"backing off {self.cfg.backoff_distance:g} m from the obstacle before "
+                          f"replanning ({res.message})")
+                return
         if res.status in (PlanStatus.OK, PlanStatus.PARTIAL):
             self._plan_failures = 0
+            self._backoffs = 0
+            self._backing_off = False
             self.path = list(res.path)
             self.planned_paths.append(self.path)
             f = PathFollower(self.path, self.cfg.follower)
@@ -249,6 +273,30 @@ class Navigator:
                 return
             self._retry_at = obs.now + self.cfg.plan_retry_delay
             self.reason = f"planner: {res.status.value}: {res.message}; retrying"
+
+    def _backoff(self, obs: Observation) -> PathFollower | None:
+        """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
+        whichever gains more clearance from the occupied cells; None when neither does."""
+        if obs.grid is None or obs.pose is None:
+            return None
+        x, y, th = obs.pose.pose
+        d = self.cfg.backoff_distance
+        here = obs.grid.clearance(x, y)
+        best = None
+        for sign, motion in ((1.0, Motion.FORWARD), (-1.0, Motion.BACKWARD)):
+            pts = [(x + sign * f * d * math.cos(th), y + sign * f * d * math.sin(th)) for f in (0.25, 0.5, 0.75, 1.0)]
+            cl = [obs.grid.clearance(px, py) for px, py in pts]
+            if min(cl) < min(here, self.cfg.blocked_radius) - 1e-9 or cl[-1] <= here + 0.02:
+                continue
+            if obs.grid.state_at(np.array([pts[-1][0]]), np.array([pts[-1][1]]))[0] != _FREE:
+                continue
+            if best is None or cl[-1] > best[0]:
+                best = (cl[-1], pts[-1], motion)
+        if best is None:
+            return None
+        _, (tx, ty), motion = best
+        f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(tx, ty, th, motion)], self.cfg.follower)
+        return f if f.segments else None
 
     def take_blacklist(self) -> list[tuple[float, float]] | None:
         """The blacklist if it changed since the last call (to publish), else None."""
@@ -295,6 +343,10 @@ class Navigator:
         if cmd.off_path:
             self._set(Phase.PLANNING, f"replanning: {cmd.off_path}")
             return Step(STOP)
+        if cmd.done and self._backing_off:
+            self._backing_off = False
+            self._set(Phase.PLANNING, "replanning after backing off")
+            return Step(STOP)
         if cmd.done:
             if self._reached(obs):
                 return self._finish(True, Cause.REACHED, self._reached_words(obs))
@@ -308,6 +360,9 @@ class Navigator:
         cmd = ex.step(obs, dt)
         if cmd is None:
             self._explore = None
+            if ex.faced == 0 and not ex.turned:
+                # nothing was explored: wait a little for the maps to change rather than replanning on the same
+                self._retry_at = obs.now + self.cfg.plan_retry_delay
             self._set(Phase.PLANNING, f"replanning after proximity exploration ({ex.summary()})")
             return Step(STOP)
         return Step(cmd)
@@ -329,8 +384,13 @@ class Navigator:
     def _iteration_end(self, obs: Observation, why: str) -> None:
         """A round of Algorithm 1 ended short of the goal: check progress, then proximity exploration."""
         d = self._goal_distance(obs)
-        if d < self._best - self.cfg.progress_epsilon:
-            self._best, self._stall = d, 0
+        known = int(np.count_nonzero(obs.grid.occupancy != _UNEXPLORED)) if obs.grid is not None else 0
+        # a goal behind a wall is approached the way round it, further from it for a while: what the robot
+        # learnt of the map counts as progress too
+        learnt = known > self._known * (1.0 + self.cfg.progress_known)
+        if d < self._best - self.cfg.progress_epsilon or learnt:
+            self._best, self._stall = min(d, self._best), 0
+            self._known = max(known, self._known)
         else:
             self._stall += 1
             if self._stall >= self.cfg.no_progress_iterations:
@@ -344,27 +404,51 @@ class Navigator:
         if obs.tracking is not None and obs.tracking.associated < floor:
             # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
-        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, self.cfg.follower)
+        fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
+        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg)
+        self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
 
     def _exploration_targets(self, obs: Observation) -> list[float]:
-        """Headings toward the frontier clusters within r that are in line of sight and not blacklisted."""
+        """Headings toward the frontier clusters within r that are in line of sight and not blacklisted; when
+        there is none, toward the `far_targets` nearest ones in line of sight further away (rotating in place
+        costs nothing, and standing with nothing to explore only waits for the maps to change)."""
+        near = self._targets(obs, 0.0, self.cfg.exploration_radius)
+        return near or self._targets(obs, self.cfg.exploration_radius, math.inf)[: self.cfg.far_targets]
+
+    def _targets(self, obs: Observation, r0: float, r1: float) -> list[float]:
         p = obs.pose.pose
-        r = self.cfg.exploration_radius
         out: list[tuple[float, float]] = []
-        for fr in obs.frontiers:
+        for fr in sorted(obs.frontiers, key=lambda f: _dist(p, f.centroid)):
             c = fr.centroid
-            if _dist(p, c) >= r or _dist(p, c) < 1e-3:
+            if not r0 <= _dist(p, c) < r1 or _dist(p, c) < 1e-3:
                 continue
             if any(_dist(c, b) < self.cfg.blacklist_radius for b in self.blacklist):
                 continue
             if obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), fr.target):
                 continue
+            h = math.atan2(c[1] - p[1], c[0] - p[0])
+            if self._beyond_a_floor_stop(p, h):
+                continue
             self._count_attempt(c)
-            out.append((abs(wrap(math.atan2(c[1] - p[1], c[0] - p[0]) - p[2])),
-                        math.atan2(c[1] - p[1], c[0] - p[0])))
+            out.append((abs(wrap(h - p[2])), h))
+            if math.isinf(r1) and len(out) >= self.cfg.far_targets:
+                break
         out.sort()
         return [h for _, h in out]
+
+    def _beyond_a_floor_stop(self, p: Pose2, h: float) -> bool:
+        """Whether turning (the short way) from p's heading to h passes a heading where an exploring turn from
+        about here, the same way round, already met the map-point floor (it would only meet it again)."""
+        turn = wrap(h - p[2])
+        for x, y, th_from, th_stop in self._floor_stops:
+            if math.hypot(p[0] - x, p[1] - y) > self.cfg.blacklist_radius:
+                continue
+            stop = wrap(th_stop - p[2])  # where it stopped, relative to the heading now
+            if abs(wrap(th_stop - th_from)) > 1e-3 and (stop * turn > 0) and abs(stop) <= abs(turn) + 1e-9 \
+                    and (wrap(th_stop - th_from) * turn > 0):
+                return True
+        return False
 
     def _count_attempt(self, c: tuple[float, float]) -> None:
         for a in self._attempts:
@@ -409,6 +493,7 @@ class Navigator:
                          f"{self.recoveries + 1}th time in this mission: giving up")
             return
         self._follower = None
+        self._backing_off = False
         self._explore = None
         self._recovery = _Recovery(here, self._well, self._retrace_target(here), obs.now, self.cfg, why, obs.grid)
         self._set(Phase.RECOVERING, f"{why} at ({here[0]:.2f}, {here[1]:.2f}): stopped, recovering")
@@ -511,6 +596,9 @@ class _Exploration:
         self._returning = False
         self._net = 0.0  # rotation so far [rad], unwrapped
         self._last_theta = start[2]
+        self.turned = False  # a turn was started
+        self.floor_stops: list[tuple[float, float, float, float]] = []  # (x, y, turned from, stopped at)
+        self._turn_from = start[2]
 
     def summary(self) -> str:
         s = f"faced {self.faced} of {self.faced + len(self.todo) + (1 if self._turn and not self._returning else 0)}"
@@ -524,11 +612,14 @@ class _Exploration:
         if not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
                 and t.associated < self.floor:
             self.stopped_by_floor = True
+            self.floor_stops.append((pose[0], pose[1], self._turn_from, pose[2]))
             self._begin_return(pose, obs.now)
         if self._turn is None:
             if not self._returning and self.todo:
                 h = self.todo.pop(0)
                 self._turn = _turn_path(pose, wrap(h - pose[2]), self.fcfg)
+                self._turn_from = pose[2]
+                self.turned = True
                 self._turn_started = obs.now
             elif not self._returning:
                 self._begin_return(pose, obs.now)
