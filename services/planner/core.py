@@ -53,7 +53,7 @@ class CoreConfig:
     cache: bool = False
     cost_weight: float = 1.0
     workspace: tuple[float, float, float, float] | None = None
-    optimistic: bool = True  # goal in unexplored space: plan toward the known place nearest it along optimistic routes
+    optimistic: bool = True  # goal in unexplored space and no way nearer it: toward the place nearest it optimistically
 
 
 class PlannerCore:
@@ -103,23 +103,24 @@ class PlannerCore:
         rrt = FeatureRrtStar(ch, self.config.rrt, self.config.workspace)
         if planner == "astar":
             return self._plan_astar(rrt, q)
-        if self.config.optimistic and q.allow_partial and not ch.grid_valid(np.array([q.goal], np.float64))[0]:
-            rrt.validate(q)
+        try:
+            return rrt.plan(q)
+        except NoValidPath:
+            # nothing valid leads nearer the goal in straight line (a goal behind a wall: the dead end below it)
+            if not (self.config.optimistic and q.allow_partial
+                    and not ch.grid_valid(np.array([q.goal], np.float64))[0]):
+                raise
             sub = self._subgoal(grid, q)
-            if sub is not None:
-                try:
-                    res = rrt.plan(replace(q, goal=sub, tolerance_theta=math.pi, allow_partial=True))
-                except NoValidPath:
-                    res = None
-                if res is not None:
-                    last = res.states[-1]
-                    dist = math.hypot(last.x - q.goal[0], last.y - q.goal[1])
-                    res.code, res.reaches_goal, res.distance_to_goal = PlanCode.PARTIAL, False, dist
-                    res.message = (f"goal not reached (it is not in valid space): path toward the known place "
-                                   f"nearest it along optimistic routes, ({sub[0]:.2f}, {sub[1]:.2f}); ends "
-                                   f"{dist:.2f} m from the goal")
-                    return res
-        return rrt.plan(q)
+            if sub is None:
+                raise
+        res = rrt.plan(replace(q, goal=sub, tolerance_theta=math.pi, allow_partial=True))
+        last = res.states[-1]
+        dist = math.hypot(last.x - q.goal[0], last.y - q.goal[1])
+        res.code, res.reaches_goal, res.distance_to_goal = PlanCode.PARTIAL, False, dist
+        res.message = (f"goal not reached (it is not in valid space, and nothing valid leads nearer it in straight "
+                       f"line): path toward the known place nearest it along optimistic routes, ({sub[0]:.2f}, "
+                       f"{sub[1]:.2f}); ends {dist:.2f} m from the goal")
+        return res
 
     def _subgoal(self, grid: PlanningGrid, q: PlanQuery) -> tuple[float, float, float] | None:
         """The known, valid place reachable from the start (in known space) that is nearest to the goal along

@@ -135,21 +135,24 @@ def test_cache_changes_nothing():
 
 
 def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it():
-    """Beyond x = 2.5 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
-    The state closest to it in straight line is against the wall's lower part, a dead end; the optimistic route
-    goes round the wall's end, so the path heads there."""
-    from planner_helpers import RADIUS, camera
-
+    """Beyond x = 2.55 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
+    From the dead end against the wall's lower part nothing valid leads nearer the goal in straight line; the
+    optimistic route goes round the wall's end, so the path heads there."""
     from planner.core import CoreConfig, PlannerCore
+    from planner_helpers import RADIUS, camera
 
     g, pts, _ = world()
     grid = with_unexplored(g, 2.55)
     core = PlannerCore(CoreConfig(RADIUS, LAMBDA), camera())
-    r = core.plan(q(goal=(3.5, 0.6, 0.0), seed=1), grid, pts, ("test", 1))
-    assert r.code == PlanCode.PARTIAL and not r.reaches_goal and "optimistic" in r.message
+    dead_end = (2.17, 0.6, 0.0)
+    goal = (3.5, 0.6, 0.0)
+    sub = core._subgoal(grid, q(start=dead_end, goal=goal)) if core.checker(grid, pts, ("test", 1), LAMBDA) else None
+    assert sub is not None and sub[1] > 1.6, sub
+    r = core.plan(q(start=dead_end, goal=goal, seed=1), grid, pts, ("test", 1))
+    assert r.code == PlanCode.PARTIAL and not r.reaches_goal and "optimistic" in r.message, r.message
     last = r.states[-1]
     assert last.y > 1.6, f"ended at ({last.x:.2f}, {last.y:.2f}): not toward the wall's end"
     assert violations(r, grid=grid) == []
-    straight = CoreConfig(RADIUS, LAMBDA, optimistic=False)
-    r0 = PlannerCore(straight, camera()).plan(q(goal=(3.5, 0.6, 0.0), seed=1), grid, pts, ("test", 1))
-    assert r0.states[-1].y < 1.6  # the old objective: against the wall, below the goal
+    straight = PlannerCore(CoreConfig(RADIUS, LAMBDA, optimistic=False), camera())
+    with pytest.raises(NoValidPath):
+        straight.plan(q(start=dead_end, goal=goal, seed=1), grid, pts, ("test", 1))
