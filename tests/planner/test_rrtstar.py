@@ -138,8 +138,9 @@ def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it()
     """Beyond x = 2.55 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
     From the dead end against the wall's lower part nothing valid leads nearer the goal in straight line; the
     optimistic route goes round the wall's end, so the path heads there."""
-    from planner.core import CoreConfig, PlannerCore
     from planner_helpers import RADIUS, camera
+
+    from planner.core import CoreConfig, PlannerCore
 
     g, pts, _ = world()
     grid = with_unexplored(g, 2.55)
