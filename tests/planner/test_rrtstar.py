@@ -134,10 +134,29 @@ def test_cache_changes_nothing():
     assert np.all([s.mam for s in a.states] == np.array([s.mam for s in b.states]))
 
 
+def test_grid_seed_is_a_first_solution_that_keeps_every_constraint():
+    r = planner().plan(q(goal=(2.0, 0.8, 0.0), iteration_budget=1, seed=3))
+    assert r.code == PlanCode.OK and r.reaches_goal and r.exact
+    assert r.stats["grid_seed"] in ("found", "returned") and r.stats["first_solution_iteration"] == 0
+    assert violations(r) == []
+
+
+def test_restarts_keep_a_seed_deterministic():
+    from planner.rrtstar import RrtConfig
+
+    cfg = RrtConfig(restart_iterations=50, grid_seed=False)
+    a = planner(config=cfg).plan(q(seed=7, iteration_budget=600))
+    b = planner(config=cfg).plan(q(seed=7, iteration_budget=600))
+    assert [s.pose for s in a.states] == [s.pose for s in b.states]
+    assert a.iterations == b.iterations == 600
+    assert a.stats["restarts"] == b.stats["restarts"] >= 1 or a.stats["first_solution_iteration"] < 50
+    assert violations(a) == []
+
+
 def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it():
-    """Beyond x = 2.5 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
-    The state closest to it in straight line is against the wall's lower part, a dead end; the optimistic route
-    goes round the wall's end, so the path heads there."""
+    """Beyond x = 2.55 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
+    From the dead end against the wall's lower part nothing valid leads nearer the goal in straight line; the
+    optimistic route goes round the wall's end, so the path heads there."""
     from planner_helpers import RADIUS, camera
 
     from planner.core import CoreConfig, PlannerCore
@@ -145,11 +164,15 @@ def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it()
     g, pts, _ = world()
     grid = with_unexplored(g, 2.55)
     core = PlannerCore(CoreConfig(RADIUS, LAMBDA), camera())
-    r = core.plan(q(goal=(3.5, 0.6, 0.0), seed=1), grid, pts, ("test", 1))
-    assert r.code == PlanCode.PARTIAL and not r.reaches_goal and "optimistic" in r.message
+    dead_end = (2.17, 0.6, 0.0)
+    goal = (3.5, 0.6, 0.0)
+    sub = core._subgoal(grid, q(start=dead_end, goal=goal)) if core.checker(grid, pts, ("test", 1), LAMBDA) else None
+    assert sub is not None and sub[1] > 1.6, sub
+    r = core.plan(q(start=dead_end, goal=goal, seed=1), grid, pts, ("test", 1))
+    assert r.code == PlanCode.PARTIAL and not r.reaches_goal and "optimistic" in r.message, r.message
     last = r.states[-1]
     assert last.y > 1.6, f"ended at ({last.x:.2f}, {last.y:.2f}): not toward the wall's end"
     assert violations(r, grid=grid) == []
-    straight = CoreConfig(RADIUS, LAMBDA, optimistic=False)
-    r0 = PlannerCore(straight, camera()).plan(q(goal=(3.5, 0.6, 0.0), seed=1), grid, pts, ("test", 1))
-    assert r0.states[-1].y < 1.6  # the old objective: against the wall, below the goal
+    straight = PlannerCore(CoreConfig(RADIUS, LAMBDA, optimistic=False), camera())
+    with pytest.raises(NoValidPath):
+        straight.plan(q(start=dead_end, goal=goal, seed=1), grid, pts, ("test", 1))
