@@ -203,3 +203,19 @@ def test_without_odometry_a_relocalisation_the_robot_cannot_have_reached_is_refu
             break
     assert r.state == State.RELOCALIZED
     assert H.pose_error(r.T_map_camera, seq.true_map_camera(0))[0] < 0.05
+
+
+def test_a_sudden_turn_the_motion_model_did_not_predict_is_recovered_not_trusted_wrong():
+    """Standing still, then 0.2 rad between frames (a turn starting with frames dropped): the constant-velocity
+    prediction is 50 px off. Without the retry the frame kept 32 inliers on a pose 0.85 m and 6 degrees off,
+    trusted as OK; with it the pose is found from the last pose / by PnP on the last frame's points."""
+    heading = np.concatenate([np.zeros(11), [0.2, 0.4, 0.6, 0.8]])
+    stamps = np.concatenate([10.0 + np.arange(11) / H.RATE, 10.5 + 0.2 * np.arange(1, 5)])
+    seq = H.render("paper_env1", np.stack([np.full(15, 0.8), np.full(15, 0.8), heading], 1))
+    tr = Tracker(seq.camera, local_ba="off")
+    for i in range(len(seq)):
+        r = tr.track(FrameInput(float(stamps[i]), seq.rgb[i], seq.depth[i]))
+        assert r.state == State.OK, i
+        dist, ang = H.pose_error(r.T_map_camera, seq.true_map_camera(i))
+        assert dist < 0.05 and ang < 1.5, (i, dist, ang)
+    assert tr.counters["recovered"] >= 1
