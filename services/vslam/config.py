@@ -36,7 +36,9 @@ class VslamConfig:
     reloc_max_dist, reloc_max_angle: with odometry, a relocalised pose must lie this close to the dead-reckoned one
         [m] + 5 % of the distance driven while lost, [rad].
     recover_below: a frame whose predicted pose finds fewer than this times lost_threshold inliers is tried again
-        from the last pose with wide windows and by descriptor matching and PnP (ORB-SLAM's TrackReferenceKeyFrame).
+        from the last pose with wide windows and by descriptor matching and PnP (ORB-SLAM's TrackReferenceKeyFrame);
+        so is one with fewer than recover_drop times the last frame's (a wrong prediction finds a few dozen points
+        near a wrong pose rather than none), and one without a prior (after a relocalisation or a time gap).
     reloc_max_speed, reloc_max_turn_rate: without odometry, a relocalised pose must lie within reloc_max_dist +
         reloc_max_speed * t [m] and reloc_max_angle + reloc_max_turn_rate * t [rad] of the last tracked pose, t the
         seconds since it (the robot's limits, 0.3 m/s and 1 rad/s, with a margin).
@@ -71,6 +73,7 @@ class VslamConfig:
     reloc_max_dist: float = 0.5
     reloc_max_angle: float = math.radians(20)
     recover_below: float = 1.5
+    recover_drop: float = 0.5
     reloc_max_speed: float = 0.5
     reloc_max_turn_rate: float = 1.5
     reloc_max_candidates: int = 5

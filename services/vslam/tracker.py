@@ -125,6 +125,7 @@ class Tracker:
         self.recent_points: list[np.ndarray] = []
         self._reloc_cursor = 0
         self._in_view = 0
+        self.last_inliers = 0  # associated map points of the last tracked frame
         self.ba = BundleAdjuster(local_ba)
         if self.map.keyframes:  # a loaded map: relocalise into it
             self.state = State.LOST
@@ -337,7 +338,7 @@ class Tracker:
     def _track_local(self, f: FrameInput, feats: Features, t0: float, problems, prev_stamp) -> TrackResult:
         c = self.cfg
         last = self.last
-        T_pred, _ = self._predict(f, prev_stamp)
+        T_pred, had_prior = self._predict(f, prev_stamp)
         seed = np.flatnonzero(last.pids >= 0)
         seed_pids = last.pids[seed]
         good = ~self.map.bad[seed_pids]
@@ -346,7 +347,10 @@ class Tracker:
         T, pids, visible, n_match = self._track_against(
             feats, T_pred, seed_pids, last.feats.octave[seed], c.motion_window_px * self.px,
             (3.0 if recently else c.local_window) * self.px)
-        if np.count_nonzero(pids >= 0) < c.recover_below * c.lost_threshold:
+        n_inl = np.count_nonzero(pids >= 0)
+        # ORB-SLAM tracks the reference keyframe when there is no motion model (after a relocalisation or a gap)
+        if (not had_prior or n_inl < c.recover_below * c.lost_threshold
+                or n_inl < c.recover_drop * self.last_inliers):
             got = self._recover(f, feats, seed_pids, last.feats.octave[seed])
             if got is not None and np.count_nonzero(got[1] >= 0) > np.count_nonzero(pids >= 0):
                 self.counters["recovered"] += 1
@@ -396,6 +400,7 @@ class Tracker:
             return self._result(f.stamp, None, t0, associated=n_inl, matches=n_match, features=len(feats),
                                 problems=problems, associated_ids=assoc)
         prev = self.last
+        self.last_inliers = n_inl
         self.velocity = T @ inv(prev.T_cw) if prev is not None else None
         self.last = _Frame(f.stamp, feats, T, pids, f.odom)
         self.state = ok_state
