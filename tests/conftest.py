@@ -38,6 +38,11 @@ class Proc:
             self._log.flush()
         return self.log_path.read_text()
 
+    def terminate(self) -> None:
+        """SIGTERM without waiting (stop() then waits)."""
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGTERM)
+
     def stop(self, timeout: float = 3.0) -> float:
         """SIGTERM and wait; returns seconds taken. Kills the group if it overstays."""
         t0 = time.monotonic()
@@ -109,6 +114,10 @@ class Stack:
         for b in self._buses:
             b.close()
         self._buses.clear()
+        # every service at once (each takes up to 2 s to stop: in turn, a stack of nine took 10 s), then the router
+        for p in self.procs:
+            if p.name != "router":
+                p.terminate()
         for p in reversed(self.procs):
             p.stop()
 

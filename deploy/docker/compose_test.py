@@ -4,8 +4,10 @@
    --rebuild-probe times a rebuild after a one-line code change (a probe file, removed again);
 2. starts the `sim` profile as its own compose project (unique name, the router published on a free port)
    and waits until every container of the profile is healthy (their health checks ask the bus);
-3. drives with `robotctl drive` over the bus and sees the odometry move (once the gateway exists: a goal
-   through the REST gateway);
+3. sends a goal through the REST gateway as a user does (the token from the gateway's volume, POST
+   /api/v1/goals on the published port; without the token: 401) and follows it with GET /api/v1/goals/{id}
+   until it has succeeded, the odometry having moved towards it; then drives with `robotctl drive` over the
+   bus and sees the odometry move;
 4. kills one service's main process with `kill -9` (its pid from `docker inspect`; a `docker kill` would
    count as a manual stop and not be restarted), sees Docker restart it and the stack healthy again;
 5. a second project on its own network runs the planner, which joins through the first project's published
@@ -27,6 +29,8 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
+import urllib.request
 from pathlib import Path
 
 import yaml
@@ -212,6 +216,84 @@ def step_kill(p: Project, service: str, everyone: list[str]) -> float:
     return time.monotonic() - t0
 
 
+GOAL_X = 0.6  # [m] ahead of the start (map frame): corridor 1 of paper_env1 is free for 4 m ahead
+TERMINAL = ("succeeded", "failed", "canceled")
+
+
+def http(port: int, method: str, path: str, body: dict | None = None, token: str | None = None,
+         timeout: float = 10.0) -> tuple[int, dict]:
+    """One request to the gateway's published port on the host, JSON in and out."""
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(f"http://127.0.0.1:{port}/api/v1{path}", data=data, method=method)
+    if data is not None:
+        req.add_header("Content-Type", "application/json")
+    if token is not None:
+        req.add_header("Authorization", f"Bearer {token}")
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as r:
+            return r.status, json.loads(r.read() or b"null")
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read() or b"null")
+
+
+def step_rest_goal(p: Project, port: int, timeout: float = 300) -> dict:
+    """A goal through the REST gateway from the host, as the README's curl line sends it: the token is the one
+    the gateway made on its volume at first start; the goal must be accepted (202), become active, move the robot
+    (odometry) and succeed. Returns the figures (states seen, seconds to each, metres moved)."""
+    token = p("exec", "-T", "gateway", "cat", "/var/lib/robot/gateway/api-token", quiet=True, timeout=60).stdout.strip()
+    if len(token) < 16:
+        raise Failed(f"no API token on the gateway's volume (read {len(token)} characters)")
+    code, body = http(port, "POST", "/goals", {"x": GOAL_X, "y": 0.0})
+    if code != 401:
+        raise Failed(f"POST /api/v1/goals without the token: {code} {body} (expected 401)")
+    code, body = http(port, "POST", "/goals", {"x": GOAL_X, "y": 0.0}, token="wrong-" + token)
+    if code != 401:
+        raise Failed(f"POST /api/v1/goals with a wrong token: {code} {body} (expected 401)")
+    deadline = time.monotonic() + 120
+    st: dict = {}
+    while time.monotonic() < deadline:  # the services are healthy; VSLAM tracking is what a goal needs
+        st = http(port, "GET", "/status")[1]
+        if st["mission"]["executive_reachable"] and (st.get("tracking") or {}).get("state") == "ok":
+            break
+        time.sleep(1.0)
+    else:
+        raise Failed(f"GET /api/v1/status: no VSLAM tracking or no executive within 120 s: {st}")
+    before = odom(p, "router")
+    gid = f"compose-test-{os.getpid()}"
+    t0 = time.monotonic()
+    code, body = http(port, "POST", "/goals", {"x": GOAL_X, "y": 0.0, "id": gid}, token=token)
+    if code != 202 or body.get("id") != gid:
+        raise Failed(f"POST /api/v1/goals with the token: {code} {body} (expected 202)")
+    log(f"  POST /api/v1/goals ({GOAL_X}, 0) with the token from the gateway's volume: 202 {body['state']} "
+        f"(without the token, and with a wrong one: 401)")
+    seen: dict[str, float] = {body["state"]: 0.0}
+    g: dict = body
+    while time.monotonic() - t0 < timeout:
+        code, g = http(port, "GET", f"/goals/{gid}")
+        if code != 200:
+            raise Failed(f"GET /api/v1/goals/{gid}: {code} {g}")
+        if g["state"] not in seen:
+            seen[g["state"]] = round(time.monotonic() - t0, 1)
+            log(f"  {seen[g['state']]:6.1f} s: {g['state']} {g.get('reason') or ''}")
+        if g["state"] in TERMINAL:
+            break
+        time.sleep(0.5)
+    else:
+        http(port, "DELETE", f"/goals/{gid}", token=token)
+        raise Failed(f"the goal did not end within {timeout:.0f} s: {g}\n{p.logs()}")
+    after = odom(p, "router")
+    moved = math.hypot(after["x"] - before["x"], after["y"] - before["y"])
+    log(f"  odometry moved {moved:.3f} m; the goal {g['state']} after {seen[g['state']]} s ({g.get('cause')}: "
+        f"{g.get('reason')})")
+    if "active" not in seen:
+        raise Failed(f"the goal never became active: states {seen}, {g}")
+    if g["state"] != "succeeded":
+        raise Failed(f"the goal {g['state']} (expected succeeded): {g}\n{p.logs()}")
+    if moved < 0.5 * GOAL_X:
+        raise Failed(f"the goal succeeded but the odometry moved only {moved:.3f} m towards ({GOAL_X}, 0)")
+    return {"states_s": seen, "moved_m": round(moved, 3)}
+
+
 # Run inside the first project (python - in its router container): submit a goal to the executive over the bus,
 # wait until the executive has asked for a plan, cancel the mission; prints one JSON line.
 SUBMIT_GOAL = """
@@ -332,8 +414,9 @@ def main(argv: list[str] | None = None) -> int:
                                              quiet=True).stdout) / 1e6)
     name = f"robotstack-ci{os.getpid()}"
     router_port = free_port()
+    gateway_port = free_port()
     env = {"ROBOT_TAG": tag, "ROBOT_ROUTER_PUBLISH": str(router_port), "COMPOSE_PROFILES": PROFILE,
-           "ROBOT_GATEWAY_PUBLISH": f"127.0.0.1:{free_port()}"}
+           "ROBOT_GATEWAY_PUBLISH": f"127.0.0.1:{gateway_port}", "ROBOT_API_TOKEN": ""}
     first = Project(name, [COMPOSE_FILE], env)
     second = Project(f"{name}-second", [SECOND_FILE],
                      {"ROBOT_TAG": tag, "ROBOT_ROUTER": f"tcp/host.docker.internal:{router_port}"})
@@ -358,6 +441,13 @@ def main(argv: list[str] | None = None) -> int:
                 raise Failed(f"{s} publishes ports {ports}: only the router and the gateway may")
             if c["HostConfig"]["RestartPolicy"]["Name"] != "unless-stopped":
                 raise Failed(f"{s}: restart policy {c['HostConfig']['RestartPolicy']}")
+
+        log(f"goal through the REST gateway (host port {gateway_port})")
+        t0 = time.monotonic()
+        rest = step_rest_goal(first, gateway_port)
+        figures["rest_goal_states_s"] = rest["states_s"]
+        figures["rest_goal_moved_m"] = rest["moved_m"]
+        figures["rest_goal_step_s"] = round(time.monotonic() - t0, 1)
 
         log("drive: robotctl over the bus")
         figures["drive_moved_m"] = round(step_drive(first), 3)

@@ -10,7 +10,9 @@ with its outcome (a goal and the request that made it in one transaction).
 """
 
 import asyncio
+import json
 import math
+import time
 from collections.abc import AsyncIterable
 from typing import Annotated, Any, Protocol
 
@@ -43,6 +45,7 @@ class Backend(Protocol):
     workspace: Workspace
     events: EventHub
     mirror_revision: int
+    status_generation: int  # moves after every change of what status_view() shows
 
     def submit(self, g: GoalRecord, req: LogRow) -> GoalRecord: ...
     def cancel(self, goal_id: str, req: LogRow) -> GoalRecord: ...
@@ -98,6 +101,31 @@ def _clean(v: Any) -> Any:
     if v is None or isinstance(v, str | int | float | bool):
         return v
     return str(v)
+
+
+class StatusCache:
+    """GET /status is the hot read (dashboards and fleet systems poll it): its JSON body is built once per change
+    of what it shows (the backend's status_generation, moved by every bus input and e-stop change) and at most
+    `max_age` seconds old otherwise (its ages and time-outs move with the clock alone), then served as the same
+    bytes, without a lock, to every request until then. Two requests that both find it stale may both build it:
+    harmless, the later one is kept."""
+
+    def __init__(self, backend: Backend, max_age: float):
+        self.backend, self.max_age = backend, max_age
+        self._entry: tuple[int, float, bytes] = (-1, -math.inf, b"")
+        self.builds = 0
+
+    def body(self) -> bytes:
+        gen = self.backend.status_generation  # before the view: a change after this moves it again
+        now = time.monotonic()
+        seen, built, body = self._entry
+        if seen == gen and now - built < self.max_age:
+            return body
+        body = json.dumps(_clean(self.backend.status_view()), ensure_ascii=False, allow_nan=False,
+                          separators=(",", ":")).encode()
+        self._entry = (gen, now, body)
+        self.builds += 1
+        return body
 
 
 def _validation_detail(errors) -> list[dict]:
@@ -156,6 +184,7 @@ def create_app(backend: Backend, settings) -> FastAPI:
         y=(models.Finite, Field(ge=ws.y_min, le=ws.y_max, description="[m], map frame, within the workspace")))
     write = [Depends(require_token)]
     read = write if settings.protect_reads else []
+    status_cache = StatusCache(backend, settings.status_max_age)
 
     # ---- errors: a message and a code, never a 5xx for bad input; refused requests are logged ------------
     @app.exception_handler(RequestValidationError)
@@ -247,8 +276,8 @@ def create_app(backend: Backend, settings) -> FastAPI:
     # ---- status, map, events, health ---------------------------------------------------------------------
     @app.get(f"{PREFIX}/status", response_model=models.Status, dependencies=read, responses=_pick(401),
              tags=["status"], summary="pose, tracking, path, mission, e-stop and services' health")
-    def get_status():
-        return JSONResponse(_clean(backend.status_view()))
+    async def get_status():  # on the event loop: no thread hop for a cached body (see StatusCache)
+        return Response(status_cache.body(), media_type="application/json")
 
     @app.get(f"{PREFIX}/map", response_model=models.MapInfo, dependencies=read, responses=_pick(401, 404),
              tags=["map"], summary="the grid's geometry: turn a click on /map.png into a goal")

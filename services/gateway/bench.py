@@ -56,6 +56,7 @@ class Stack:
         self.http_port = free_port()
         self.link = tmp / "arduino"
         self.procs: list[subprocess.Popen] = []
+        self.pids: dict[str, int] = {}
         spec = load_stack(DEFAULT_STACK)
         self.services = [s for s in spec.services if s.enabled and s.name != "motor_bridge"
                          and (services is None or s.name in services)]
@@ -83,8 +84,12 @@ class Stack:
                              ROBOT_API_TOKEN=TOKEN)
             self._spawn(s.name, s.module, s.args, self.env(s.name, extra))
 
+    def pid(self, name: str) -> int:
+        return self.procs[self.pids[name]].pid
+
     def _spawn(self, name, module, args, env) -> None:
         log = open(self.tmp / f"{name}.log", "w")  # noqa: SIM115
+        self.pids[name] = len(self.procs)
         self.procs.append(subprocess.Popen([sys.executable, "-m", module, *args], env=env, stdout=log,
                                            stderr=subprocess.STDOUT, start_new_session=True, cwd=REPO_ROOT,
                                            preexec_fn=die_with_parent))
@@ -106,6 +111,7 @@ class Http:
     """One kept-alive connection (what a client that cares about latency uses)."""
 
     def __init__(self, port: int):
+        self.port = port
         self.conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
 
     def request(self, method: str, path: str, body: dict | None = None) -> tuple[int, dict]:
@@ -113,9 +119,19 @@ class Http:
         headers = {"Authorization": f"Bearer {TOKEN}"}
         if data is not None:
             headers["Content-Type"] = "application/json"
-        self.conn.request(method, f"/api/v1{path}", body=data, headers=headers)
-        r = self.conn.getresponse()
-        return r.status, json.loads(r.read() or b"null")
+        for attempt in (1, 2):
+            try:
+                self.conn.request(method, f"/api/v1{path}", body=data, headers=headers)
+                r = self.conn.getresponse()
+                return r.status, json.loads(r.read() or b"null")
+            except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError):
+                # the server closes a connection idle beyond its keep-alive (uvicorn: 5 s), e.g. during wrk;
+                # every request sent here is idempotent, so send it again on a new connection
+                self.conn.close()
+                self.conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=10)
+                if attempt == 2:
+                    raise
+        raise AssertionError("unreachable")
 
 
 def start_bridge(stack: Stack):
@@ -162,6 +178,12 @@ def run_wrk(port: int, seconds: float, connections: int, threads: int) -> dict:
             "socket_errors": sum(map(int, sock.groups())) if sock else 0, "raw": text}
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (/proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _ms(v: str, unit: str) -> float:
     return float(v) * {"us": 1e-3, "ms": 1.0, "s": 1e3}[unit]
 
@@ -204,7 +226,13 @@ def main(argv: list[str] | None = None) -> int:
         while time.monotonic() < end and not api.request("GET", "/status")[1]["services"].get("executive"):
             time.sleep(0.3)
         print("stack up; wrk on GET /api/v1/status ...", flush=True)
+        gw_pid = stack.pid("gateway")
+        c0, t0 = cpu_seconds(gw_pid), time.monotonic()
         w = run_wrk(stack.http_port, a.duration, a.connections, a.threads)
+        c1, t1 = cpu_seconds(gw_pid), time.monotonic()
+        w["gw_cpu_ms_per_req"] = (c1 - c0) / max(1, w["requests"]) * 1000
+        w["gw_cores"] = (c1 - c0) / (t1 - t0)
+        api = Http(stack.http_port)  # a fresh connection: the one above sat idle beyond the keep-alive
 
         from runtime.bus import Role
         from runtime.bus.zenoh_bus import ZenohBus, zenoh_config
@@ -264,6 +292,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'status latency p50 [ms]':<34} {w['p50_ms']:>10.2f}")
     print(f"{'status latency p99 [ms]':<34} {w['p99_ms']:>10.2f}")
     print(f"{'status requests (non-2xx, sock err)':<34} {w['requests']:>10d} ({w['non_2xx']}, {w['socket_errors']})")
+    print(f"{'gateway CPU per status request [ms]':<34} {w['gw_cpu_ms_per_req']:>10.3f}")
+    print(f"{'gateway CPU during wrk [cores]':<34} {w['gw_cores']:>10.2f}")
     if lat:
         print(f"{'POST /estop -> zero WHEEL_CMD p50 [ms]':<34} {statistics.median(lat):>10.2f}")
         print(f"{'POST /estop -> zero WHEEL_CMD p99 [ms]':<34} {percentile(lat, 99):>10.2f}")
@@ -272,6 +302,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average while measuring: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other work counts)")
     result = {"status_rps": round(w["rps"], 1), "status_p50_ms": w["p50_ms"], "status_p99_ms": w["p99_ms"],
               "status_non_2xx": w["non_2xx"], "status_socket_errors": w["socket_errors"],
+              "gateway_cpu_ms_per_status": round(w["gw_cpu_ms_per_req"], 3), "gateway_cores": round(w["gw_cores"], 2),
               "estop_to_stop_p50_ms": round(statistics.median(lat), 2) if lat else None,
               "estop_to_stop_p99_ms": round(percentile(lat, 99), 2) if lat else None,
               "estop_trials": len(lat), "estop_missed": misses, "connections": a.connections,

@@ -14,6 +14,7 @@ gateway never submits a goal it had handed over again: it asks the executive wha
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import threading
@@ -99,6 +100,8 @@ class GatewaySettings(ServiceSettings):
     health_stale: float = Field(3.5, gt=0, description="a service without health this long is reported gone [s]")
     events_status_period: float = Field(1.0, gt=0, description="a status event on /events every [s]")
     events_max_duration: float = Field(0.0, ge=0, description="close /events streams after [s]; 0: never")
+    status_max_age: float = Field(0.05, ge=0, le=1.0, description="GET /status serves a body built at most this "
+                                  "long ago when no bus input changed it since [s] (its ages and time-outs)")
     serve: bool = Field(True, description="run the HTTP server (off: the bus bridge alone, tests)")
 
     @model_validator(mode="after")
@@ -133,6 +136,9 @@ class GatewayNode(Node):
                                  "estop_foreign_release_ignored", "grid_gaps", "bad_inputs", "db_errors", "requests",
                                  "server_errors")}
         self._mutex = threading.RLock()  # goals, e-stop, latest inputs
+        self._grid_lock = threading.Lock()  # the grid mirror (apart: applying a grid must not hold up /status)
+        self._status_counter = itertools.count(1)
+        self.status_generation = 0  # moves after every change of what /status shows (GET /status caches on it)
         self._cmd_lock = threading.Lock()  # one conversation with the executive at a time
         self.goals: dict[str, GoalRecord] = {g.id: g for g in self.store.goals()}
         self.estop = self.store.estop() or EStopState()
@@ -183,7 +189,7 @@ class GatewayNode(Node):
 
         s: GatewaySettings = self.settings  # type: ignore[assignment]
         app = create_app(self, s)
-        config = uvicorn.Config(app, host=s.host, port=s.port, log_level="warning", access_log=False,
+        config = uvicorn.Config(app, host=s.host, port=s.port, log_level="warning", access_log=False, http="httptools",
                                 lifespan="off", timeout_graceful_shutdown=1, server_header=False)
         self.server = uvicorn.Server(config)
         self._http = threading.Thread(target=self.server.run, name="gateway-http", daemon=True)
@@ -236,6 +242,11 @@ class GatewayNode(Node):
             self.n["db_errors"] += 1
             self.set_health(State.SERVICE_DEGRADED, str(e))
             raise
+
+    def _status_changed(self) -> None:
+        """After (never before) a change of what status_view shows, in the same hold of the mutex where there is
+        one (whoever sees the change in status_view then sees the generation moved); next() of a count is atomic."""
+        self.status_generation = next(self._status_counter)
 
     def _goal_event(self, g: GoalRecord) -> None:
         self.events.publish("goal", convert.goal_view(g))
@@ -380,6 +391,7 @@ class GatewayNode(Node):
                 req.outcome = ("engaged" if engaged else "released") + ("" if changed else " (already)")
             self._write(dropped, req, new if changed else None)
             self.estop = new
+            self._status_changed()
         if changed:
             self.n["estop_engaged" if engaged else "estop_released"] += 1
             self.log.warning("e-stop %s by %s%s", "ENGAGED" if engaged else "released", source,
@@ -413,6 +425,7 @@ class GatewayNode(Node):
     def on_mission_status(self, msg: mission.MissionStatus) -> None:
         with self._mutex:
             self._status, self._status_seen = msg, time.monotonic()
+            self._status_changed()
         if msg.queue_revision != self.mirror_revision or self._need_sync or self._has_pending():
             self._wake.set()
 
@@ -424,14 +437,16 @@ class GatewayNode(Node):
         trusted = msg.state in (slam.TRACKING_STATE_OK, slam.TRACKING_STATE_RELOCALIZED)
         with self._mutex:
             self._pose = ((p.x, p.y, p.theta), time.monotonic(), trusted)
+            self._status_changed()
 
     def on_tracking(self, msg: slam.TrackingState) -> None:
         with self._mutex:
             self._tracking = (msg, time.monotonic())
+            self._status_changed()
 
     def on_grid(self, msg: map_pb.OccupancyGrid) -> None:
         try:
-            with self._mutex:
+            with self._grid_lock:
                 ok = self.grid.apply(msg)
         except (codec.DecodeError, ValueError) as e:
             self.n["bad_inputs"] += 1
@@ -450,6 +465,7 @@ class GatewayNode(Node):
         with self._mutex:
             old = self.health_by_service.get(name)
             self.health_by_service[name] = h
+            self._status_changed()
         if old is None or (old.state, old.reason) != (h.state, h.reason):
             self.events.publish("health", {"service": name, "state": h.state, "reason": h.reason})
 
@@ -457,6 +473,7 @@ class GatewayNode(Node):
         name = key.rsplit("/", 1)[-1]
         was = self._alive.get(name)
         self._alive[name] = alive
+        self._status_changed()
         if was is not None and was != alive:
             self.events.publish("health", {"service": name, "state": "ok" if alive else "gone",
                                            "reason": "" if alive else "its liveliness token went away"})
@@ -491,7 +508,7 @@ class GatewayNode(Node):
         try:
             snap = self.bus.query("robot/map/grid/snapshot", common.SnapshotRequest(map_id=self.grid.map_id),
                                   map_pb.OccupancyGrid, timeout=2.0)
-            with self._mutex:
+            with self._grid_lock:
                 self.grid.apply(snap)
         except (QueryError, codec.DecodeError, ValueError) as e:
             self.log.info("grid snapshot failed: %s (the next snapshot will tell)", e)
@@ -621,7 +638,7 @@ class GatewayNode(Node):
             self.events.publish("status", self.status_view())
 
     def map_info(self) -> dict | None:
-        with self._mutex:
+        with self._grid_lock:
             g = self.grid
             if not g.layers:
                 return None
@@ -633,12 +650,13 @@ class GatewayNode(Node):
     def map_png(self, layers: tuple[str, ...], scale: int, path: bool, robot: bool) -> bytes | None:
         from gateway.mapimage import render_png
 
-        with self._mutex:
+        with self._grid_lock:
             g = self.grid
             if not g.layers:
                 return None
             snapshot = {k: v.copy() for k, v in g.layers.items() if k in ("occupancy", "thick", "cost")}
             origin, res, thick_at = g.origin, g.resolution, g.thick_occupied_at
+        with self._mutex:
             st, pose = self._status, self._pose
         pts = [(p.pose.x, p.pose.y) for p in st.path.states] if (path and st is not None) else []
         rob = None

@@ -109,3 +109,37 @@ def test_the_stack_files_settings_are_the_sims():
             if value.startswith("/") or key == "ROBOT_CLOCK":
                 continue
             assert env.get(key) == value, f"{spec.name}: {key} is {value!r} in stack.yaml, {env.get(key)!r} in compose"
+
+
+def _norm(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def test_the_images_wheelhouse_is_complete():
+    """The wheelhouse is requirements.lock less deploy/docker/dev-only.txt, and the image's offline `pip install`
+    resolves every requirement of what it installs: so no package that goes into the image may require a
+    dev-only one (schemathesis' dependencies once broke `make images` this way: hypothesis-graphql needs
+    hypothesis). Checked on the installed distributions' metadata, without Docker."""
+    import importlib.metadata as md
+
+    from packaging.requirements import Requirement
+
+    lock = [line.split("==")[0] for line in (ROOT / "requirements.lock").read_text().splitlines()
+            if "==" in line and not line.startswith("#")]
+    dev = {_norm(line.strip()) for line in (ROOT / "deploy" / "docker" / "dev-only.txt").read_text().splitlines()
+           if line.strip() and not line.startswith("#")}
+    pinned = {_norm(n) for n in lock}
+    assert dev <= pinned, f"dev-only.txt names packages not in requirements.lock: {sorted(dev - pinned)}"
+    broken = []
+    for name in lock:
+        if _norm(name) in dev:
+            continue
+        for r in md.distribution(name).requires or []:
+            req = Requirement(r)
+            if req.marker is not None and not req.marker.evaluate({"extra": ""}):
+                continue  # an extra, or another platform's
+            if _norm(req.name) in dev:
+                broken.append(f"{name} requires {req.name}")
+            elif _norm(req.name) not in pinned:
+                broken.append(f"{name} requires {req.name}, which requirements.lock does not pin")
+    assert not broken, "the image's pip install would fail: " + "; ".join(broken)

@@ -4,6 +4,7 @@ hand-over of goals accepted while the executive was down, and the latched e-stop
 
 from __future__ import annotations
 
+import json
 import math
 
 import cv2
@@ -257,6 +258,44 @@ def test_status_and_map(rig):
     plain = cv2.imdecode(np.frombuffer(rig.get("/map.png?scale=2&robot=false&layers=occupancy").content, np.uint8),
                          cv2.IMREAD_COLOR)
     assert robot_pixels(plain.reshape(-1, 3).astype(int)) == 0
+
+
+class FakeStatus:
+    """A backend with a status generation and a view that counts how often it was built."""
+
+    def __init__(self):
+        self.status_generation, self.builds = 0, 0
+
+    def status_view(self):
+        self.builds += 1
+        return {"build": self.builds, "age": math.inf}
+
+
+def test_status_body_is_built_once_per_change_and_at_most_max_age_old():
+    from gateway.app import StatusCache
+
+    b = FakeStatus()
+    cache = StatusCache(b, max_age=60.0)
+    first = cache.body()
+    assert cache.body() is first and b.builds == 1  # nothing changed: the same bytes, not built again
+    assert json.loads(first) == {"build": 1, "age": "inf"}  # JSON-safe as every response
+    b.status_generation = 7  # a bus input
+    assert json.loads(cache.body())["build"] == 2 and cache.body() is cache.body() and b.builds == 2
+    fresh = StatusCache(b, max_age=0.0)  # ages and time-outs move with the clock alone: rebuilt when too old
+    assert [json.loads(fresh.body())["build"] for _ in range(3)] == [3, 4, 5]
+
+
+def test_status_shows_a_bus_input_at_once_however_long_the_cache_may_keep_it(tmp_path):
+    r = Rig(tmp_path, executive=False, status_max_age=1.0)
+    try:
+        pubs = InputPubs(r)
+        for x in (1.0, 2.0, 3.0):
+            assert r.get("/status").status_code == 200  # a body in the cache now, kept up to 1 s
+            pubs.pose(x, 0.0, 0.0)
+            wait_for(lambda x=x: (r.node.status_view()["pose"] or {}).get("x") == x, what="the pose at the gateway")
+            assert r.get("/status").json()["pose"]["x"] == x  # the first request after it, not a second later
+    finally:
+        r.close()
 
 
 def robot_pixels(px):

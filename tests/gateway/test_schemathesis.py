@@ -50,7 +50,7 @@ def publish_grid(stack) -> None:
 def test_schemathesis_against_the_live_gateway(stack, tmp_path):
     start_executive(stack, tmp_path / "executive")
     port = free_port()
-    _, api = start_gateway(stack, tmp_path / "gw.sqlite", port, ROBOT_EVENTS_MAX_DURATION="1")
+    _, api = start_gateway(stack, tmp_path / "gw.sqlite", port, ROBOT_EVENTS_MAX_DURATION="0.2")
     publish_grid(stack)
     wait_for(lambda: api.request("GET", "/map")[0] == 200, timeout=20, what="the grid at the gateway")
     health = []
