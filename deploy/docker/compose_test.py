@@ -6,7 +6,7 @@
    and waits until every container of the profile is healthy (their health checks ask the bus);
 3. sends a goal through the REST gateway as a user does (the token from the gateway's volume, POST
    /api/v1/goals on the published port; without the token: 401) and follows it with GET /api/v1/goals/{id}
-   until it has succeeded, the odometry having moved towards it; then drives with `robotctl drive` over the
+   until it has succeeded, the robot's pose in /api/v1/status having moved to it; then drives with `robotctl drive` over the
    bus and sees the odometry move;
 4. kills one service's main process with `kill -9` (its pid from `docker inspect`; a `docker kill` would
    count as a manual stop and not be restarted), sees Docker restart it and the stack healthy again;
@@ -238,8 +238,10 @@ def http(port: int, method: str, path: str, body: dict | None = None, token: str
 
 def step_rest_goal(p: Project, port: int, timeout: float = 300) -> dict:
     """A goal through the REST gateway from the host, as the README's curl line sends it: the token is the one
-    the gateway made on its volume at first start; the goal must be accepted (202), become active, move the robot
-    (odometry) and succeed. Returns the figures (states seen, seconds to each, metres moved)."""
+    the gateway made on its volume at first start; the goal must be accepted (202), become active and succeed, the
+    robot's pose in GET /api/v1/status (VSLAM's, from the simulator's pictures) having moved to it. Everything
+    over the published port: no `docker exec` (seconds each on a loaded machine) but the one reading the token.
+    Returns the figures (states seen, seconds to each, metres moved)."""
     token = p("exec", "-T", "gateway", "cat", "/var/lib/robot/gateway/api-token", quiet=True, timeout=60).stdout.strip()
     if len(token) < 16:
         raise Failed(f"no API token on the gateway's volume (read {len(token)} characters)")
@@ -258,7 +260,9 @@ def step_rest_goal(p: Project, port: int, timeout: float = 300) -> dict:
         time.sleep(1.0)
     else:
         raise Failed(f"GET /api/v1/status: no VSLAM tracking or no executive within 120 s: {st}")
-    before = odom(p, "router")
+    before = st["pose"]
+    if before is None:
+        raise Failed(f"GET /api/v1/status: tracking ok but no pose: {st}")
     gid = f"compose-test-{os.getpid()}"
     t0 = time.monotonic()
     code, body = http(port, "POST", "/goals", {"x": GOAL_X, "y": 0.0, "id": gid}, token=token)
@@ -281,16 +285,18 @@ def step_rest_goal(p: Project, port: int, timeout: float = 300) -> dict:
     else:
         http(port, "DELETE", f"/goals/{gid}", token=token)
         raise Failed(f"the goal did not end within {timeout:.0f} s: {g}\n{p.logs()}")
-    after = odom(p, "router")
+    after = http(port, "GET", "/status")[1]["pose"] or before
     moved = math.hypot(after["x"] - before["x"], after["y"] - before["y"])
-    log(f"  odometry moved {moved:.3f} m; the goal {g['state']} after {seen[g['state']]} s ({g.get('cause')}: "
-        f"{g.get('reason')})")
+    log(f"  the goal {g['state']} after {seen[g['state']]} s ({g.get('cause')}: {g.get('reason')}); the pose in "
+        f"/status moved {moved:.3f} m, from ({before['x']:.2f}, {before['y']:.2f}) to ({after['x']:.2f}, "
+        f"{after['y']:.2f})")
     if "active" not in seen:
         raise Failed(f"the goal never became active: states {seen}, {g}")
     if g["state"] != "succeeded":
         raise Failed(f"the goal {g['state']} (expected succeeded): {g}\n{p.logs()}")
-    if moved < 0.5 * GOAL_X:
-        raise Failed(f"the goal succeeded but the odometry moved only {moved:.3f} m towards ({GOAL_X}, 0)")
+    left = math.hypot(after["x"] - GOAL_X, after["y"])
+    if moved < 0.5 * GOAL_X or left > 0.3:
+        raise Failed(f"the goal succeeded but the pose moved {moved:.3f} m, to {left:.3f} m from ({GOAL_X}, 0)")
     return {"states_s": seen, "moved_m": round(moved, 3)}
 
 
