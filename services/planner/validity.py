@@ -8,7 +8,7 @@ A pose (x, y, theta) [m, m, rad] of base_link in map is valid when
 3. the MAM predicts at least `min_map_points` (lambda) associated map points (0 = constraint off).
 
 `StateChecker.valid(poses)` decides a batch: the cheap grid tests for all poses first, then the MAM
-only for the poses that passed, in a coarse-to-fine order (every 8th pose, then every 4th, ...) so
+only for the poses that passed, in a coarse-to-fine order (`mam_strides`: every 32nd pose, then every 8th, then the rest) so
 that a failing motion is usually found after a few MAM evaluations; the MAM itself prunes exactly
 (mam.model). An optional cache keeps exact MAM values of poses seen before (keyed by their exact
 floats); it belongs to one map version.
@@ -66,6 +66,7 @@ class StateChecker:
     cache_size: int = 200_000
     search_margin: float = 0.0
     stats: CheckStats = field(default_factory=CheckStats)
+    mam_strides: tuple[int, ...] = (32, 8, 1)  # the coarse-to-fine order of the MAM tests (ends with 1)
 
     def __post_init__(self) -> None:
         if self.config.min_map_points > 0 and self.model is None:
@@ -129,18 +130,23 @@ class StateChecker:
                 self._cache[keys[i]] = v
         return out
 
-    def valid(self, poses: np.ndarray, mam_mask: np.ndarray | None = None, margin: int = 0) -> bool:
+    def valid(self, poses: np.ndarray, mam_mask: np.ndarray | None = None, margin: int = 0,
+              exempt: tuple[float, float] | None = None) -> bool:
         """Whether every pose of the batch is valid (stops at the first failure found).
 
         The search's test: the grid conditions with radii grown by `search_margin`, so that poses
         sampled at most 2 * search_margin apart on a straight line certify the whole line.
+        exempt: poses at this position (the robot's own, turning in place there) need not keep lambda.
         """
         poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
+        if exempt is not None:
+            away = ~_at(poses, exempt)
+            mam_mask = away if mam_mask is None else (np.asarray(mam_mask, bool) & away)
         n = len(poses)
         self.stats.poses += n
         if n == 0:
             return True
-        if not self.grid_valid(poses, search=True).all():
+        if not (self._occ_s.all_clear(poses) and (self._unk_s is None or self._unk_s.all_clear(poses))):
             self.stats.grid_rejected += 1
             return False
         if not self.constrained:
@@ -150,24 +156,32 @@ class StateChecker:
             poses = poses[mam_mask]
             n = len(poses)
         done = np.zeros(n, bool)
-        stride = 8
-        while stride >= 1:
+        for stride in self.mam_strides:
             idx = np.flatnonzero(~done[::stride]) * stride if stride > 1 else np.flatnonzero(~done)
             if len(idx):
                 if (self.mam(poses[idx]) < lam).any():
                     self.stats.mam_rejected += 1
                     return False
                 done[idx] = True
-            stride //= 2
         return True
 
-    def valid_each(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(valid (N,) bool, mam (N,) int64 or -1 where not evaluated): every pose decided."""
+    def valid_each(self, poses: np.ndarray, exempt: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(valid (N,) bool, mam (N,) int64 or -1 where not evaluated): every pose decided.
+
+        exempt: poses at this position need not keep lambda (see `valid`)."""
         poses = np.ascontiguousarray(poses, dtype=np.float64).reshape(-1, 3)
         ok = self.grid_valid(poses)
         m = np.full(len(poses), -1, np.int64)
         if self.model is not None and ok.any():
             m[ok] = self.mam(poses[ok])
             if self.constrained:
-                ok &= m >= self.config.min_map_points
+                keeps = m >= self.config.min_map_points
+                if exempt is not None:
+                    keeps |= _at(poses, exempt)
+                ok &= keeps
         return ok, m
+
+
+def _at(poses: np.ndarray, xy: tuple[float, float], eps: float = 1e-6) -> np.ndarray:
+    """(N,) bool: the poses at position xy (turning in place there)."""
+    return (np.abs(poses[:, 0] - xy[0]) <= eps) & (np.abs(poses[:, 1] - xy[1]) <= eps)
