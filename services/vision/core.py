@@ -67,6 +67,7 @@ class VisionConfig:
     max_aspect: float = 3.5  # bounding boxes longer than this are not objects (report: 2)
     grow_iterations: int = 4  # candidates grow this many pixels into same-coloured pixels (an object's foot)
     min_depth_points: int = 10  # fewer: the object is treated as returning no depth
+    hollow_coverage: float = 0.3  # less of the outline with depth: no shape from depth (report eq. 25: hollow)
     min_colour_share: float = 0.2  # a second colour this share of a component splits it
     over_exposed: float = 0.5  # share of blown-out pixels (every channel >= 250)
     under_exposed: float = 0.6  # share of dark (V < 30) pixels
@@ -394,6 +395,7 @@ class Recognizer:
         hull_xy = sh.hull_centre(Pb[:, :2]) if solid else None
         with_depth = M & ctx.valid[ys, xs]
         z_sparse = float(np.percentile(ctx.hgt[ys, xs][with_depth], 95)) if with_depth.sum() >= 5 else float("nan")
+        f[F["z_sparse"]] = z_sparse
         zt = z_top if solid else z_sparse
         if not (math.isfinite(zt) and 0.01 < zt < cfg.max_height):
             zt = self._hollow_z_top()
@@ -405,9 +407,17 @@ class Recognizer:
         if fp is not None:
             f[F["far_rough"]], f[F["far_span"]], f[F["far_peaks"]] = fp
         f[F["top_bright"]] = _top_brightness(ctx.hsv[ys, xs, 2], M)
+        # the top face needs the outline's top and sides inside the image (a cut foot does not matter)
+        cut_top = c.x0 <= 0 or c.y0 <= 0 or c.x0 + w >= cam.width
+        bt = sh.bright_top_features(ctx.hsv[ys, xs, 2], M, c.x0, c.y0, ctx.K, T, zt) if not cut_top else None
+        if bt is not None:
+            f[F["btop_solidity"]], f[F["btop_circularity"]] = bt[0], bt[1]
         cam_xy = T[:2, 3]
         dist = float(np.hypot(*(xy - cam_xy)))
         f[F["elevation"]] = math.atan2(T[2, 3] - zt / 2, max(dist, 1e-3))
+        if coverage < cfg.hollow_coverage:
+            # the few returns of a hollow object tell its height (z_sparse) but not its shape
+            f[_DEPTH_SHAPE] = np.nan
         pc = self.classifier.vote(ctx.hsv[ys, xs][M])
         return Measured(c, f, pc, solid, n_d, n_total, coverage, partial, rng_m, m_px, zt, z_sparse,
                         hull_xy, sil_xy, sphere)
@@ -446,6 +456,10 @@ class Recognizer:
             return 0.05
         zs = [c.z_top for c in self.model.shape.classes if c.hollow and math.isfinite(c.z_top)]
         return float(np.mean(zs)) if zs else 0.05
+
+
+_DEPTH_SHAPE = [sh.INDEX[n] for n in ("z_top", "flat_top", "sphere_rms", "sphere_ratio", "top_solidity",
+                                        "top_circularity", "top_defect", "top_vertices", "top_aspect")]
 
 
 @dataclass

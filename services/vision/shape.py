@@ -11,7 +11,13 @@ Here one descriptor (`FEATURES`) holds both parts:
 - from the colour contour, for every object (and the only evidence for hollow ones): the outline's
   solidity and circularity, its convexity defects, the vertex count of a polygon approximation, and the
   same measured on the outline warped onto the plane of the object's top (a view from above, so that a
-  star looks like a star whatever the viewing angle).
+  star looks like a star whatever the viewing angle);
+- from brightness: the lit top face (lights are above; the part of the mask brighter than the rest by
+  Otsu's threshold that reaches the outline's top) warped onto the top's plane, and its outline's
+  solidity and circularity: the whole top's outline without depth (within 1 m a hollow star's top has
+  solidity ~0.55-0.69, a hollow cross's ~0.7-0.82); and the top's height from the few returns hollow
+  objects give (`z_sparse`). Below `hollow_coverage` the depth-shape entries are left out: a few returns
+  tell the height, not the shape.
 
 `ShapeModel` holds one Gaussian per shape class over the descriptor (trained by `vision.train` from
 labelled pictures, as the report's database of 50 views per object), with missing entries (no depth)
@@ -39,6 +45,11 @@ FEATURES: tuple[str, ...] = (
     # the outline's far edge on the top's plane (the top's outline seen from above), the top's brightness
     "far_rough", "far_span", "far_peaks", "top_bright",
     "elevation",
+    # the lit top face (the bright part of the outline reaching its top) seen from above: the top's outline
+    # for objects that return no depth (a hollow star's five points, a hollow cross's four arms)
+    "btop_solidity", "btop_circularity",
+    # the height of the top from whatever depth the outline has (hollow objects return a few points)
+    "z_sparse",
 )
 N_FEATURES = len(FEATURES)
 INDEX = {name: i for i, name in enumerate(FEATURES)}
@@ -219,6 +230,49 @@ def top_view(mask: np.ndarray, x0: int, y0: int, K: np.ndarray, T_base_camera: n
     out = cv2.warpPerspective(mask.astype(np.uint8), Hroi, (n, n), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
                               borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     return out.astype(bool)
+
+
+def bright_top(v: np.ndarray, M: np.ndarray, min_ratio: float = 1.12) -> np.ndarray | None:
+    """The lit top face of an upright object in its mask M (ROI bool) from the brightness v (ROI uint8): the
+    pixels above Otsu's threshold of the mask's brightness, the largest component of them that reaches the
+    mask's top row (within 2 px); None when the mask has no clearly brighter part (a dim, evenly lit object)."""
+    vals = v[M]
+    if len(vals) < 30:
+        return None
+    thr, _ = cv2.threshold(np.ascontiguousarray(vals.reshape(-1, 1), np.uint8), 0, 255,
+                           cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    bright = M & (v > thr)
+    rest = M & ~bright
+    if bright.sum() < 8 or rest.sum() < 8 or v[bright].mean() < min_ratio * v[rest].mean():
+        return None
+    n, lab, st, _ = cv2.connectedComponentsWithStats(bright.astype(np.uint8), connectivity=8)
+    r0 = int(np.argmax(M.any(axis=1)))
+    cands = [i for i in range(1, n) if st[i, cv2.CC_STAT_TOP] <= r0 + 2]
+    if not cands:
+        return None
+    return lab == max(cands, key=lambda i: st[i, cv2.CC_STAT_AREA])
+
+
+def bright_top_features(v: np.ndarray, M: np.ndarray, x0: int, y0: int, K: np.ndarray, T_base_camera: np.ndarray,
+                        z_top: float, half: float = 0.07, cell: float = 0.002) -> tuple | None:
+    """contour_features of the lit top face (`bright_top`) warped onto the plane at z_top (a view from above,
+    centred on the face's own centre), or None."""
+    top = bright_top(v, M)
+    if top is None:
+        return None
+    ys, xs = np.nonzero(top)
+    c = pixels_to_plane(np.array([[xs.mean() + x0, ys.mean() + y0]]), K, T_base_camera, z_top)[0]
+    if not np.all(np.isfinite(c)):
+        return None
+    n = int(round(2 * half / cell))
+    G = np.array([[cell, 0, c[0] - half + 0.5 * cell], [0, cell, c[1] - half + 0.5 * cell], [0, 0, 1]])
+    Hroi = np.array([[1, 0, -x0], [0, 1, -y0], [0, 0, 1.0]]) @ plane_homography(K, T_base_camera, z_top) @ G
+    warped = cv2.warpPerspective(top.astype(np.float32), Hroi, (n, n), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                 borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    tv = warped > 0.5
+    if tv.sum() < 20:
+        return None
+    return contour_features(tv)
 
 
 @dataclass(frozen=True)
