@@ -107,6 +107,20 @@ def test_bad_requests_give_typed_errors():
         planner(lam=10_000).plan(q())
 
 
+def test_start_facing_too_few_points_is_planned_from_with_a_turn_in_place_first():
+    # at START's position the heading -60 deg predicts 2 points (< lambda = 8), other headings up to 23: the
+    # robot is there, so the path starts from it, turning in place, and keeps lambda from its first straight on
+    start = (START[0], START[1], math.radians(-60.0))
+    p = planner()
+    assert int(p.checker.mam(np.array([start]))[0]) < LAMBDA
+    r = p.plan(q(start=start, seed=2))
+    assert r.code in (PlanCode.OK, PlanCode.PARTIAL) and len(r.states) > 2
+    assert r.states[0].mam < LAMBDA and r.states[1].motion == Motion.TURN
+    away = [s for s in r.states if math.hypot(s.x - start[0], s.y - start[1]) > 1e-6]
+    assert away and all(s.mam >= LAMBDA and s.segment_min_mam >= LAMBDA for s in away[1:])
+    assert all(s.mam >= LAMBDA for s in away)
+
+
 def test_start_in_unexplored_space_is_refused():
     grid = with_unexplored(world()[0], 0.0)
     with pytest.raises(StartOccupied, match="unexplored"):
@@ -118,3 +132,47 @@ def test_cache_changes_nothing():
     b = planner(cache=False).plan(q(seed=3, iteration_budget=500))
     assert [s.pose for s in a.states] == [s.pose for s in b.states]
     assert np.all([s.mam for s in a.states] == np.array([s.mam for s in b.states]))
+
+
+def test_grid_seed_is_a_first_solution_that_keeps_every_constraint():
+    r = planner().plan(q(goal=(2.0, 0.8, 0.0), iteration_budget=1, seed=3))
+    assert r.code == PlanCode.OK and r.reaches_goal and r.exact
+    assert r.stats["grid_seed"] in ("found", "returned") and r.stats["first_solution_iteration"] == 0
+    assert violations(r) == []
+
+
+def test_restarts_keep_a_seed_deterministic():
+    from planner.rrtstar import RrtConfig
+
+    cfg = RrtConfig(restart_iterations=50, grid_seed=False)
+    a = planner(config=cfg).plan(q(seed=7, iteration_budget=600))
+    b = planner(config=cfg).plan(q(seed=7, iteration_budget=600))
+    assert [s.pose for s in a.states] == [s.pose for s in b.states]
+    assert a.iterations == b.iterations == 600
+    assert a.stats["restarts"] == b.stats["restarts"] >= 1 or a.stats["first_solution_iteration"] < 50
+    assert violations(a) == []
+
+
+def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it():
+    """Beyond x = 2.55 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
+    From the dead end against the wall's lower part nothing valid leads nearer the goal in straight line; the
+    optimistic route goes round the wall's end, so the path heads there."""
+    from planner_helpers import RADIUS, camera
+
+    from planner.core import CoreConfig, PlannerCore
+
+    g, pts, _ = world()
+    grid = with_unexplored(g, 2.55)
+    core = PlannerCore(CoreConfig(RADIUS, LAMBDA), camera())
+    dead_end = (2.17, 0.6, 0.0)
+    goal = (3.5, 0.6, 0.0)
+    sub = core._subgoal(grid, q(start=dead_end, goal=goal)) if core.checker(grid, pts, ("test", 1), LAMBDA) else None
+    assert sub is not None and sub[1] > 1.6, sub
+    r = core.plan(q(start=dead_end, goal=goal, seed=1), grid, pts, ("test", 1))
+    assert r.code == PlanCode.PARTIAL and not r.reaches_goal and "optimistic" in r.message, r.message
+    last = r.states[-1]
+    assert last.y > 1.6, f"ended at ({last.x:.2f}, {last.y:.2f}): not toward the wall's end"
+    assert violations(r, grid=grid) == []
+    straight = PlannerCore(CoreConfig(RADIUS, LAMBDA, optimistic=False), camera())
+    with pytest.raises(NoValidPath):
+        straight.plan(q(start=dead_end, goal=goal, seed=1), grid, pts, ("test", 1))
