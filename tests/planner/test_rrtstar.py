@@ -134,6 +134,25 @@ def test_cache_changes_nothing():
     assert np.all([s.mam for s in a.states] == np.array([s.mam for s in b.states]))
 
 
+def test_grid_seed_is_a_first_solution_that_keeps_every_constraint():
+    r = planner().plan(q(goal=(2.0, 0.8, 0.0), iteration_budget=1, seed=3))
+    assert r.code == PlanCode.OK and r.reaches_goal and r.exact
+    assert r.stats["grid_seed"] in ("found", "returned") and r.stats["first_solution_iteration"] == 0
+    assert violations(r) == []
+
+
+def test_restarts_keep_a_seed_deterministic():
+    from planner.rrtstar import RrtConfig
+
+    cfg = RrtConfig(restart_iterations=50, grid_seed=False)
+    a = planner(config=cfg).plan(q(seed=7, iteration_budget=600))
+    b = planner(config=cfg).plan(q(seed=7, iteration_budget=600))
+    assert [s.pose for s in a.states] == [s.pose for s in b.states]
+    assert a.iterations == b.iterations == 600
+    assert a.stats["restarts"] == b.stats["restarts"] >= 1 or a.stats["first_solution_iteration"] < 50
+    assert violations(a) == []
+
+
 def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it():
     """Beyond x = 2.55 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
     From the dead end against the wall's lower part nothing valid leads nearer the goal in straight line; the
