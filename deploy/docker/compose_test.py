@@ -4,10 +4,12 @@
    --rebuild-probe times a rebuild after a one-line code change (a probe file, removed again);
 2. starts the `sim` profile as its own compose project (unique name, the router published on a free port)
    and waits until every container of the profile is healthy (their health checks ask the bus);
-3. drives with `robotctl drive` over the bus and sees the odometry move (once the gateway exists: a goal
-   through the REST gateway);
+3. drives with `robotctl drive` over the bus and sees the odometry move;
 4. kills one service's main process with `kill -9` (its pid from `docker inspect`; a `docker kill` would
-   count as a manual stop and not be restarted), sees Docker restart it and the stack healthy again;
+   count as a manual stop and not be restarted), sees Docker restart it and the stack healthy again, and
+   drives again; then sends a goal through the REST gateway as a user does (the token from the gateway's
+   volume, POST /api/v1/goals on the published port; without the token: 401) and follows it with
+   GET /api/v1/goals/{id}: active, the robot moving, an end state (or canceled with DELETE); success reported;
 5. a second project on its own network runs the planner, which joins through the first project's published
    router port only (deploy/compose.second-host.yml); the first project's executive gets a goal and its plans
    come from the second project's planner;
@@ -27,6 +29,8 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
+import urllib.request
 from pathlib import Path
 
 import yaml
@@ -212,6 +216,98 @@ def step_kill(p: Project, service: str, everyone: list[str]) -> float:
     return time.monotonic() - t0
 
 
+AHEAD = 0.6  # [m] the REST goal lies this far ahead of the robot along corridor 1 of paper_env1 (+x, map frame)
+TERMINAL = ("succeeded", "failed", "canceled")
+
+
+def http(port: int, method: str, path: str, body: dict | None = None, token: str | None = None,
+         timeout: float = 10.0) -> tuple[int, dict]:
+    """One request to the gateway's published port on the host, JSON in and out."""
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(f"http://127.0.0.1:{port}/api/v1{path}", data=data, method=method)
+    if data is not None:
+        req.add_header("Content-Type", "application/json")
+    if token is not None:
+        req.add_header("Authorization", f"Bearer {token}")
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as r:
+            return r.status, json.loads(r.read() or b"null")
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read() or b"null")
+
+
+def step_rest_goal(p: Project, port: int, timeout: float = 150) -> dict:
+    """A goal through the REST gateway from the host, as the README's curl line sends it, with the token the
+    gateway made on its volume at first start (without it, or with a wrong one: 401). Required: 202, the goal
+    active, the robot moving under it (its pose in GET /api/v1/status), and an end state mirrored from the
+    executive within `timeout`; if it has not ended by then, DELETE /api/v1/goals/{id} must cancel it. Whether it
+    succeeds is reported, not required: in containers the simulator runs on the wall clock and VSLAM, unlike in
+    the lockstep end-to-end test (tests/gateway), drops most frames on a loaded machine (a goal failed once at
+    load 30 on a false obstacle near it). Everything but reading the token over the published port."""
+    token = p("exec", "-T", "gateway", "cat", "/var/lib/robot/gateway/api-token", quiet=True, timeout=60).stdout.strip()
+    if len(token) < 16:
+        raise Failed(f"no API token on the gateway's volume (read {len(token)} characters)")
+    deadline = time.monotonic() + 120
+    st: dict = {}
+    while time.monotonic() < deadline:  # the services are healthy; VSLAM tracking is what a goal needs
+        st = http(port, "GET", "/status")[1]
+        if st["mission"]["executive_reachable"] and (st.get("tracking") or {}).get("state") == "ok" and st["pose"]:
+            break
+        time.sleep(1.0)
+    else:
+        raise Failed(f"GET /api/v1/status: no VSLAM tracking, pose or executive within 120 s: {st}")
+    start = st["pose"]
+    goal = {"x": round(start["x"] + AHEAD, 2), "y": round(start["y"], 2)}
+    for bad in (None, "wrong-" + token):
+        code, body = http(port, "POST", "/goals", goal, token=bad)
+        if code != 401:
+            raise Failed(f"POST /api/v1/goals {'without the' if bad is None else 'with a wrong'} token: {code} {body}")
+    gid = f"compose-test-{os.getpid()}"
+    t0 = time.monotonic()
+    code, body = http(port, "POST", "/goals", {**goal, "id": gid}, token=token)
+    if code != 202 or body.get("id") != gid:
+        raise Failed(f"POST /api/v1/goals with the token: {code} {body} (expected 202)")
+    log(f"  POST /api/v1/goals ({goal['x']}, {goal['y']}) (the robot at ({start['x']:.2f}, {start['y']:.2f})) with "
+        f"the token from the gateway's volume: 202 {body['state']} (without the token, and with a wrong one: 401)")
+    seen: dict[str, float] = {body["state"]: 0.0}
+    g: dict = body
+    moved = 0.0
+    canceled_by_test = False
+    while True:
+        code, g = http(port, "GET", f"/goals/{gid}")
+        if code != 200:
+            raise Failed(f"GET /api/v1/goals/{gid}: {code} {g}")
+        if g["state"] not in seen:
+            seen[g["state"]] = round(time.monotonic() - t0, 1)
+            log(f"  {seen[g['state']]:6.1f} s: {g['state']} {g.get('reason') or ''}")
+        pose = http(port, "GET", "/status")[1]["pose"]
+        if pose is not None:
+            moved = max(moved, math.hypot(pose["x"] - start["x"], pose["y"] - start["y"]))
+        if g["state"] in TERMINAL:
+            break
+        if time.monotonic() - t0 > timeout and not canceled_by_test:
+            code, body = http(port, "DELETE", f"/goals/{gid}", token=token)
+            log(f"  not ended after {timeout:.0f} s: DELETE /api/v1/goals/{gid}: {code} {body.get('state')}")
+            if code != 200:
+                raise Failed(f"DELETE /api/v1/goals/{gid}: {code} {body}")
+            canceled_by_test = True
+        if time.monotonic() - t0 > timeout + 30:
+            raise Failed(f"the goal did not end within {timeout + 30:.0f} s, though canceled: {g}\n{p.logs()}")
+        time.sleep(0.5)
+    log(f"  {g['state']} after {seen[g['state']]} s ({g.get('cause')}: {g.get('reason')}); the robot's pose in "
+        f"/status moved up to {moved:.3f} m from where it was")
+    if "active" not in seen:
+        raise Failed(f"the goal never became active: states {seen}, {g}")
+    if canceled_by_test and g["state"] != "canceled":
+        raise Failed(f"canceled through the API, but the goal {g['state']}: {g}")
+    if moved < 0.1:
+        raise Failed(f"the goal was active but the robot's pose moved only {moved:.3f} m: {g}\n{p.logs()}")
+    if g["state"] != "succeeded":
+        log(f"  NOTE: the goal {g['state']}, not succeeded (reported, not required: see step_rest_goal)")
+    return {"states_s": seen, "moved_m": round(moved, 3), "outcome": g["state"],
+            "reason": g.get("reason") or "", "canceled_by_test": canceled_by_test}
+
+
 # Run inside the first project (python - in its router container): submit a goal to the executive over the bus,
 # wait until the executive has asked for a plan, cancel the mission; prints one JSON line.
 SUBMIT_GOAL = """
@@ -332,8 +428,9 @@ def main(argv: list[str] | None = None) -> int:
                                              quiet=True).stdout) / 1e6)
     name = f"robotstack-ci{os.getpid()}"
     router_port = free_port()
+    gateway_port = free_port()
     env = {"ROBOT_TAG": tag, "ROBOT_ROUTER_PUBLISH": str(router_port), "COMPOSE_PROFILES": PROFILE,
-           "ROBOT_GATEWAY_PUBLISH": f"127.0.0.1:{free_port()}"}
+           "ROBOT_GATEWAY_PUBLISH": f"127.0.0.1:{gateway_port}", "ROBOT_API_TOKEN": ""}
     first = Project(name, [COMPOSE_FILE], env)
     second = Project(f"{name}-second", [SECOND_FILE],
                      {"ROBOT_TAG": tag, "ROBOT_ROUTER": f"tcp/host.docker.internal:{router_port}"})
@@ -365,6 +462,11 @@ def main(argv: list[str] | None = None) -> int:
         log("kill -9 of motor_bridge_sim's main process")
         figures["kill_to_healthy_s"] = round(step_kill(first, "motor_bridge_sim", services), 1)
         step_drive(first)  # and it drives again
+
+        log(f"goal through the REST gateway (host port {gateway_port})")
+        t0 = time.monotonic()
+        rest = step_rest_goal(first, gateway_port)
+        figures["rest_goal"] = {**rest, "step_s": round(time.monotonic() - t0, 1)}
 
         log("second project: a service on another network joins through the published router port")
         figures["second_host_plans"] = step_second_host(first, second, router_port)
