@@ -351,17 +351,24 @@ class Tracker:
         # ORB-SLAM tracks the reference keyframe when there is no motion model (after a relocalisation or a gap)
         if (not had_prior or n_inl < c.recover_below * c.lost_threshold
                 or n_inl < c.recover_drop * self.last_inliers):
+            ref = self.ref_kf  # the searches vote the reference keyframe: keep the one of the pose kept
             got = self._recover(f, feats, seed_pids, last.feats.octave[seed])
-            if got is not None and np.count_nonzero(got[1] >= 0) > np.count_nonzero(pids >= 0):
+            # clearly better only: a retry that finds a few more points than a good prediction changes nothing
+            # but the map's history (on paper_env1's second frame, 624 against 619, it sent the naive robot's
+            # run down another path)
+            if got is not None and np.count_nonzero(got[1] >= 0) >= 1.25 * n_inl + 10:
                 self.counters["recovered"] += 1
                 T, pids, visible, n_match = got
+            else:
+                self.ref_kf = ref
         return self._finish(f, feats, t0, problems, T, pids, visible, n_match, State.OK)
 
     def _recover(self, f: FrameInput, feats: Features, seed_pids: np.ndarray, seed_hint: np.ndarray):
         """The predicted pose found too few points (a turn started or stopped, a jolt): ORB-SLAM's
         TrackReferenceKeyFrame. The last frame's and the reference keyframe's points matched by descriptor
         alone, a PnP, then the local map from there; and the last pose itself with wide windows. The best that
-        the robot could have reached since the last frame wins."""
+        the robot could have reached since the last frame wins, if it has as many inliers as a relocalisation
+        needs (with 30, near a featureless wall the naive robot in paper_env1 got a pose 0.28 m off, not LOST)."""
         c = self.cfg
         last = self.last
         dt = max(f.stamp - last.stamp, 0.0)
@@ -379,7 +386,7 @@ class Tracker:
         best = None
         for got in tries:
             n = int(np.count_nonzero(got[1] >= 0))
-            if n >= c.lost_threshold and self._reachable(got[0], last.T_cw, dt) and (
+            if n >= c.reloc_min_inliers and self._reachable(got[0], last.T_cw, dt) and (
                     best is None or n > np.count_nonzero(best[1] >= 0)):
                 best = got
         return best
@@ -681,6 +688,7 @@ class Tracker:
             return None
         X = m.pos[pids[best[ok]]]
         uv = feats.uv[ok]
+        cv2.setRNGSeed(len(pids))  # RANSAC's samples depend on this call only, not on the ones before it
         found, rvec, tvec, inl = cv2.solvePnPRansac(X, uv, self.cam.K(), None, iterationsCount=200,
                                                     reprojectionError=2.0 * self.px * 2, confidence=0.99,
                                                     flags=cv2.SOLVEPNP_EPNP)
