@@ -74,7 +74,8 @@ test: setup check
 # are the tests that depend on timing. A new service adds its suite here. Each service's tests should
 # take about 2 minutes at most on a 2-core machine, so the whole suite stays under about 10.
 SOAK_SUITES := tests/runtime tests/motor_bridge tests/replay tests/stack tests/camera_ingest tests/firmware \
-               tests/vslam tests/mapper tests/planner tests/executive tests/gateway tests/deploy
+               tests/vslam tests/mapper tests/planner tests/executive tests/scenario tests/gateway tests/vision \
+               tests/deploy
 SOAK_RUNS ?= 5
 test-soak: native
 	$(PY) tests/support/soak.py --runs $(SOAK_RUNS) $(SOAK_SUITES)
