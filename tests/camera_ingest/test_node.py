@@ -29,11 +29,23 @@ def raw_frame(i: int) -> sensors.RawRgbdFrame:
     return m
 
 
-def wait(pred, t=8.0):
-    end = time.monotonic() + t
-    while time.monotonic() < end and not pred():
-        time.sleep(0.02)
-    return pred()
+def put_until(pub, msg, seen, what: str, every: float = 1.0) -> None:
+    """Put `msg` until `seen()` holds, again every `every` s.
+
+    hw/camera/raw is latest-wins (congestion control DROP, as a real camera's frames): on a loaded machine
+    Zenoh may drop a 1.5 MB frame's fragments, so a test that needs one frame through sends it again.
+    """
+    last = [-every]
+
+    def attempt():
+        if seen():
+            return True
+        if time.monotonic() - last[0] >= every:
+            last[0] = time.monotonic()
+            pub.put(msg) if not isinstance(msg, bytes) else pub.put_bytes(msg)
+        return False
+
+    wait_for(attempt, 20, what)
 
 
 def test_publishes_processed_frames_from_the_stand_in(stack):
@@ -52,17 +64,18 @@ def test_publishes_processed_frames_from_the_stand_in(stack):
     counter = lambda name: statuses[-1].counters.get(name, 0) if statuses else 0  # noqa: E731
     pub = replay.publisher("hw/camera/raw", sensors.RawRgbdFrame)
     wait_for(pub.matched, what="camera ingest's hw/camera/raw subscription")
-    pub.put_bytes(b"\x0a\xff\xff")  # garbage first: counted, dropped
-    wait_for(lambda: counter("decode_error:hw/camera/raw") == 1, what="the garbage counted as a decode error")
+    put_until(pub, b"\x0a\xff\xff", lambda: counter("decode_error:hw/camera/raw") >= 1,
+              "the garbage counted as a decode error")  # garbage first: counted, dropped
     bad = raw_frame(0)
     bad.color.data = bad.color.data[:-5]  # wrong size: counted, dropped
-    pub.put(bad)
-    wait_for(lambda: counter("bad_frames") >= 1, what="the short frame counted as bad")
-    # hw/camera/raw is latest-wins (a slow consumer skips frames, as from a real camera): one frame at a
-    # time, each once the last came out, so all five are processed whatever the machine's load
+    put_until(pub, bad, lambda: counter("bad_frames") >= 1, "the short frame counted as bad")
+    # one frame at a time, each once the last came out (latest-wins: a slow consumer skips frames)
     for i in range(1, 6):
-        pub.put(raw_frame(i))
-        wait_for(lambda i=i: len(got) >= i, what=f"processed frame {i} (got {len(got)})")
+        put_until(pub, raw_frame(i), lambda i=i: any(g.color.data[0] == i for g in got),
+                  f"processed frame {i} (got {len(got)})")
+    with lock:
+        firsts = [g.color.data[0] for g in got]
+    assert set(firsts) == {1, 2, 3, 4, 5}  # nothing of the bad frame (0) came out
     m = got[-1]
     assert (m.header.frame_id, m.color.width, m.color.height, m.depth.encoding) == ("camera", 320, 240, "16UC1")
     assert m.header.stamp.seconds == 100
@@ -70,14 +83,14 @@ def test_publishes_processed_frames_from_the_stand_in(stack):
     assert (depth[:, :5] == 0).all() and (depth[:, -5:] == 0).all() and (depth[:, 10:-10] == 1500).all()
     rgb = np.frombuffer(m.color.data, np.uint8).reshape(240, 320, 3)
     assert rgb[0, 0, 0] == 5
-    assert wait(lambda: len(infos) > 0)
+    wait_for(lambda: infos, what="camera info")
     info = infos[-1]
     assert (info.width, info.fx, info.depth_scale) == (320, 262.5, 0.001)
     assert info.pose_base_camera.position.z == pytest.approx(0.29)
 
     n = len(statuses)
     wait_for(lambda: len(statuses) > n, what="a health report after the frames")
-    assert counter("decode_error:hw/camera/raw") == 1 and counter("bad_frames") == 1
+    assert counter("decode_error:hw/camera/raw") >= 1 and counter("bad_frames") >= 1  # sent again if dropped
     assert statuses[-1].state == system.SERVICE_OK
 
 
@@ -86,7 +99,7 @@ def test_missing_device_is_degraded_with_what_to_install(stack):
     obs = stack.bus("observer")
     statuses = []
     obs.subscribe("robot/health/status/camera_ingest", system.HealthStatus, statuses.append)
-    assert wait(lambda: bool(statuses), 4)
+    wait_for(lambda: statuses, what="a health report")
     s = statuses[-1]
     assert s.state == system.SERVICE_DEGRADED
     assert s.reason.startswith("no device:") and "openni" in s.reason
