@@ -56,7 +56,8 @@ def test_a_short_goal_in_paper_env1_is_reached_over_the_real_services(stack, tmp
     rep = gw.query("robot/mission/command", request=cmd, reply_type=mission.MissionCommandReply, timeout=5.0)
     assert rep.accepted, rep.reason
 
-    end = time.monotonic() + 100.0
+    # a guard against a hang, not a speed check: ~60 s here alone, but the soak's load slows the lockstep 3x
+    end = time.monotonic() + 240.0
     state = None
     while time.monotonic() < end:
         st = gw.query("robot/mission/state", mission.MissionStateRequest(id="e2e"), mission.MissionStateReply,
