@@ -94,6 +94,7 @@ def test_events_over_http(stack, tmp_path):
     t = threading.Thread(target=listen, daemon=True)
     t.start()
     assert opened.wait(20), "no first event"
+    wait_for(lambda: len(seen) >= 2, timeout=20, what="the first two events")
     assert seen[0][0] == "estop" and seen[1][0] == "status"  # the state now, then changes
     assert api.request("POST", "/goals", {"x": 1.0, "y": 0.0, "id": "ev"})[0] == 202
     wait_for(lambda: ("goal", "active") in [(k, d.get("state")) for k, d in seen if d.get("id") == "ev"], timeout=20,
