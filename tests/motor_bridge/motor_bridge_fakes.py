@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
 
 import boardproto as bp
 from motor_bridge.node import NoDevice
@@ -14,6 +15,7 @@ class FakePort:
         self.inbound: queue.Queue[bytes] = queue.Queue()
         self.reader = bp.FrameReader()
         self.frames: list[bp.Frame] = []
+        self.times: list[float] = []  # time.monotonic() at which each frame was written
         self.lock = threading.Lock()
         self.closed = False
         self.broken = False
@@ -29,8 +31,10 @@ class FakePort:
     def write(self, data: bytes) -> int:
         if self.broken:
             raise OSError("write failed: [Errno 5] Input/output error")
+        got = self.reader.feed(data)
         with self.lock:
-            self.frames.extend(self.reader.feed(data))
+            self.frames.extend(got)
+            self.times.extend([time.monotonic()] * len(got))
         return len(data)
 
     def close(self) -> None:
@@ -39,6 +43,11 @@ class FakePort:
     def wheel_commands(self) -> list[bp.WheelCommand]:
         with self.lock:
             return [f for f in self.frames if isinstance(f, bp.WheelCommand)]
+
+    def timed_wheel_commands(self) -> list[tuple[float, bp.WheelCommand]]:
+        """(time written, command) pairs: when the bridge sent them, however late the test looks."""
+        with self.lock:
+            return [(t, f) for t, f in zip(self.times, self.frames, strict=True) if isinstance(f, bp.WheelCommand)]
 
 
 class FakeDevice:
