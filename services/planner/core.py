@@ -12,7 +12,7 @@ when either changes: the checker's cache belongs to one version) and answers:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,6 +35,9 @@ from planner.rrtstar import (
 from planner.validity import StateChecker, ValidityConfig
 
 PLANNERS = ("rrtstar_feature", "rrtstar", "astar")
+# Optimistic routes count a step through unexplored space this many times its length: a wall not seen yet is
+# probably there, so a short cut through the unknown is worth a look only when it is much shorter.
+UNKNOWN_FACTOR = 3.0
 
 
 @dataclass(frozen=True)
@@ -50,6 +53,7 @@ class CoreConfig:
     cache: bool = False
     cost_weight: float = 1.0
     workspace: tuple[float, float, float, float] | None = None
+    optimistic: bool = True  # goal in unexplored space and no way nearer it: toward the place nearest it optimistically
 
 
 class PlannerCore:
@@ -99,7 +103,71 @@ class PlannerCore:
         rrt = FeatureRrtStar(ch, self.config.rrt, self.config.workspace)
         if planner == "astar":
             return self._plan_astar(rrt, q)
-        return rrt.plan(q)
+        try:
+            return rrt.plan(q)
+        except NoValidPath:
+            # nothing valid leads nearer the goal in straight line (a goal behind a wall: the dead end below it)
+            if not (self.config.optimistic and q.allow_partial
+                    and not ch.grid_valid(np.array([q.goal], np.float64))[0]):
+                raise
+            sub = self._subgoal(grid, q)
+            if sub is None:
+                raise
+        res = rrt.plan(replace(q, goal=sub, tolerance_theta=math.pi, allow_partial=True))
+        last = res.states[-1]
+        dist = math.hypot(last.x - q.goal[0], last.y - q.goal[1])
+        res.code, res.reaches_goal, res.distance_to_goal = PlanCode.PARTIAL, False, dist
+        res.message = (f"goal not reached (it is not in valid space, and nothing valid leads nearer it in straight "
+                       f"line): path toward the known place nearest it along optimistic routes, ({sub[0]:.2f}, "
+                       f"{sub[1]:.2f}); ends {dist:.2f} m from the goal")
+        return res
+
+    def _subgoal(self, grid: PlanningGrid, q: PlanQuery) -> tuple[float, float, float] | None:
+        """The known, valid place reachable from the start (in known space) that is nearest to the goal along
+        routes that may cross unexplored space (the optimistic assumption of navigation in unknown space); None
+        when that is no nearer than the start or there is no such route. So a goal behind a wall is approached
+        the way round it, not by the state nearest to it in straight line (env2's dead end below the goal)."""
+        from scipy import ndimage
+        from scipy.sparse import coo_matrix, vstack
+        from scipy.sparse import hstack as sp_hstack
+        from scipy.sparse.csgraph import dijkstra
+
+        gs = gridsearch.GridSearch(grid, self.config.occupied_radius, 0.0, through_unknown=True)
+        rows, cols = grid.shape
+        n = rows * cols
+        r, c = np.mgrid[0:rows, 0:cols]
+        xc, yc = grid.cell_center(r.ravel(), c.ravel())
+        # a virtual source: the goal's cell when it lies in the grid, else every passable cell on the grid's edge at
+        # the cost of a straight line through unexplored space from it to the goal (outside the grid nothing is known)
+        gr, gc = (int(v) for v in grid.cell_of(q.goal[0], q.goal[1]))
+        if 0 <= gr < rows and 0 <= gc < cols and gs.passable[gr, gc]:
+            seeds, cost0 = np.array([gr * cols + gc]), np.zeros(1)
+        else:
+            edge = np.zeros((rows, cols), bool)
+            edge[0, :] = edge[-1, :] = edge[:, 0] = edge[:, -1] = True
+            if 0 <= gr < rows and 0 <= gc < cols:  # a goal cell within the robot's radius of a wall: the cells round it
+                edge[max(0, gr - 4):gr + 5, max(0, gc - 4):gc + 5] = True
+            seeds = np.flatnonzero((edge & gs.passable).ravel())
+            if seeds.size == 0:
+                return None
+            cost0 = UNKNOWN_FACTOR * np.hypot(xc[seeds] - q.goal[0], yc[seeds] - q.goal[1])
+        G = gs._graph(UNKNOWN_FACTOR)
+        src = coo_matrix((cost0 + 1e-9, (np.zeros(seeds.size, np.int64), seeds)), shape=(1, n + 1))
+        G = vstack([sp_hstack([G, coo_matrix((n, 1))]), src]).tocsr()
+        togo = dijkstra(G, indices=n)[:n].reshape(rows, cols)
+        known = self._checker.grid_valid(np.column_stack([xc, yc, np.zeros(xc.size)]), search=True).reshape(rows, cols)
+        sr, sc = (int(v) for v in grid.cell_of(q.start[0], q.start[1]))
+        known[sr, sc] = True
+        labels, _ = ndimage.label(known, structure=np.ones((3, 3)))
+        reach = labels == labels[sr, sc]
+        cost = np.where(reach, togo, np.inf)
+        k = int(np.argmin(cost))
+        if not np.isfinite(cost.flat[k]) or cost.flat[k] > togo[sr, sc] - 0.1:
+            return None
+        x, y = float(xc[k]), float(yc[k])
+        if math.hypot(x - q.start[0], y - q.start[1]) < 0.1:
+            return None
+        return x, y, math.atan2(y - q.start[1], x - q.start[0])
 
     def _plan_astar(self, rrt: FeatureRrtStar, q: PlanQuery) -> PlanResult:
         """Grid A* from start to goal, as the motion the robot drives (turn, straight, ..., final turn)."""

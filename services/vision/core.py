@@ -5,7 +5,9 @@ Pure: numpy and OpenCV on plain values, no bus. Per frame (all of it vectorised 
 1. Bad input first: a frame without depth, over- or under-exposed, is reported with its reason and gives
    no detections.
 2. Floor removal (report 6.2 steps 2-4): the floor plane predicted from the camera's mount and the IMU's
-   tilt is refined by RANSAC on the depth (`vision.floor`); no floor in view gives no detections. Points
+   tilt is refined by RANSAC on the depth (`vision.floor`; the level mount is fitted too and the better
+   supported plane kept, since braking reads as tilt; each frame's RANSAC seeded by its stamp, so a frame's
+   result does not depend on the frames before it); no floor in view gives no detections. Points
    within a noise-dependent tolerance of it are floor; points above `max_height` or beyond `max_range`
    are not objects. Pixels without depth stay possible objects (hollow ones return none) as long as
    their ray meets the floor within range.
@@ -65,6 +67,7 @@ class VisionConfig:
     max_aspect: float = 3.5  # bounding boxes longer than this are not objects (report: 2)
     grow_iterations: int = 4  # candidates grow this many pixels into same-coloured pixels (an object's foot)
     min_depth_points: int = 10  # fewer: the object is treated as returning no depth
+    hollow_coverage: float = 0.3  # less of the outline with depth: no shape from depth (report eq. 25: hollow)
     min_colour_share: float = 0.2  # a second colour this share of a component splits it
     over_exposed: float = 0.5  # share of blown-out pixels (every channel >= 250)
     under_exposed: float = 0.6  # share of dark (V < 30) pixels
@@ -145,7 +148,8 @@ class Recognizer:
     def __init__(self, model: VisionModel | None, config: VisionConfig | None = None,
                  rng: np.random.Generator | None = None):
         self.config = config or VisionConfig()
-        self.rng = rng if rng is not None else np.random.default_rng(0)
+        rng = rng if rng is not None else np.random.default_rng(0)
+        self._seed = int(rng.integers(0, 2 ** 63))
         self.model = model
         self.classifier = PixelClassifier(model.colour) if model is not None else None
         self._floor_key: tuple | None = None
@@ -207,10 +211,18 @@ class Recognizer:
             return FrameResult(NO_DEPTH, f"no depth: {frac:.1%} of the pixels have a return", []), None, []
         t_checks = time.perf_counter()
         # ---- floor
-        T0 = tilted_mount(cam.T_base_camera, frame.tilt) if frame.tilt else cam.T_base_camera
-        predicted = plane_from_mount(T0)
         pts = cam.backproject(depth).astype(np.float32)
-        fit = fit_floor(pts, predicted, self.rng, cfg.floor)
+        rng = self._frame_rng(frame)
+        T0 = cam.T_base_camera
+        fit = fit_floor(pts, plane_from_mount(T0), rng, cfg.floor)
+        if frame.tilt:
+            # The IMU's tilt (eq. 18) is the accelerometer's forward reading: while braking the deceleration
+            # reads as tilt too (2 m/s^2 is 0.2 rad), far more than the body pitches. So the tilted mount is
+            # fitted beside the level one, and the plane with more floor behind it wins.
+            Tt = tilted_mount(cam.T_base_camera, frame.tilt)
+            tilted = fit_floor(pts, plane_from_mount(Tt), rng, cfg.floor)
+            if tilted.refined and (not fit.refined or tilted.inliers > fit.inliers):
+                fit, T0 = tilted, Tt
         if not fit.refined:
             return FrameResult(NO_FLOOR, f"floor not in view ({fit.candidates} points near the expected floor, "
                                f"{fit.inliers} on a plane)", [], fit, None), None, []
@@ -254,6 +266,11 @@ class Recognizer:
         return FrameResult(OK, "", [], fit, T, timings, len(cands)), ctx, cands
 
     # ---- parts ------------------------------------------------------------------------------------
+    def _frame_rng(self, frame: Frame) -> np.random.Generator:
+        """RANSAC's generator for this frame: seeded by the recognizer's seed and the frame's stamp, so a frame
+        gives the same floor whatever frames came (or were skipped) before it."""
+        return np.random.default_rng([self._seed, int(round(frame.stamp * 1e6)) & 0xFFFFFFFFFFFF])
+
     def _ray_range(self, cam: CameraModel, plane: FloorPlane) -> np.ndarray:
         key = (cam, np.round(plane.n, 4).tobytes(), round(plane.h, 4))
         if key not in self._ray_cache:
@@ -378,6 +395,7 @@ class Recognizer:
         hull_xy = sh.hull_centre(Pb[:, :2]) if solid else None
         with_depth = M & ctx.valid[ys, xs]
         z_sparse = float(np.percentile(ctx.hgt[ys, xs][with_depth], 95)) if with_depth.sum() >= 5 else float("nan")
+        f[F["z_sparse"]] = z_sparse
         zt = z_top if solid else z_sparse
         if not (math.isfinite(zt) and 0.01 < zt < cfg.max_height):
             zt = self._hollow_z_top()
@@ -389,9 +407,17 @@ class Recognizer:
         if fp is not None:
             f[F["far_rough"]], f[F["far_span"]], f[F["far_peaks"]] = fp
         f[F["top_bright"]] = _top_brightness(ctx.hsv[ys, xs, 2], M)
+        # the top face needs the outline's top and sides inside the image (a cut foot does not matter)
+        cut_top = c.x0 <= 0 or c.y0 <= 0 or c.x0 + w >= cam.width
+        bt = sh.bright_top_features(ctx.hsv[ys, xs, 2], M, c.x0, c.y0, ctx.K, T, zt) if not cut_top else None
+        if bt is not None:
+            f[F["btop_solidity"]], f[F["btop_circularity"]] = bt[0], bt[1]
         cam_xy = T[:2, 3]
         dist = float(np.hypot(*(xy - cam_xy)))
         f[F["elevation"]] = math.atan2(T[2, 3] - zt / 2, max(dist, 1e-3))
+        if coverage < cfg.hollow_coverage:
+            # the few returns of a hollow object tell its height (z_sparse) but not its shape
+            f[_DEPTH_SHAPE] = np.nan
         pc = self.classifier.vote(ctx.hsv[ys, xs][M])
         return Measured(c, f, pc, solid, n_d, n_total, coverage, partial, rng_m, m_px, zt, z_sparse,
                         hull_xy, sil_xy, sphere)
@@ -430,6 +456,10 @@ class Recognizer:
             return 0.05
         zs = [c.z_top for c in self.model.shape.classes if c.hollow and math.isfinite(c.z_top)]
         return float(np.mean(zs)) if zs else 0.05
+
+
+_DEPTH_SHAPE = [sh.INDEX[n] for n in ("z_top", "flat_top", "sphere_rms", "sphere_ratio", "top_solidity",
+                                        "top_circularity", "top_defect", "top_vertices", "top_aspect")]
 
 
 @dataclass
