@@ -15,8 +15,12 @@ truth.
                                  well-tracked heading, then retrace toward the last well-tracked place)
 
 The path is also left for a replan when the mapper's grid shows an obstacle on what remains of it, or when
-the robot is off it. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS (that many iterations
-without getting closer to the goal), TRACKING_LOST (recovery did not bring tracking back), PLAN_FAILED,
+the robot is off it. A plan refused because the start is within the clearance of an obstacle (a few cm of pose
+error at the end of a path) is answered by backing off along the robot's axis (no turn: the camera keeps its
+view) and replanning. Proximity exploration turns slowly (the floor is checked on every frame), faces the
+nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
+place. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS (that many iterations without getting
+closer to the goal or learning a larger part of the map), TRACKING_LOST (recovery did not bring tracking back), PLAN_FAILED,
 NO_POSE. Frontier clusters that proximity exploration has faced `blacklist_attempts` times without their
 going away are blacklisted (explore_lite style) and published for the mapper to leave out.
 """
