@@ -117,8 +117,9 @@ def test_partial_paths_proximity_exploration_and_replanning_until_success():
     assert Phase.EXPLORING in phases and phases.index(Phase.EXPLORING) > phases.index(Phase.FOLLOWING)
 
 
-def test_proximity_exploration_stops_at_the_floor_and_rotates_back():
-    """Facing a frontier at +90 degrees, but associated points drop under 100 beyond +40 degrees."""
+def _frontier_beyond_the_floor_world() -> World:
+    """One partial path 1 m ahead, then nothing known; a frontier at +90 degrees, but the associated points
+    drop under 100 beyond +40 degrees."""
     calls = {"n": 0}
 
     def planner(world, start, goal):
@@ -128,7 +129,12 @@ def test_proximity_exploration_stops_at_the_floor_and_rotates_back():
         return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
 
     points = lambda p: 80 if wrap(p[2]) > math.radians(40) else 400  # noqa: E731
-    w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    return World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+
+
+def test_proximity_exploration_stops_at_the_floor_and_rotates_back():
+    """Facing a frontier at +90 degrees, but associated points drop under 100 beyond +40 degrees."""
+    w = _frontier_beyond_the_floor_world()
     nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1))
     out = w.run(nav)
     assert out.cause is Cause.NO_PROGRESS
@@ -301,16 +307,7 @@ def test_a_start_too_close_with_no_way_to_back_off_fails_as_a_plan_failure():
 
 
 def test_a_turn_that_met_the_floor_is_not_tried_again_from_the_same_place():
-    calls = {"n": 0}
-
-    def planner(world, start, goal):
-        calls["n"] += 1
-        if calls["n"] == 1:
-            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
-        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
-
-    points = lambda p: 80 if wrap(p[2]) > math.radians(40) else 400  # noqa: E731
-    w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    w = _frontier_beyond_the_floor_world()
     nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=4, blacklist_attempts=10))
     out = w.run(nav)
     assert out.cause is Cause.NO_PROGRESS and nav.proximity_explorations >= 3
