@@ -52,7 +52,10 @@ def test_bridge_drives_the_firmware_in_simavr(stack, simavr):
     start = obs.last()
     # 0.2 m/s until 0.25 m are done: by distance, since the harness's clock lags the wall on a loaded host
     t_last = ex.drive_until(0.2, 0.0, lambda: distance(start, obs.last()) > 0.25)
-    cruise = [o.linear for o in obs.samples() if t_last - 0.3 <= o.t <= t_last]  # the board's measured speed
+    # the board's measured speed once past the ramp (0.04 m at 0.5 m/s^2): chosen by distance too, since on a
+    # loaded host the bridge may read several telemetry frames at once (the same receipt time for all)
+    cruise = [o.linear for o in obs.samples() if o.t <= t_last and 0.12 <= distance(start, o) <= 0.25]
+    assert len(cruise) >= 5, f"{len(cruise)} odometry samples while cruising"
     wait_for(lambda: obs.last().t > t_last + 1.2, what="1.2 s more")
     stop_s = obs.stop_time_after(t_last)
     end = obs.last()
