@@ -278,14 +278,19 @@ class Bus(ABC):
     # ---- delivery, called from transport threads ----------------------------------------
     def _deliver(self, sub: _Sub, key: str, encoding: str, data: bytes) -> None:
         with self._cv:
-            if sub.closed or self._closed:
-                return
-            sub.received += 1
-            if sub.qos is Qos.LATEST and len(sub.buf) >= sub.depth:
-                sub.buf.popleft()
-                sub.dropped += 1
-            sub.buf.append((key, encoding, data))
-            self._cv.notify()
+            if self._buffer(sub, key, encoding, data):
+                self._cv.notify()
+
+    def _buffer(self, sub: _Sub, key: str, encoding: str, data: bytes) -> bool:
+        """Queue a sample on `sub` (latest-wins drops the oldest); False when closed. Hold `_cv`."""
+        if sub.closed or self._closed:
+            return False
+        sub.received += 1
+        if sub.qos is Qos.LATEST and len(sub.buf) >= sub.depth:
+            sub.buf.popleft()
+            sub.dropped += 1
+        sub.buf.append((key, encoding, data))
+        return True
 
     def _decode_failed(self, key: str, err: Exception) -> None:
         self.counters[f"decode_error:{key}"] += 1

@@ -74,18 +74,25 @@ class InProcBus(Bus):
             self._enqueue_job(key, lambda: self._handle_query(key, req_type, reply_type, handler, encoding, data,
                                                               reply, reply_err))
 
+        self._register_queryable(key, serve)
+
+    def _register_queryable(self, key: str, serve: Callable[..., None]) -> None:
         with self.hub.lock:
             if key in self.hub.queryables:
                 raise RuntimeError(f"{key!r} is already served by {self.hub.queryables[key][0].service}")
             self.hub.queryables[key] = (self, serve)
         self._my_queryables.append(key)
 
-    def _query(self, key: str, encoding: str, data: bytes, timeout: float) -> tuple[str, bytes]:
+    def _queryable_of(self, key: str) -> tuple[InProcBus, Callable[..., None]]:
+        """(owner, serve) of the queryable on `key`; QueryError when nobody serves it."""
         with self.hub.lock:
             entry = self.hub.queryables.get(key)
         if entry is None:
             raise QueryError(f"no queryable on {key}")
-        owner, serve = entry
+        return entry
+
+    def _query(self, key: str, encoding: str, data: bytes, timeout: float) -> tuple[str, bytes]:
+        owner, serve = self._queryable_of(key)
         done = threading.Event()
         result: dict[str, Any] = {}
 

@@ -27,7 +27,6 @@ from typing import Any
 
 from runtime.bus.base import Bus, QueryError, Role, _Sub, _Timer
 from runtime.bus.inproc import Hub, InProcBus
-from runtime.keys import Qos
 
 log = logging.getLogger("lockstep")
 
@@ -110,13 +109,8 @@ class LockstepBus(InProcBus):
 
     def _deliver(self, sub: _Sub, key: str, encoding: str, data: bytes) -> None:
         with self._cv:
-            if sub.closed or self._closed:
+            if not self._buffer(sub, key, encoding, data):
                 return
-            sub.received += 1
-            if sub.qos is Qos.LATEST and len(sub.buf) >= sub.depth:
-                sub.buf.popleft()
-                sub.dropped += 1
-            sub.buf.append((key, encoding, data))
         with self.hub.lock:
             self.hub.fifo.append((self, sub, None))
 
@@ -144,18 +138,10 @@ class LockstepBus(InProcBus):
         def serve(encoding: str, data: bytes, reply, reply_err) -> None:
             self._handle_query(key, req_type, reply_type, handler, encoding, data, reply, reply_err)
 
-        with self.hub.lock:
-            if key in self.hub.queryables:
-                raise RuntimeError(f"{key!r} is already served by {self.hub.queryables[key][0].service}")
-            self.hub.queryables[key] = (self, serve)
-        self._my_queryables.append(key)
+        self._register_queryable(key, serve)
 
     def _query(self, key: str, encoding: str, data: bytes, timeout: float) -> tuple[str, bytes]:
-        with self.hub.lock:
-            entry = self.hub.queryables.get(key)
-        if entry is None:
-            raise QueryError(f"no queryable on {key}")
-        owner, serve = entry
+        owner, serve = self._queryable_of(key)
         if owner is self:
             raise QueryError(f"{self.service} queried its own queryable {key}")
         result: dict[str, Any] = {}
