@@ -18,8 +18,10 @@ from __future__ import annotations
 import argparse
 import http.client
 import json
+import math
 import os
 import re
+import resource
 import shutil
 import signal
 import socket
@@ -141,9 +143,16 @@ def start_bridge(stack: Stack):
     from runtime.bus.zenoh_bus import ZenohBus, zenoh_config
 
     writes: list[tuple[float, float, float]] = []
+    received: list[tuple[float, float]] = []  # (monotonic receipt, the gateway's wall stamp) of each engage
     lock = threading.Lock()
 
     class TimedBridge(MotorBridgeNode):
+        def on_estop(self, msg) -> None:
+            if msg.engaged:
+                with lock:
+                    received.append((time.monotonic(), msg.header.stamp.seconds + msg.header.stamp.nanos * 1e-9))
+            super().on_estop(msg)
+
         def _write_command(self, left: float, right: float) -> None:
             super()._write_command(left, right)
             with lock:
@@ -160,13 +169,41 @@ def start_bridge(stack: Stack):
         with lock:
             return [w for w in writes if w[0] >= t0]
 
-    return node, since
+    def engages_since(t0: float) -> list[tuple[float, float]]:
+        with lock:
+            return [r for r in received if r[0] >= t0]
+
+    return node, since, engages_since
 
 
-def run_wrk(port: int, seconds: float, connections: int, threads: int) -> dict:
-    out = subprocess.run(["wrk", f"-t{threads}", f"-c{connections}", f"-d{seconds:g}s", "--latency", "--timeout", "5s",
-                          f"http://127.0.0.1:{port}/api/v1/status"], capture_output=True, text=True, timeout=seconds + 60)
-    text = out.stdout
+WRK_PACED = """-- every connection waits {delay} ms after each response before its next request
+function delay()
+  return {delay}
+end
+"""
+
+
+def run_wrk(port: int, seconds: float, connections: int, threads: int, pace_ms: int = 0) -> dict:
+    """wrk on GET /status; with `pace_ms`, each connection waits that long after every response (a Lua `delay`):
+    an offered rate of about connections / (pace + latency) instead of a closed loop. wrk's own CPU is measured."""
+    args = ["wrk", f"-t{threads}", f"-c{connections}", f"-d{seconds:g}s", "--latency", "--timeout", "5s"]
+    script = None
+    if pace_ms:
+        script = tempfile.NamedTemporaryFile("w", prefix="bench-gateway-pace-", suffix=".lua", delete=False)  # noqa: SIM115
+        script.write(WRK_PACED.format(delay=int(pace_ms)))
+        script.close()
+        args += ["-s", script.name]
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.monotonic()
+    try:
+        proc = subprocess.Popen([*args, f"http://127.0.0.1:{port}/api/v1/status"], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        text, _ = proc.communicate(timeout=seconds + 60)
+        wall = time.monotonic() - t0
+        ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    finally:
+        if script is not None:
+            os.unlink(script.name)
     rps = float(re.search(r"Requests/sec:\s+([\d.]+)", text).group(1))
     lat = {m.group(1): _ms(m.group(2), m.group(3)) for m in re.finditer(r"^\s+(50|75|90|99)%\s+([\d.]+)(us|ms|s)\s*$",
                                                                           text, re.M)}
@@ -175,7 +212,29 @@ def run_wrk(port: int, seconds: float, connections: int, threads: int) -> dict:
     total = int(re.search(r"(\d+) requests in", text).group(1))
     return {"rps": rps, "p50_ms": lat.get("50"), "p90_ms": lat.get("90"), "p99_ms": lat.get("99"), "requests": total,
             "non_2xx": int(errors.group(1)) if errors else 0,
-            "socket_errors": sum(map(int, sock.groups())) if sock else 0, "raw": text}
+            "socket_errors": sum(map(int, sock.groups())) if sock else 0, "raw": text,
+            "wall_s": wall, "wrk_cpu_s": ru.ru_utime + ru.ru_stime - ru0.ru_utime - ru0.ru_stime}
+
+
+def thread_sched(pid: int) -> dict[int, tuple[float, float]]:
+    """Per thread of `pid`: (seconds on a CPU, seconds runnable but waiting for one) so far (/proc/.../schedstat)."""
+    out = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            run_ns, wait_ns, _ = (int(x) for x in (task / "schedstat").read_text().split())
+        except (OSError, ValueError):
+            continue
+        out[int(task.name)] = (run_ns / 1e9, wait_ns / 1e9)
+    return out
+
+
+def sched_during(before: dict, after: dict, seconds: float) -> dict:
+    """The gateway's busiest thread during a window (its HTTP event loop under wrk): the share of the window it ran
+    and the share it was runnable but waited for a CPU (taken by other processes: the machine, not the gateway)."""
+    deltas = [(after[t][0] - before.get(t, (0.0, 0.0))[0], after[t][1] - before.get(t, (0.0, 0.0))[1]) for t in after]
+    run, wait = max(deltas, default=(0.0, 0.0))
+    return {"busiest_thread_ran": run / seconds, "busiest_thread_waited_for_cpu": wait / seconds,
+            "all_threads_waited_for_cpu_s": sum(w for _, w in deltas)}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -193,6 +252,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=15.0, help="wrk run [s]")
     ap.add_argument("--connections", type=int, default=50)
     ap.add_argument("--threads", type=int, default=2, help="wrk threads")
+    ap.add_argument("--pace-ms", type=int, default=50, help="paced wrk run: each connection waits this long after "
+                    "each response (about connections / pace offered: 1000 req/s at 50 x 50 ms); 0: none")
+    ap.add_argument("--paced-duration", type=float, default=10.0, help="paced wrk run [s]")
+    ap.add_argument("--idle", type=float, default=3.0, help="measure the gateway's CPU without HTTP load first [s]")
     ap.add_argument("--trials", type=int, default=40, help="e-stop trials")
     ap.add_argument("--services", default="", help="comma-separated stack services (default: all but the bridge)")
     ap.add_argument("--keep", action="store_true", help="keep the logs folder")
@@ -221,17 +284,30 @@ def main(argv: list[str] | None = None) -> int:
                     break
             except OSError:
                 time.sleep(0.3)
-        node, since = start_bridge(stack)
+        node, since, engages_since = start_bridge(stack)
         api = Http(stack.http_port)
         while time.monotonic() < end and not api.request("GET", "/status")[1]["services"].get("executive"):
             time.sleep(0.3)
-        print("stack up; wrk on GET /api/v1/status ...", flush=True)
         gw_pid = stack.pid("gateway")
         c0, t0 = cpu_seconds(gw_pid), time.monotonic()
-        w = run_wrk(stack.http_port, a.duration, a.connections, a.threads)
-        c1, t1 = cpu_seconds(gw_pid), time.monotonic()
-        w["gw_cpu_ms_per_req"] = (c1 - c0) / max(1, w["requests"]) * 1000
-        w["gw_cores"] = (c1 - c0) / (t1 - t0)
+        time.sleep(a.idle)
+        idle_cores = (cpu_seconds(gw_pid) - c0) / (time.monotonic() - t0)  # the bus inputs alone, no HTTP
+        print("stack up; wrk on GET /api/v1/status ...", flush=True)
+
+        def measured(pace_ms: int, seconds: float) -> dict:
+            c0, t0, s0 = cpu_seconds(gw_pid), time.monotonic(), thread_sched(gw_pid)
+            w = run_wrk(stack.http_port, seconds, a.connections, a.threads, pace_ms)
+            c1, t1, s1 = cpu_seconds(gw_pid), time.monotonic(), thread_sched(gw_pid)
+            w["gw_cpu_ms_per_req"] = (c1 - c0) / max(1, w["requests"]) * 1000
+            w["gw_cores"] = (c1 - c0) / (t1 - t0)
+            w["wrk_cores"] = w["wrk_cpu_s"] / w["wall_s"]
+            w.update(sched_during(s0, s1, t1 - t0))
+            return w
+
+        load0 = os.getloadavg()[0]
+        w = measured(0, a.duration)
+        load1 = os.getloadavg()[0]
+        paced = measured(a.pace_ms, a.paced_duration) if a.pace_ms else None
         api = Http(stack.http_port)  # a fresh connection: the one above sat idle beyond the keep-alive
 
         from runtime.bus import Role
@@ -251,6 +327,7 @@ def main(argv: list[str] | None = None) -> int:
 
         threading.Thread(target=drive_loop, daemon=True).start()
         lat: list[float] = []
+        parts: list[dict] = []
         misses = 0
         print(f"e-stop trials ({a.trials}) ...", flush=True)
         for i in range(a.trials):
@@ -264,8 +341,9 @@ def main(argv: list[str] | None = None) -> int:
                 misses += 1
                 continue
             time.sleep(0.1 + 0.05 * (i % 5))  # a little later each time: phases against the bridge's 50 ms tick
-            t0 = time.monotonic()
+            t0, t0_wall = time.monotonic(), time.time()
             code, _ = api.request("POST", "/estop", {"reason": f"bench trial {i}"})
+            t_resp = time.monotonic()
             deadline = time.monotonic() + 5
             zero = None
             while zero is None and time.monotonic() < deadline:
@@ -276,6 +354,12 @@ def main(argv: list[str] | None = None) -> int:
                 misses += 1
                 continue
             lat.append((zero - t0) * 1000)
+            got = engages_since(t0)
+            # where the time went: the gateway's publish (its wall-clock stamp on the message), the bridge's receipt,
+            # the zero written; and when the HTTP response came back
+            parts.append({"total": (zero - t0) * 1000, "response": (t_resp - t0) * 1000,
+                          "published": (got[0][1] - t0_wall) * 1000 if got else None,
+                          "received": (got[0][0] - t0) * 1000 if got else None})
         stop.set()
         api.request("DELETE", "/estop")
         tool.close()
@@ -286,28 +370,74 @@ def main(argv: list[str] | None = None) -> int:
         if not a.keep:
             shutil.rmtree(tmp, ignore_errors=True)
 
-    print()
-    print(f"{'figure':<34} {'value':>10}")
-    print(f"{'status requests/s (wrk)':<34} {w['rps']:>10.0f}")
-    print(f"{'status latency p50 [ms]':<34} {w['p50_ms']:>10.2f}")
-    print(f"{'status latency p99 [ms]':<34} {w['p99_ms']:>10.2f}")
-    print(f"{'status requests (non-2xx, sock err)':<34} {w['requests']:>10d} ({w['non_2xx']}, {w['socket_errors']})")
-    print(f"{'gateway CPU per status request [ms]':<34} {w['gw_cpu_ms_per_req']:>10.3f}")
-    print(f"{'gateway CPU during wrk [cores]':<34} {w['gw_cores']:>10.2f}")
+    def r(v, n=2):
+        return None if v is None else round(v, n)
+
+    def slowest_parts() -> dict | None:
+        if not parts:
+            return None
+        worst = max(parts, key=lambda p: p["total"])
+        return {k: r(v) for k, v in worst.items()}
+
+    rows = [(f"GET /status, closed loop ({a.connections} connections, {a.threads} wrk threads, {a.duration:g} s)",
+             None, None)]
+
+    def wrk_rows(x: dict) -> list:
+        return [("  requests/s", x["rps"], ".0f"), ("  latency p50 [ms]", x["p50_ms"], ".2f"),
+                ("  latency p90 [ms]", x["p90_ms"], ".2f"), ("  latency p99 [ms]", x["p99_ms"], ".2f"),
+                ("  requests (non-2xx + socket errors)", f"{x['requests']} ({x['non_2xx'] + x['socket_errors']})", ""),
+                ("  gateway CPU per request [ms]", x["gw_cpu_ms_per_req"], ".3f"),
+                ("  gateway CPU [cores]", x["gw_cores"], ".2f"),
+                ("  gateway busiest thread ran [share]", x["busiest_thread_ran"], ".2f"),
+                ("  ... runnable, waiting for a CPU [share]", x["busiest_thread_waited_for_cpu"], ".2f"),
+                ("  wrk CPU [cores]", x["wrk_cores"], ".2f")]
+
+    rows += wrk_rows(w)
+    if paced is not None:
+        rows.append((f"GET /status, paced (each connection waits {a.pace_ms} ms after a response; "
+                     f"~{a.connections * 1000 // max(1, a.pace_ms)} req/s offered at most, {a.paced_duration:g} s)",
+                     None, None))
+        rows += wrk_rows(paced)
+    rows.append((f"POST /estop -> zero WHEEL_CMD at the bridge ({len(lat)} trials, {misses} missed)", None, None))
     if lat:
-        print(f"{'POST /estop -> zero WHEEL_CMD p50 [ms]':<34} {statistics.median(lat):>10.2f}")
-        print(f"{'POST /estop -> zero WHEEL_CMD p99 [ms]':<34} {percentile(lat, 99):>10.2f}")
-        print(f"{'  max [ms]':<34} {max(lat):>10.2f}")
-    print(f"{'e-stop trials (missed)':<34} {len(lat):>10d} ({misses})")
-    print(f"load average while measuring: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other work counts)")
+        rows += [("  p50 [ms]", statistics.median(lat), ".2f"), ("  p99 [ms]", percentile(lat, 99), ".2f"),
+                 ("  max [ms]", max(lat), ".2f")]
+        worst = slowest_parts()
+        for k, label in (("published", "gateway published"), ("received", "bridge received"),
+                         ("response", "HTTP response back")):
+            if worst.get(k) is not None:
+                rows.append((f"    slowest trial: {label} at [ms]", worst[k], ".2f"))
+        med = {k: statistics.median([p[k] for p in parts if p[k] is not None] or [math.nan])
+               for k in ("published", "received", "response")}
+        rows += [("  median: gateway published at [ms]", med["published"], ".2f"),
+                 ("  median: bridge received at [ms]", med["received"], ".2f"),
+                 ("  median: HTTP response back at [ms]", med["response"], ".2f")]
+    rows.append(("gateway CPU with no HTTP load (bus inputs) [cores]", idle_cores, ".3f"))
+    print()
+    for label, v, fmt in rows:
+        print(label if v is None else f"{label:<46} {format(v, fmt):>10}")
+    print(f"load average (1 min) before wrk {load0:.1f}, after wrk {load1:.1f}, at the end {os.getloadavg()[0]:.1f} "
+          f"on {os.cpu_count()} cores (all the machine's work counts)")
     result = {"status_rps": round(w["rps"], 1), "status_p50_ms": w["p50_ms"], "status_p99_ms": w["p99_ms"],
               "status_non_2xx": w["non_2xx"], "status_socket_errors": w["socket_errors"],
               "gateway_cpu_ms_per_status": round(w["gw_cpu_ms_per_req"], 3), "gateway_cores": round(w["gw_cores"], 2),
-              "estop_to_stop_p50_ms": round(statistics.median(lat), 2) if lat else None,
-              "estop_to_stop_p99_ms": round(percentile(lat, 99), 2) if lat else None,
+              "gateway_thread_ran": r(w["busiest_thread_ran"]),
+              "gateway_thread_waited_for_cpu": r(w["busiest_thread_waited_for_cpu"]),
+              "wrk_cores": r(w["wrk_cores"]),
+              "paced_pace_ms": a.pace_ms if paced else None,
+              "paced_status_rps": r(paced["rps"], 1) if paced else None,
+              "paced_status_p50_ms": paced["p50_ms"] if paced else None,
+              "paced_status_p99_ms": paced["p99_ms"] if paced else None,
+              "paced_gateway_thread_waited_for_cpu": r(paced["busiest_thread_waited_for_cpu"]) if paced else None,
+              "estop_to_stop_p50_ms": r(statistics.median(lat)) if lat else None,
+              "estop_to_stop_p99_ms": r(percentile(lat, 99)) if lat else None,
+              "estop_to_stop_max_ms": r(max(lat)) if lat else None,
+              "estop_slowest_trial_ms": slowest_parts(),
               "estop_trials": len(lat), "estop_missed": misses, "connections": a.connections,
               "wrk_threads": a.threads, "duration_s": a.duration,
+              "gateway_idle_cores": r(idle_cores, 3),
               "services": [s.name for s in stack.services] + ["motor_bridge"],
+              "load_average_1m_before_wrk": round(load0, 1), "load_average_1m_after_wrk": round(load1, 1),
               "load_average_1m": round(os.getloadavg()[0], 1), "cores": os.cpu_count()}
     print(json.dumps(result))
     return 0
