@@ -33,6 +33,8 @@ from gateway.store import Request as LogRow
 from gateway.store import body_text
 
 PREFIX = "/api/v1"
+STATUS_PATH = f"{PREFIX}/status"
+JSON = b"application/json"
 EVENT_KINDS = ("goal", "status", "estop", "health")
 READ_METHODS = ("GET", "HEAD", "OPTIONS")
 BEARER = HTTPBearer(auto_error=False, description="the API token (ROBOT_API_TOKEN)")
@@ -348,7 +350,11 @@ def create_app(backend: Backend, settings) -> FastAPI:
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
                            allow_methods=["GET", "POST", "DELETE"], allow_headers=["Authorization", "Content-Type"])
-    return RequestLog(app, backend, settings.max_body_bytes)
+    # GET /status, open and without CORS, is answered by the outer middleware itself from the same cache: the
+    # route's response bytes and headers, without FastAPI's routing, dependencies and middleware stack (a third
+    # of the CPU per request; the route stays, for the schema and for protected reads or CORS)
+    fast_status = status_cache if not (settings.protect_reads or settings.cors_origins) else None
+    return RequestLog(app, backend, settings.max_body_bytes, fast_status)
 
 
 class RequestLog:
@@ -356,8 +362,9 @@ class RequestLog:
     refuse a declared body beyond the limit with a JSON 413 at once (a chunked one is cut off by FastAPI's
     own limit of the same size)."""
 
-    def __init__(self, app: FastAPI, backend: Backend, max_body: int):
+    def __init__(self, app: FastAPI, backend: Backend, max_body: int, status_cache: StatusCache | None = None):
         self.app, self.backend, self.max_body = app, backend, max_body
+        self.status_cache = status_cache
 
     def __getattr__(self, name):  # openapi(), routes, ... of the wrapped app
         return getattr(self.app, name)
@@ -365,6 +372,13 @@ class RequestLog:
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
             await self.app(scope, receive, send)
+            return
+        if self.status_cache is not None and scope["path"] == STATUS_PATH and scope["method"] == "GET":
+            body = self.status_cache.body()
+            await send({"type": "http.response.start", "status": 200,
+                        "headers": [(b"content-length", str(len(body)).encode()), (b"content-type", JSON)]})
+            await send({"type": "http.response.body", "body": body})
+            self.backend.count_request(200)
             return
         state = scope.setdefault("state", {})
         body = bytearray()

@@ -10,7 +10,7 @@ import math
 import cv2
 import numpy as np
 import pytest
-from gw_helpers import AUTH, TOKEN, Rig
+from gw_helpers import AUTH, TOKEN, Rig, TestClient
 
 from gateway.core import Workspace, bearer_token, token_matches
 from gateway.node import GatewaySettings
@@ -156,6 +156,9 @@ def test_body_size_limit_and_cors(tmp_path):
         pre = r.client.options("/api/v1/goals", headers={"Origin": "http://other",
                                                          "Access-Control-Request-Method": "POST"})
         assert "access-control-allow-origin" not in pre.headers
+        # GET /status with CORS on goes through the route (and the CORS middleware), not the fast path
+        got = r.get("/status", headers={"Origin": "http://ui.local"})
+        assert got.status_code == 200 and got.headers["access-control-allow-origin"] == "http://ui.local"
     finally:
         r.close()
 
@@ -283,6 +286,19 @@ def test_status_body_is_built_once_per_change_and_at_most_max_age_old():
     assert json.loads(cache.body())["build"] == 2 and cache.body() is cache.body() and b.builds == 2
     fresh = StatusCache(b, max_age=0.0)  # ages and time-outs move with the clock alone: rebuilt when too old
     assert [json.loads(fresh.body())["build"] for _ in range(3)] == [3, 4, 5]
+
+
+def test_open_status_is_served_before_the_router_with_the_routes_bytes_and_headers(rig):
+    inner = TestClient(rig.client.app.app)  # the FastAPI app without the outer middleware: the route itself
+    before = rig.node.counters()["requests"]
+    fast, route = rig.get("/status"), inner.get("/api/v1/status")
+    assert fast.status_code == route.status_code == 200
+    assert fast.json().keys() == route.json().keys()  # the same cache (bus inputs may move it in between)
+    assert fast.headers["content-type"] == route.headers["content-type"] == "application/json"
+    assert int(fast.headers["content-length"]) == len(fast.content)
+    assert rig.node.counters()["requests"] == before + 1  # counted (only the outer one passes the counter)
+    assert rig.get("/status?anything=1").json().keys() == fast.json().keys()  # as the route: a query is ignored
+    assert rig.client.post("/api/v1/status", headers=AUTH).status_code == 405  # other methods: the router
 
 
 def test_status_shows_a_bus_input_at_once_however_long_the_cache_may_keep_it(tmp_path):
