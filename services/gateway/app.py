@@ -23,6 +23,7 @@ from fastapi.responses import JSONResponse, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from pydantic import Field, create_model
+from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gateway import convert, models
@@ -30,7 +31,7 @@ from gateway.core import EStopState, GoalRecord, Refused, Workspace, token_match
 from gateway.events import EventHub
 from gateway.mapimage import LAYERS
 from gateway.store import Request as LogRow
-from gateway.store import body_text
+from gateway.store import StoreError, body_text
 
 PREFIX = "/api/v1"
 STATUS_PATH = f"{PREFIX}/status"
@@ -53,6 +54,7 @@ class Backend(Protocol):
     def cancel(self, goal_id: str, req: LogRow) -> GoalRecord: ...
     def list_goals(self, state: str | None = None) -> list[GoalRecord]: ...
     def goal(self, goal_id: str) -> GoalRecord | None: ...
+    def stop_now(self, source: str, reason: str) -> None: ...
     def set_estop(self, engaged: bool, source: str, reason: str, req: LogRow | None) -> EStopState: ...
     def status_view(self) -> dict: ...
     def map_info(self) -> dict | None: ...
@@ -74,7 +76,8 @@ class ApiError(StarletteHTTPException):
 ERRORS = {401: {"model": models.Error, "description": "missing or wrong token"},
           404: {"model": models.Error}, 409: {"model": models.Error}, 413: {"model": models.Error},
           422: {"description": "invalid input (the field is named)"}, 429: {"model": models.Error},
-          503: {"model": models.Error, "description": "the executive is not reachable"}}
+          503: {"model": models.Error, "description": "the executive is not reachable, or the database cannot be "
+                                                          "written (an e-stop engage is in effect all the same)"}}
 
 
 def _pick(*codes: int) -> dict:
@@ -210,6 +213,10 @@ def create_app(backend: Backend, settings) -> FastAPI:
             headers["Allow"] = ", ".join(allowed)
         return JSONResponse({"detail": detail, "error": error}, status_code=exc.status_code, headers=headers or None)
 
+    @app.exception_handler(StoreError)
+    async def _database(request: Request, exc: StoreError):  # the health says degraded, with the reason
+        return JSONResponse({"detail": str(exc), "error": "database"}, status_code=503, headers={"Retry-After": "2"})
+
     @app.exception_handler(Refused)
     async def _refused(request: Request, exc: Refused):
         headers = {"Retry-After": "2"} if exc.http_status in (429, 503) else None
@@ -218,7 +225,7 @@ def create_app(backend: Backend, settings) -> FastAPI:
 
     # ---- goals ---------------------------------------------------------------------------------------
     @app.post(f"{PREFIX}/goals", status_code=202, response_model=models.GoalAccepted, dependencies=write,
-              responses=_pick(401, 409, 413, 422, 429), tags=["goals"],
+              responses=_pick(401, 409, 413, 422, 429, 503), tags=["goals"],
               summary="send a goal (map frame); the executive queues it")
     def post_goal(request: Request, body: goal_body):  # type: ignore[valid-type]
         problems = backend.workspace.problems(body.x, body.y)
@@ -259,16 +266,19 @@ def create_app(backend: Backend, settings) -> FastAPI:
     def get_estop():
         return JSONResponse(convert.estop_view(backend.estop))
 
-    @app.post(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write, responses=_pick(401, 413, 422),
-              tags=["e-stop"], summary="engage the e-stop (latched until DELETE /estop)")
-    def post_estop(request: Request, body: models.EStopRequest | None = None):
+    @app.post(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write,
+              responses=_pick(401, 413, 422, 503), tags=["e-stop"],
+              summary="engage the e-stop (latched until DELETE /estop)")
+    async def post_estop(request: Request, body: models.EStopRequest | None = None):
         request.state.logged = True
         reason = body.reason if body is not None else ""
-        e = backend.set_estop(True, f"api {_client(request)}", reason,
-                              _row(request, 200, body.model_dump_json() if body else ""))
+        source = f"api {_client(request)}"
+        backend.stop_now(source, reason)  # on the event loop, at once: in memory and on the bus, no disk
+        e = await run_in_threadpool(backend.set_estop, True, source, reason,  # then recorded (the disk)
+                                    _row(request, 200, body.model_dump_json() if body else ""))
         return JSONResponse(convert.estop_view(e))
 
-    @app.delete(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write, responses=_pick(401),
+    @app.delete(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write, responses=_pick(401, 503),
                 tags=["e-stop"], summary="release the e-stop (the robot waits for a new command)")
     def delete_estop(request: Request):
         request.state.logged = True

@@ -24,9 +24,10 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, model_validator
 
-from gateway import convert
+from gateway import convert, gcwatch
 from gateway.core import EStopState, GoalRecord, GoalState, Refusal, Refused, ServiceHealth, Workspace, apply_mirror
 from gateway.events import EventHub
+from gateway.gcwatch import GcWatch
 from gateway.store import Request, Store, StoreError
 from runtime import codec
 from runtime.bus import Qos, QueryError
@@ -103,6 +104,8 @@ class GatewaySettings(ServiceSettings):
     status_max_age: float = Field(0.05, ge=0, le=1.0, description="GET /status serves a body built at most this "
                                   "long ago when no bus input changed it since [s] (its ages and time-outs)")
     serve: bool = Field(True, description="run the HTTP server (off: the bus bridge alone, tests)")
+    gc_freeze: bool = Field(True, description="with serve: after start-up, freeze the objects made so far (gc.freeze) "
+                            "so that a full collection, which stops every thread, stays short")
 
     @model_validator(mode="after")
     def _token(self):
@@ -142,6 +145,8 @@ class GatewayNode(Node):
         self._cmd_lock = threading.Lock()  # one conversation with the executive at a time
         self.goals: dict[str, GoalRecord] = {g.id: g for g in self.store.goals()}
         self.estop = self.store.estop() or EStopState()
+        self._estop_lock = threading.Lock()  # self.estop and its publication; never held across the disk
+        self._estop_recorded = True  # self.estop is in the database (an engage is published first)
         self.mirror_revision = 0
         self._need_sync = True  # after a (re)start: ask the executive about every goal once
         self._status: mission.MissionStatus | None = None
@@ -179,8 +184,11 @@ class GatewayNode(Node):
         self._worker = threading.Thread(target=self._sync_loop, name="gateway-sync", daemon=True)
         self._worker.start()
         self.server = None
+        self.gc = GcWatch()
         if s.serve:
             self._start_http()
+            if s.gc_freeze:
+                self.log.info("%d objects of the start-up frozen (gc.freeze)", gcwatch.freeze())
 
     def _start_http(self) -> None:
         import uvicorn
@@ -210,6 +218,7 @@ class GatewayNode(Node):
             self._http.join(3.0)
         self._worker.join(3.0)
         self.store.close()
+        self.gc.close()
 
     def counters(self) -> dict[str, int]:
         out = dict(self.n)
@@ -219,6 +228,7 @@ class GatewayNode(Node):
                                                 and not g.state.terminal)
         out["db_writes"] = self.store.writes
         out["event_streams"] = self.events.streams
+        out.update(self.gc.counters())
         return out
 
     # ---- the executive ---------------------------------------------------------------------------
@@ -372,14 +382,36 @@ class GatewayNode(Node):
             return self.goals.get(goal_id)
 
     # ---- REST: e-stop ----------------------------------------------------------------------------
+    def stop_now(self, source: str, reason: str) -> None:
+        """An engage's first half, from any thread (the HTTP event loop): the e-stop engaged in memory and on the
+        bus at once, without the disk and without the mutex a database write may hold; set_estop(True, ...) then
+        records it, cancels what it cancels and tells."""
+        with self._estop_lock:
+            if self.estop.engaged:
+                return
+            self.estop = EStopState(True, source, reason, time.time())
+            self._estop_recorded = False
+            self._publish_estop_locked()
+        self._status_changed()
+
     def set_estop(self, engaged: bool, source: str, reason: str, req: Request | None) -> EStopState:
-        """Engage or release (the API; an engage also from the bus). Persisted before it is published."""
+        """Engage or release (the API; an engage also from the bus). An engage is published before it is
+        persisted (stopping never waits for the disk, and a database that cannot be written does not keep the
+        robot moving); a release is persisted before it is published."""
         now = time.time()
         with self._mutex:
-            changed = engaged != self.estop.engaged
-            new = EStopState(engaged, source, reason, now) if changed else self.estop
-            if changed and not engaged:
-                new.reason = reason or "released"
+            with self._estop_lock:
+                cur = self.estop
+                fresh = engaged and cur.engaged and not self._estop_recorded  # stop_now() took it just now
+                changed = fresh or engaged != cur.engaged
+                new = cur if fresh or not changed else EStopState(engaged, source, reason, now)
+                if changed and not engaged:
+                    new.reason = reason or "released"
+                if engaged and changed and not fresh:  # stop first (an engage from the bus, or without stop_now)
+                    self.estop, self._estop_recorded = new, False
+                    self._publish_estop_locked()
+            if engaged and changed:
+                self._status_changed()
             dropped = []
             if engaged and changed:
                 for g in self.goals.values():  # as the executive does with its queued missions
@@ -390,21 +422,28 @@ class GatewayNode(Node):
             if req is not None:
                 req.outcome = ("engaged" if engaged else "released") + ("" if changed else " (already)")
             self._write(dropped, req, new if changed else None)
-            self.estop = new
+            with self._estop_lock:
+                self.estop, self._estop_recorded = new, True
+                if changed and not engaged:
+                    self._publish_estop_locked()
             self._status_changed()
         if changed:
             self.n["estop_engaged" if engaged else "estop_released"] += 1
             self.log.warning("e-stop %s by %s%s", "ENGAGED" if engaged else "released", source,
                              f": {reason}" if reason else "")
-            self.publish_estop()
             self.events.publish("estop", convert.estop_view(new))
             for g in dropped:
                 self._goal_event(g)
         return new
 
     def publish_estop(self) -> None:
-        with self._mutex:
-            e = self.estop
+        """The latched state on robot/safety/estop (every estop_period, and at once on a change)."""
+        with self._estop_lock:
+            self._publish_estop_locked()
+
+    def _publish_estop_locked(self) -> None:
+        # under _estop_lock: the periodic republication never sends a state older than one already sent
+        e = self.estop
         if not self.bus.closed:
             src = f"gateway ({e.source})" if e.source else "gateway"
             self.estop_pub.put(convert.estop_msg(EStopState(e.engaged, src, e.reason, e.since), self.header("")))

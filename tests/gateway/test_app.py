@@ -232,6 +232,49 @@ def test_estop_latched_engage_from_any_operator_release_only_through_the_api(rig
     assert Store(rig.settings.db_path).estop().engaged
 
 
+def test_an_engage_is_on_the_bus_before_it_is_on_disk_and_a_release_after(rig, monkeypatch):
+    import threading
+
+    from gateway.store import StoreError
+
+    real_write, disk = rig.node.store.write, threading.Event()
+
+    def slow_write(*a, **kw):  # a disk that takes its time
+        assert disk.wait(10), "the test did not let the write go"
+        return real_write(*a, **kw)
+
+    monkeypatch.setattr(rig.node.store, "write", slow_write)
+    replies = []
+    t = threading.Thread(target=lambda: replies.append(rig.client.post("/api/v1/estop", json={"reason": "r"},
+                                                                       headers=AUTH)))
+    t.start()
+    try:  # the wheels are told to stop while the database write has not even started
+        wait_for(lambda: (m := rig.estops.last()) is not None and m.engaged and m.reason == "r",
+                 what="the engage on the bus before the write")
+        assert not replies and not Store(rig.settings.db_path).estop()
+    finally:
+        disk.set()
+        t.join(10)
+    assert replies[0].status_code == 200 and replies[0].json()["engaged"]
+    assert Store(rig.settings.db_path).estop().engaged and rig.node.n["estop_engaged"] == 1
+
+    def failing_write(*a, **kw):
+        raise StoreError("cannot write the gateway database: disk I/O error")
+
+    monkeypatch.setattr(rig.node.store, "write", failing_write)
+    d = rig.delete("/estop")  # a release that cannot be recorded does not happen
+    assert d.status_code == 503 and d.json()["error"] == "database"
+    assert rig.node.estop.engaged and rig.get("/estop").json()["engaged"] and rig.estops.last().engaged
+    monkeypatch.setattr(rig.node.store, "write", real_write)
+    assert rig.delete("/estop").status_code == 200
+    wait_for(lambda: not rig.estops.last().engaged, what="the release on the bus")
+    monkeypatch.setattr(rig.node.store, "write", failing_write)
+    e = rig.client.post("/api/v1/estop", json={"reason": "no disk"}, headers=AUTH)
+    assert e.status_code == 503 and "disk I/O error" in e.json()["detail"]  # not recorded, and said so ...
+    assert rig.node.estop.engaged and rig.estops.last().engaged  # ... but the robot is stopped all the same
+    wait_for(lambda: rig.get("/status").json()["estop"]["engaged"], what="the engage in /status")
+
+
 def test_status_and_map(rig):
     assert rig.get("/map").status_code == 404 and rig.get("/map.png").json()["error"] == "no_map"
     pubs = InputPubs(rig)
