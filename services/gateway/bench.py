@@ -144,7 +144,7 @@ def start_bridge(stack: Stack):
 
     writes: list[tuple[float, float, float]] = []
     received: list[tuple[float, float]] = []  # (monotonic receipt, the gateway's wall stamp) of each engage
-    lock = threading.Lock()
+    lock = threading.Condition()  # notified on every write: the bench waits without polling (no CPU, no GIL)
 
     class TimedBridge(MotorBridgeNode):
         def on_estop(self, msg) -> None:
@@ -157,6 +157,7 @@ def start_bridge(stack: Stack):
             super()._write_command(left, right)
             with lock:
                 writes.append((time.monotonic(), left, right))
+                lock.notify_all()
                 if len(writes) > 20000:
                     del writes[:10000]
 
@@ -165,15 +166,29 @@ def start_bridge(stack: Stack):
     node = TimedBridge(bus, settings)
     node.start()
 
-    def since(t0: float) -> list[tuple[float, float, float]]:
+    def wait_write(t0: float, pred, timeout: float) -> float | None:
+        """The time of the first write at or after t0 with pred(left, right), waiting up to `timeout`."""
+        end = time.monotonic() + timeout
         with lock:
-            return [w for w in writes if w[0] >= t0]
+            while True:
+                hit = None
+                for t, left, right in writes[::-1]:
+                    if t < t0:
+                        break
+                    if pred(left, right):
+                        hit = t
+                if hit is not None:
+                    return hit
+                rest = end - time.monotonic()
+                if rest <= 0:
+                    return None
+                lock.wait(rest)
 
     def engages_since(t0: float) -> list[tuple[float, float]]:
         with lock:
             return [r for r in received if r[0] >= t0]
 
-    return node, since, engages_since
+    return node, wait_write, engages_since
 
 
 WRK_PACED = """-- every connection waits {delay} ms after each response before its next request
@@ -284,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
                     break
             except OSError:
                 time.sleep(0.3)
-        node, since, engages_since = start_bridge(stack)
+        node, wait_write, engages_since = start_bridge(stack)
         api = Http(stack.http_port)
         while time.monotonic() < end and not api.request("GET", "/status")[1]["services"].get("executive"):
             time.sleep(0.3)
@@ -315,6 +330,11 @@ def main(argv: list[str] | None = None) -> int:
         from runtime.msgs import drive
 
         tool = ZenohBus("robotctl", zenoh_config("client", [], [f"tcp/127.0.0.1:{stack.port}"]), Role.TOOL)
+        from runtime.msgs import system
+
+        health: list = []  # the gateway's health counters (cumulative): its garbage collections
+        tool.subscribe("robot/health/status/gateway", system.HealthStatus,
+                       lambda m: m.counters and health.append(dict(m.counters)))
         cmd = tool.publisher("robot/drive/cmd_vel", drive.VelocityCommand)
         driving = threading.Event()
         stop = threading.Event()
@@ -334,21 +354,14 @@ def main(argv: list[str] | None = None) -> int:
             api.request("DELETE", "/estop")
             driving.set()
             t_rel = time.monotonic()
-            deadline = t_rel + 10
-            while not any(abs(left) > 0 for _, left, _ in since(t_rel)) and time.monotonic() < deadline:
-                time.sleep(0.01)
-            if time.monotonic() >= deadline:
+            if wait_write(t_rel, lambda left, right: abs(left) > 0, 10.0) is None:
                 misses += 1
                 continue
             time.sleep(0.1 + 0.05 * (i % 5))  # a little later each time: phases against the bridge's 50 ms tick
             t0, t0_wall = time.monotonic(), time.time()
             code, _ = api.request("POST", "/estop", {"reason": f"bench trial {i}"})
             t_resp = time.monotonic()
-            deadline = time.monotonic() + 5
-            zero = None
-            while zero is None and time.monotonic() < deadline:
-                zero = next((t for t, left, right in since(t0) if left == 0 and right == 0), None)
-                time.sleep(0.001)
+            zero = wait_write(t0, lambda left, right: left == 0 and right == 0, 5.0)
             driving.clear()
             if code != 200 or zero is None:
                 misses += 1
@@ -362,6 +375,10 @@ def main(argv: list[str] | None = None) -> int:
                           "received": (got[0][0] - t0) * 1000 if got else None})
         stop.set()
         api.request("DELETE", "/estop")
+        n_health, end = len(health), time.monotonic() + 5
+        while len(health) == n_health and time.monotonic() < end:  # one report after everything
+            time.sleep(0.1)
+        gc_counts = {k: v for k, v in (health[-1] if health else {}).items() if k.startswith("gc_")}
         tool.close()
     finally:
         if node is not None:
@@ -413,6 +430,10 @@ def main(argv: list[str] | None = None) -> int:
                  ("  median: bridge received at [ms]", med["received"], ".2f"),
                  ("  median: HTTP response back at [ms]", med["response"], ".2f")]
     rows.append(("gateway CPU with no HTTP load (bus inputs) [cores]", idle_cores, ".3f"))
+    if gc_counts:
+        rows += [("gateway full GC collections (whole bench)", gc_counts.get("gc_full_collections", 0), "d"),
+                 ("  longest full GC pause [ms]", gc_counts.get("gc_full_pause_max_us", 0) / 1000, ".2f"),
+                 ("  longest young GC pause [ms]", gc_counts.get("gc_young_pause_max_us", 0) / 1000, ".2f")]
     print()
     for label, v, fmt in rows:
         print(label if v is None else f"{label:<46} {format(v, fmt):>10}")
@@ -435,7 +456,7 @@ def main(argv: list[str] | None = None) -> int:
               "estop_slowest_trial_ms": slowest_parts(),
               "estop_trials": len(lat), "estop_missed": misses, "connections": a.connections,
               "wrk_threads": a.threads, "duration_s": a.duration,
-              "gateway_idle_cores": r(idle_cores, 3),
+              "gateway_idle_cores": r(idle_cores, 3), "gateway_gc": gc_counts or None,
               "services": [s.name for s in stack.services] + ["motor_bridge"],
               "load_average_1m_before_wrk": round(load0, 1), "load_average_1m_after_wrk": round(load1, 1),
               "load_average_1m": round(os.getloadavg()[0], 1), "cores": os.cpu_count()}

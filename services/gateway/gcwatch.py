@@ -22,10 +22,14 @@ def freeze() -> int:
 
 class GcWatch:
     def __init__(self):
-        self.collections = [0, 0, 0]
-        self.max_pause_ms = [0.0, 0.0, 0.0]
+        self.reset()
         self._t0 = 0.0
         gc.callbacks.append(self._cb)
+
+    def reset(self) -> None:
+        """Count from now (after the start-up, whose imports and freeze collect too)."""
+        self.collections = [0, 0, 0]
+        self.max_pause_ms = [0.0, 0.0, 0.0]
 
     def _cb(self, phase: str, info: dict) -> None:
         if phase == "start":

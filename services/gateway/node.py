@@ -189,6 +189,7 @@ class GatewayNode(Node):
             self._start_http()
             if s.gc_freeze:
                 self.log.info("%d objects of the start-up frozen (gc.freeze)", gcwatch.freeze())
+        self.gc.reset()  # the counters count what came after the start-up
 
     def _start_http(self) -> None:
         import uvicorn
