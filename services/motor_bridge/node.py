@@ -323,8 +323,7 @@ class MotorBridgeNode(Node):
                 self._port.write(bp.encode_wheel_command(seq, left, right))
             except Exception as e:  # noqa: BLE001 - any port failure means: reopen
                 self.n["tx_errors"] += 1
-                self.log.warning("write to %s failed: %s", self.settings.port, e)
-                self._drop_port_locked()
+                self._lose_port_locked(self._port, f"write to {self.settings.port} failed ({e})")
                 return
             self.n["tx_frames"] += 1
             self._sent[seq] = self._now()
@@ -336,6 +335,20 @@ class MotorBridgeNode(Node):
     def _close_port(self) -> None:
         with self._port_lock:
             self._drop_port_locked()
+
+    def _lose_port(self, port: Port, why: str) -> None:
+        with self._port_lock:
+            self._lose_port_locked(port, why)
+
+    def _lose_port_locked(self, port: Port, why: str) -> None:
+        """The one place a lost link is handled, whoever noticed it (reader, writer, stale telemetry): counted
+        once per opened port in `port_lost`, reported in health, the port closed for the reader to reopen."""
+        if port is not self._port:
+            return  # already lost and handled by the other side
+        self.n["port_lost"] += 1
+        self.log.warning("%s; reconnecting", why)
+        self.set_health(State.SERVICE_DEGRADED, why)
+        self._drop_port_locked()
 
     def _drop_port_locked(self) -> None:
         if self._port is not None:
@@ -383,10 +396,7 @@ class MotorBridgeNode(Node):
             except Exception as e:  # noqa: BLE001 - pyserial raises SerialException / OSError / TypeError
                 if not self._running:
                     break  # shutdown closed the port under us
-                self.n["port_lost"] += 1
-                self.log.warning("serial device at %s went away (%s); reconnecting", s.port, e)
-                self.set_health(State.SERVICE_DEGRADED, f"serial device at {s.port} went away")
-                self._close_port()
+                self._lose_port(port, f"serial device at {s.port} went away ({e})")
                 self._sleep(s.reconnect_period)
                 continue
             now = self._now()
@@ -394,10 +404,7 @@ class MotorBridgeNode(Node):
                 self.feed_bytes(data, now)
             since = now - (self._last_tel_time if self._last_tel is not None else connected_at)
             if since > s.stale_reopen:
-                self.log.warning("no telemetry from %s for %.1f s; reopening", s.port, since)
-                self.set_health(State.SERVICE_DEGRADED, f"no telemetry from {s.port}")
-                self._close_port()
-                self.n["port_lost"] += 1
+                self._lose_port(port, f"no telemetry from {s.port} for {since:.1f} s")
             elif since > s.telemetry_timeout:
                 self.set_health(State.SERVICE_DEGRADED, f"no telemetry from {s.port}")
 

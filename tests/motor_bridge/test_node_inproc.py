@@ -241,9 +241,12 @@ def test_port_that_goes_away_is_reopened(rig):
     rig.telemetry()
     wait_for(lambda: rig.node.health[0] == system.SERVICE_OK, what="ok")
     rig.dev.port.broken = True
+    wait_for(lambda: rig.node.health[0] == system.SERVICE_DEGRADED, what="degraded")
+    # whichever side noticed first (the reader or the writer), the health says the link went and why
+    assert rig.node.health[1].startswith(("serial device at", "write to")), rig.node.health
     wait_for(lambda: rig.dev.opens == 2, what="reopen")
-    # counted by whichever side noticed first: the reader (port_lost) or the writer (tx_errors)
-    wait_for(lambda: (c := rig.node.counters())["port_lost"] + c["tx_errors"] >= 1, what="counted")
+    # one loss, counted once, however many reads and writes failed on the dead port
+    assert rig.node.counters()["port_lost"] == 1
     rig.telemetry()
     wait_for(lambda: rig.node.health[0] == system.SERVICE_OK, what="ok again")
 
