@@ -15,6 +15,7 @@ from hypothesis import HealthCheck, settings
 
 from robotctl.stack import wait_port
 from runtime.proc import die_with_parent
+from runtime.threads import single_threaded_math
 from support.paths import REPO, free_port  # noqa: F401  (REPO for the fixtures and older imports)
 
 # Property tests never fail on time: a loaded 2-core machine makes any per-example deadline or
@@ -69,7 +70,7 @@ class Stack:
         self._buses: list = []
 
     def env(self, service: str, extra: dict[str, str] | None = None) -> dict[str, str]:
-        env = dict(os.environ)
+        env = single_threaded_math(dict(os.environ))  # as robotctl run starts them
         env.update({"ROBOT_SERVICE": service, "ROBOT_BUS__CONNECT": json.dumps([self.endpoint]),
                     "PYTHONUNBUFFERED": "1"})
         env.update(extra or {})

@@ -54,6 +54,7 @@ COPY --from=native /src/firmware/build/libboardcore.so /opt/robotstack/firmware/
 ENV PATH=/opt/venv/bin:$PATH \
     PYTHONPATH=/opt/robotstack/services:/opt/robotstack/proto/python \
     PYTHONUNBUFFERED=1 \
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
     NUMBA_CACHE_DIR=/home/robot/.cache/numba \
     ROBOT_DATA=/var/lib/robot
 WORKDIR /home/robot

@@ -25,6 +25,7 @@ import yaml
 
 from runtime.proc import die_with_parent
 from runtime.robot import REPO_ROOT
+from runtime.threads import single_threaded_math
 
 DEFAULT_STACK = REPO_ROOT / "deploy" / "stack.yaml"
 COLOURS = ["36", "33", "35", "32", "34", "31", "96", "93", "95", "92"]
@@ -119,7 +120,7 @@ class Supervisor:
             self.say(name, raw.rstrip("\n"), colour)
 
     def start(self, name: str, module: str, args: list[str], env: dict[str, str], colour: str) -> None:
-        full_env = dict(os.environ)
+        full_env = single_threaded_math(dict(os.environ))
         full_env.update({
             "ROBOT_SERVICE": name,
             "ROBOT_BUS__CONNECT": json.dumps([f"tcp/127.0.0.1:{self.port}"]),

@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from runtime.threads import single_threaded_math
 from scenario.score import summary
 from scenario.trial import TrialConfig
 
@@ -65,6 +66,7 @@ def run_configs(cfgs: list[TrialConfig], workers: int = 1, plots: list[str | Non
     results: dict[int, dict] = {}
     plots = plots or [None] * len(cfgs)
     ctx = mp.get_context("spawn")
+    single_threaded_math()  # the spawned trials inherit it: numpy loads there with one BLAS thread
     with cf.ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx, max_tasks_per_child=1) as pool:
         futs = {pool.submit(_trial_in_child, c, pl): (i, c) for i, (c, pl) in enumerate(zip(cfgs, plots, strict=True))}
         for f in cf.as_completed(futs):

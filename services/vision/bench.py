@@ -21,14 +21,14 @@ Run: python -m vision.bench [--per-label 10] [--far-per-label 4] [--seed 0] [--m
 
 from __future__ import annotations
 
-import os
+from runtime.threads import single_threaded_math
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
+single_threaded_math()  # before numpy loads
 
 import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
+import os  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
