@@ -14,7 +14,7 @@ import pytest
 from bridge_rig import buses, distance, start_bridge
 
 from runtime.msgs import drive
-from runtime.robot import REPO_ROOT
+from runtime.robot import REPO_ROOT, load_robot
 from support.wait import wait_for
 
 HARNESS = REPO_ROOT / "firmware" / "build" / "fw_harness"
@@ -56,7 +56,10 @@ def test_bridge_drives_the_firmware_in_simavr(stack, simavr):
     # loaded host the bridge may read several telemetry frames at once (the same receipt time for all)
     cruise = [o.linear for o in obs.samples() if o.t <= t_last and 0.12 <= distance(start, o) <= 0.25]
     assert len(cruise) >= 5, f"{len(cruise)} odometry samples while cruising"
-    wait_for(lambda: obs.last().t > t_last + 1.2, what="1.2 s more")
+    # the bridge holds the last command for cmd_timeout, then ramps down at the description's acceleration
+    timeout, accel = 0.5, load_robot().limits.linear_acceleration
+    nominal = timeout + 0.2 / accel  # 0.9 s
+    wait_for(lambda: obs.last().t > t_last + nominal + 0.7, what=f"{nominal + 0.7:.1f} s more")
     stop_s = obs.stop_time_after(t_last)
     end = obs.last()
     v = float(np.median(cruise))
@@ -64,7 +67,9 @@ def test_bridge_drives_the_firmware_in_simavr(stack, simavr):
           f"heading {end.theta:+.4f} rad, wheels still {stop_s:.3f} s after the last cmd_vel")
     assert abs(v - 0.2) < 0.02  # PID, the wheel model and the bridge's kinematics agree
     assert abs(end.theta) < 0.1
-    assert stop_s < 1.0
+    # still driving until the timeout (it is the timeout that stops them), stopped by the end of the ramp plus
+    # the board's response and a telemetry period or two (0.75-0.93 s measured idle; 1.0 s failed under load)
+    assert timeout - 0.05 <= stop_s < nominal + 0.35
     # e-stop while turning in place
     ex.drive(0.0, 1.0, 0.8)
     t_e = time.time()
