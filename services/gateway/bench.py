@@ -36,6 +36,7 @@ from pathlib import Path
 from robotctl.stack import DEFAULT_STACK, load_stack, wait_port
 from runtime.proc import die_with_parent
 from runtime.robot import REPO_ROOT
+from runtime.threads import single_threaded_math
 
 TOKEN = "bench-token-" + "0" * 20
 
@@ -67,7 +68,7 @@ class Stack:
         env = dict(os.environ, ROBOT_SERVICE=name, ROBOT_BUS__CONNECT=json.dumps([f"tcp/127.0.0.1:{self.port}"]),
                    PYTHONUNBUFFERED="1")
         env.update(extra)
-        return env
+        return single_threaded_math(env)  # as `robotctl run` and the image run the services
 
     def start(self) -> None:
         env = self.env("router", {"ROBOT_BUS__LISTEN": json.dumps([f"tcp/127.0.0.1:{self.port}"])})
