@@ -391,6 +391,17 @@ def main(argv: list[str] | None = None) -> int:
     def r(v, n=2):
         return None if v is None else round(v, n)
 
+    def segments() -> dict | None:
+        """Each stretch of the e-stop path on its own, over the trials: the gateway (POST sent -> published), the
+        bus (published -> the bridge's callback: router, the bridge's receive and dispatcher threads), the
+        bridge (callback -> zero written)."""
+        full = [p for p in parts if p["published"] is not None and p["received"] is not None]
+        if not full:
+            return None
+        seg = {"gateway": [p["published"] for p in full], "bus": [p["received"] - p["published"] for p in full],
+               "bridge": [p["total"] - p["received"] for p in full]}
+        return {k: {"p50": r(statistics.median(v)), "max": r(max(v))} for k, v in seg.items()}
+
     def slowest_parts() -> dict | None:
         if not parts:
             return None
@@ -430,6 +441,8 @@ def main(argv: list[str] | None = None) -> int:
         rows += [("  median: gateway published at [ms]", med["published"], ".2f"),
                  ("  median: bridge received at [ms]", med["received"], ".2f"),
                  ("  median: HTTP response back at [ms]", med["response"], ".2f")]
+        for k, v in (segments() or {}).items():
+            rows.append((f"  {k} stretch p50 / max [ms]", f"{v['p50']:.2f} / {v['max']:.2f}", ""))
     rows.append(("gateway CPU with no HTTP load (bus inputs) [cores]", idle_cores, ".3f"))
     if gc_counts:
         rows += [("gateway full GC collections (whole bench)", gc_counts.get("gc_full_collections", 0), "d"),
@@ -454,7 +467,7 @@ def main(argv: list[str] | None = None) -> int:
               "estop_to_stop_p50_ms": r(statistics.median(lat)) if lat else None,
               "estop_to_stop_p99_ms": r(percentile(lat, 99)) if lat else None,
               "estop_to_stop_max_ms": r(max(lat)) if lat else None,
-              "estop_slowest_trial_ms": slowest_parts(),
+              "estop_slowest_trial_ms": slowest_parts(), "estop_stretches_ms": segments(),
               "estop_trials": len(lat), "estop_missed": misses, "connections": a.connections,
               "wrk_threads": a.threads, "duration_s": a.duration,
               "gateway_idle_cores": r(idle_cores, 3), "gateway_gc": gc_counts or None,
