@@ -138,7 +138,9 @@ class GatewayNode(Node):
                                  "sync_errors", "auth_failures", "bad_requests", "estop_engaged", "estop_released",
                                  "estop_foreign_release_ignored", "grid_gaps", "bad_inputs", "db_errors", "requests",
                                  "server_errors")}
-        self._mutex = threading.RLock()  # goals, e-stop, latest inputs
+        self._mutex = threading.RLock()  # goals and the e-stop's record (held across database writes)
+        self._inputs = threading.Lock()  # the latest bus inputs /status shows; never held across the disk, so
+        # GET /status, answered on the HTTP event loop, never waits for a database write
         self._grid_lock = threading.Lock()  # the grid mirror (apart: applying a grid must not hold up /status)
         self._status_counter = itertools.count(1)
         self.status_generation = 0  # moves after every change of what /status shows (GET /status caches on it)
@@ -255,7 +257,7 @@ class GatewayNode(Node):
             raise
 
     def _status_changed(self) -> None:
-        """After (never before) a change of what status_view shows, in the same hold of the mutex where there is
+        """After (never before) a change of what status_view shows, in the same hold of the lock where there is
         one (whoever sees the change in status_view then sees the generation moved); next() of a count is atomic."""
         self.status_generation = next(self._status_counter)
 
@@ -463,7 +465,7 @@ class GatewayNode(Node):
 
     # ---- bus inputs ------------------------------------------------------------------------------
     def on_mission_status(self, msg: mission.MissionStatus) -> None:
-        with self._mutex:
+        with self._inputs:
             self._status, self._status_seen = msg, time.monotonic()
             self._status_changed()
         if msg.queue_revision != self.mirror_revision or self._need_sync or self._has_pending():
@@ -475,12 +477,12 @@ class GatewayNode(Node):
             self.n["bad_inputs"] += 1
             return
         trusted = msg.state in (slam.TRACKING_STATE_OK, slam.TRACKING_STATE_RELOCALIZED)
-        with self._mutex:
+        with self._inputs:
             self._pose = ((p.x, p.y, p.theta), time.monotonic(), trusted)
             self._status_changed()
 
     def on_tracking(self, msg: slam.TrackingState) -> None:
-        with self._mutex:
+        with self._inputs:
             self._tracking = (msg, time.monotonic())
             self._status_changed()
 
@@ -502,7 +504,7 @@ class GatewayNode(Node):
         if not name:
             return
         h = ServiceHealth(name, convert.health_state(msg.state), msg.reason, time.monotonic(), dict(msg.counters))
-        with self._mutex:
+        with self._inputs:
             old = self.health_by_service.get(name)
             self.health_by_service[name] = h
             self._status_changed()
@@ -511,9 +513,10 @@ class GatewayNode(Node):
 
     def on_liveliness(self, key: str, alive: bool) -> None:
         name = key.rsplit("/", 1)[-1]
-        was = self._alive.get(name)
-        self._alive[name] = alive
-        self._status_changed()
+        with self._inputs:
+            was = self._alive.get(name)
+            self._alive[name] = alive
+            self._status_changed()
         if was is not None and was != alive:
             self.events.publish("health", {"service": name, "state": "ok" if alive else "gone",
                                            "reason": "" if alive else "its liveliness token went away"})
@@ -557,7 +560,7 @@ class GatewayNode(Node):
         """Hand over waiting goals, then mirror the executive's queue if its revision moved."""
         with self._cmd_lock:
             self._hand_over()
-            with self._mutex:
+            with self._inputs:
                 st = self._status
             if not self._need_sync and st is not None and st.queue_revision == self.mirror_revision:
                 return
@@ -638,7 +641,7 @@ class GatewayNode(Node):
     def status_view(self) -> dict:
         s: GatewaySettings = self.settings  # type: ignore[assignment]
         now = time.monotonic()
-        with self._mutex:
+        with self._inputs:
             st, pose, tr, est = self._status, self._pose, self._tracking, self.estop
             health = dict(self.health_by_service)
             alive = dict(self._alive)
@@ -696,7 +699,7 @@ class GatewayNode(Node):
                 return None
             snapshot = {k: v.copy() for k, v in g.layers.items() if k in ("occupancy", "thick", "cost")}
             origin, res, thick_at = g.origin, g.resolution, g.thick_occupied_at
-        with self._mutex:
+        with self._inputs:
             st, pose = self._status, self._pose
         pts = [(p.pose.x, p.pose.y) for p in st.path.states] if (path and st is not None) else []
         rob = None

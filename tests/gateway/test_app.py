@@ -357,6 +357,37 @@ def test_status_shows_a_bus_input_at_once_however_long_the_cache_may_keep_it(tmp
         r.close()
 
 
+def test_status_never_waits_for_a_database_write(tmp_path):
+    import threading
+
+    r = Rig(tmp_path, executive=False)
+    try:
+        pubs = InputPubs(r)
+        got, writing, done = [], threading.Event(), threading.Event()
+
+        def slow_write():  # what a goal's or an e-stop's write does: the disk under the node's mutex
+            with r.node._mutex:
+                writing.set()
+                done.wait(60)  # until the test has its answer (or gave up)
+
+        w = threading.Thread(target=slow_write)
+        w.start()
+        try:
+            assert writing.wait(5)
+            pubs.pose(4.0, 0.0, 0.0)  # the bus inputs go on ...
+            wait_for(lambda: (r.node._pose or ((None,),))[0][0] == 4.0, timeout=5.0,
+                     what="the pose at the gateway during the write")
+            t = threading.Thread(target=lambda: got.append(r.get("/status")), daemon=True)
+            t.start()
+            t.join(5)  # ... and /status is built and answered meanwhile
+            assert got and got[0].json()["pose"]["x"] == 4.0, "GET /status waited for the database write"
+        finally:
+            done.set()
+            w.join(5)
+    finally:
+        r.close()
+
+
 def robot_pixels(px):
     b, g, r = px[:, 0], px[:, 1], px[:, 2]
     return int(((r > 150) & (g < 110) & (b < 110)).sum())
