@@ -1,7 +1,7 @@
 """`make bench-nav`: the paper's Table I in simulation, and how we do against it.
 
     python -m scenario.bench [--trials 20] [--workers 2] [--seed 0] [--worlds paper_env1,paper_env2]
-                             [--time-limit 240] [--plots DIR]
+                             [--time-limit 240] [--plots DIR] [--max-minutes M]
 
 For each world, `--trials` trials with the feature constraint and as many naive ones (the same loop with
 lambda 0), `--workers` processes at a time, one process per trial, deterministic per seed (trial i of every
@@ -10,7 +10,8 @@ on stderr as trials end; then a table like the paper's Table I: success rates wi
 interval, the average travelled length over successful trials and its ratio to the shortest route
 (`robotctl world route`), failure causes; the very last line is one JSON object with env1_success,
 env2_success, env1_naive_success, env2_naive_success, env1_path_ratio, env2_path_ratio, trials and the
-parameters. `--plots DIR` also writes one picture per trial.
+parameters. `--plots DIR` also writes one picture per trial. `--max-minutes M` starts no trial after M minutes:
+the table and JSON then cover the trials that ran (`"complete": false`, the count per configuration) and say so.
 """
 
 from __future__ import annotations
@@ -38,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--worlds", default="paper_env1,paper_env2")
     ap.add_argument("--time-limit", type=float, default=240.0)
     ap.add_argument("--plots", type=Path, default=None)
+    ap.add_argument("--max-minutes", type=float, default=None,
+                    help="start no trial after this many minutes; the table then covers the trials that ran "
+                         "(interleaved, so every configuration has about as many) and says so")
     a = ap.parse_args(argv)
     worlds = [w.strip() for w in a.worlds.split(",") if w.strip()]
     base = TrialConfig(time_limit=a.time_limit)
@@ -59,15 +63,21 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{progress_line(r, done, total)}  [{el / 60:.1f} min, about {el / done * (total - done) / 60:.0f} min "
               "left]", file=sys.stderr, flush=True)
 
-    results = run_configs(cfgs, a.workers, plots, on_result)
+    budget = None if a.max_minutes is None else t0 + 60.0 * a.max_minutes
+    results = run_configs(cfgs, a.workers, plots, on_result, start_before=budget)
+    ran = {k: [r for r, kk in zip(results, keys, strict=True) if kk == k and r is not None] for k in set(keys)}
     table: dict[tuple[str, bool], dict] = {}
     for w in worlds:
         route = route_length(w, base.goal)
         for naive in (False, True):
-            rs = [r for r, k in zip(results, keys, strict=True) if k == (w, naive)]
-            table[(w, naive)] = summary(rs, route)
+            table[(w, naive)] = summary(ran[(w, naive)], route)
     wall = time.monotonic() - t0
+    done = sum(r is not None for r in results)
     print()
+    if done < len(cfgs):
+        print(f"PARTIAL: {done} of {len(cfgs)} trials ran within --max-minutes {a.max_minutes:g}; per configuration: "
+              + ", ".join(f"{w} {'naive' if n else 'constrained'} {len(ran[(w, n)])}" for w in worlds
+                          for n in (False, True)))
     print("Table I in simulation (paper's figures in brackets)")
     print(f"{'':34s}" + "".join(f"{w:>30s}" for w in worlds))
 
@@ -90,11 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     row("failures w/ constraint", lambda w: _causes(table[(w, False)]))
     row("failures w/o constraint", lambda w: _causes(table[(w, True)]))
     row("mean time of successes [s]", lambda w: f"{table[(w, False)]['mean_time_s'] or float('nan'):.1f}")
-    print(f"\n{len(cfgs)} trials in {wall / 60:.1f} min with {a.workers} workers")
-    out = {"trials": a.trials, "workers": a.workers, "wall_time_min": round(wall / 60, 1), "seed": a.seed}
+    print(f"\n{done} trials in {wall / 60:.1f} min with {a.workers} workers")
+    out = {"trials": a.trials, "workers": a.workers, "wall_time_min": round(wall / 60, 1), "seed": a.seed,
+           "complete": done == len(cfgs), "trials_run": done}
     for i, w in enumerate(worlds, start=1):
         k = f"env{i}" if w.startswith("paper_env") else w
         c, n = table[(w, False)], table[(w, True)]
+        out[f"{k}_trials"] = c["trials"]
+        out[f"{k}_naive_trials"] = n["trials"]
         out[f"{k}_success"] = c["success_rate"]
         out[f"{k}_success_ci95"] = c["success_ci95"]
         out[f"{k}_naive_success"] = n["success_rate"]

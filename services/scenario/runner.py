@@ -61,26 +61,43 @@ def route_length(world: str, goal: str) -> float | None:
 
 
 def run_configs(cfgs: list[TrialConfig], workers: int = 1, plots: list[str | None] | None = None,
-                on_result: Callable[[dict, int, int], None] | None = None) -> list[dict]:
-    """Each configuration as a trial in a fresh process, `workers` at a time; records in the given order."""
+                on_result: Callable[[dict, int, int], None] | None = None,
+                start_before: float | None = None) -> list[dict | None]:
+    """Each configuration as a trial in a fresh process, `workers` at a time; records in the given order.
+
+    `start_before` (time.monotonic()): no trial starts after it; the running ones finish, and the record of
+    each configuration that did not run is None (without `start_before` every record is there)."""
     results: dict[int, dict] = {}
     plots = plots or [None] * len(cfgs)
     ctx = mp.get_context("spawn")
     single_threaded_math()  # the spawned trials inherit it: numpy loads there with one BLAS thread
     with cf.ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx, max_tasks_per_child=1) as pool:
         futs = {pool.submit(_trial_in_child, c, pl): (i, c) for i, (c, pl) in enumerate(zip(cfgs, plots, strict=True))}
-        for f in cf.as_completed(futs):
-            i, c = futs[f]
-            try:
-                r = f.result()
-            except Exception as e:  # noqa: BLE001 - a crashed trial is a failed trial with its reason
-                r = {"seed": c.seed, "success": False, "failure_cause": "crash",
-                     "failure_detail": f"{type(e).__name__}: {e}", "path_length_m": 0.0, "time_s": 0.0,
-                     "replans": 0, "proximity_explorations": 0, "frames_lost": 0, "max_pose_error_m": None}
-            results[i] = r
-            if on_result is not None:
-                on_result(r, len(results), len(cfgs))
-    return [results[i] for i in range(len(cfgs))]
+        pending = set(futs)
+        while pending:
+            timeout = None if start_before is None else max(0.0, start_before - time.monotonic())
+            done, pending = cf.wait(pending, timeout=timeout, return_when=cf.FIRST_COMPLETED)
+            if start_before is not None and time.monotonic() >= start_before:
+                # cancel() fails for the running ones: they are waited for; the queued ones never start
+                pending = {f for f in pending if not f.cancel()}
+                start_before = None
+            for f in done:
+                _collect(f, futs, results, len(cfgs), on_result)
+    return [results.get(i) for i in range(len(cfgs))]
+
+
+def _collect(f: cf.Future, futs: dict, results: dict[int, dict], total: int,
+             on_result: Callable[[dict, int, int], None] | None) -> None:
+    i, c = futs[f]
+    try:
+        r = f.result()
+    except Exception as e:  # noqa: BLE001 - a crashed trial is a failed trial with its reason
+        r = {"seed": c.seed, "success": False, "failure_cause": "crash",
+             "failure_detail": f"{type(e).__name__}: {e}", "path_length_m": 0.0, "time_s": 0.0,
+             "replans": 0, "proximity_explorations": 0, "frames_lost": 0, "max_pose_error_m": None}
+    results[i] = r
+    if on_result is not None:
+        on_result(r, len(results), total)
 
 
 def run_trials(base: TrialConfig, trials: int, workers: int = 1, plot: str | None = None,

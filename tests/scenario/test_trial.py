@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import time
 import os
 import subprocess
 import sys
@@ -89,3 +90,16 @@ def test_a_missing_service_is_a_clear_failure(near_world):
     bad = dataclasses.replace(cfg(near_world, 1), services=("camera_ingest", "nonexistent"))
     (r,) = run_configs([bad])
     assert not r["success"] and r["failure_cause"] == "crash" and "nonexistent" in r["failure_detail"]
+
+
+def test_no_trial_starts_after_the_budget(near_world):
+    # (crashing trials: they end at once) the pool may already hold one or two beyond the running one
+    bad = dataclasses.replace(cfg(near_world, 1), services=("camera_ingest", "nonexistent"))
+    seen = []
+    rs = run_configs([dataclasses.replace(bad, seed=s) for s in range(6)], workers=1,
+                     on_result=lambda r, done, total: seen.append((r["seed"], done, total)),
+                     start_before=time.monotonic())
+    ran = [r for r in rs if r is not None]
+    assert 1 <= len(ran) <= 3 and rs[-1] is None and rs[-2] is None, rs
+    assert [r["seed"] for r in ran] == [s for s, _, _ in sorted(seen)] and all(t == 6 for _, _, t in seen)
+    assert all(rs[i] is None for i in range(len(ran), 6))  # in order: the first ones ran
