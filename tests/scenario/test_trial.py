@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
