@@ -6,20 +6,16 @@ import math
 
 from executive.follow import Motion, Waypoint
 from executive.gridview import GridState
-from executive.missions import Cause, CommandError, Mission, MissionKind, MissionQueue, MissionSpec, MissionState
+from executive.missions import Cause, CommandError, Mission, MissionKind, MissionQueue, MissionSpec
 from executive.navigator import Frontier, PlanAsk, PlanResult, PlanStatus, Tracking, TrackingInfo
 from executive.pose import Pose2
 from runtime import codec
 from runtime.clock import from_timestamp, to_timestamp
+from runtime.goals import STATE_TO_PB
 from runtime.msgs import drive, planning, slam
 from runtime.msgs import map as map_pb
 from runtime.msgs import mission as pb
 
-STATE_TO_PB = {
-    MissionState.QUEUED: pb.GOAL_QUEUED, MissionState.ACTIVE: pb.GOAL_ACTIVE,
-    MissionState.SUCCEEDED: pb.GOAL_SUCCEEDED, MissionState.FAILED: pb.GOAL_FAILED,
-    MissionState.CANCELED: pb.GOAL_CANCELED,
-}
 KIND_FROM_PB = {pb.MISSION_KIND_UNSPECIFIED: MissionKind.GOAL, pb.MISSION_GOAL: MissionKind.GOAL,
                 pb.MISSION_EXPLORE: MissionKind.EXPLORE, pb.MISSION_FETCH: MissionKind.FETCH}
 KIND_TO_PB = {MissionKind.GOAL: pb.MISSION_GOAL, MissionKind.EXPLORE: pb.MISSION_EXPLORE,

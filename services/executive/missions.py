@@ -24,22 +24,15 @@ import uuid
 from dataclasses import asdict, dataclass, replace
 from enum import StrEnum
 
+from runtime.goals import GoalState
+
 # Defaults where a command leaves a field at 0 (ARCHITECTURE.md; CONTRACTS.md REST defaults)
 DEFAULT_TOLERANCE_XY = 0.15  # [m]
 DEFAULT_TOLERANCE_THETA = 0.5  # [rad]
 MAX_ID_LENGTH = 128
 
 
-class MissionState(StrEnum):
-    QUEUED = "queued"
-    ACTIVE = "active"
-    SUCCEEDED = "succeeded"
-    FAILED = "failed"
-    CANCELED = "canceled"
-
-    @property
-    def finished(self) -> bool:
-        return self in (MissionState.SUCCEEDED, MissionState.FAILED, MissionState.CANCELED)
+MissionState = GoalState  # the executive's name for the shared goal state (runtime.goals)
 
 
 class MissionKind(StrEnum):

@@ -5,11 +5,9 @@ from __future__ import annotations
 from datetime import UTC, datetime
 
 from gateway.core import EStopState, GoalRecord, GoalState, Refusal
+from runtime.goals import STATE_FROM_PB
 from runtime.msgs import drive, mission, slam, system
 
-STATE_FROM_PB = {mission.GOAL_QUEUED: GoalState.QUEUED, mission.GOAL_ACTIVE: GoalState.ACTIVE,
-                 mission.GOAL_SUCCEEDED: GoalState.SUCCEEDED, mission.GOAL_FAILED: GoalState.FAILED,
-                 mission.GOAL_CANCELED: GoalState.CANCELED}
 REFUSAL_FROM_PB = {mission.COMMAND_INVALID: Refusal.INVALID, mission.COMMAND_UNKNOWN_ID: Refusal.UNKNOWN_ID,
                    mission.COMMAND_DUPLICATE_ID: Refusal.DUPLICATE_ID, mission.COMMAND_BUSY: Refusal.BUSY,
                    mission.COMMAND_ESTOP_ENGAGED: Refusal.ESTOP_ENGAGED, mission.COMMAND_FINISHED: Refusal.FINISHED,

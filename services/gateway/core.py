@@ -11,19 +11,7 @@ import re
 from dataclasses import asdict, dataclass, field
 from enum import StrEnum
 
-
-class GoalState(StrEnum):
-    """A goal's state, as REST names it (the executive's GoalState without the prefix)."""
-
-    QUEUED = "queued"
-    ACTIVE = "active"
-    SUCCEEDED = "succeeded"
-    FAILED = "failed"
-    CANCELED = "canceled"
-
-    @property
-    def terminal(self) -> bool:
-        return self in (GoalState.SUCCEEDED, GoalState.FAILED, GoalState.CANCELED)
+from runtime.goals import GoalState
 
 
 class Refusal(StrEnum):

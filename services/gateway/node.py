@@ -159,7 +159,7 @@ class GatewayNode(Node):
 
         self.grid = GridMirror()
         self._grid_gap = False
-        unsettled = [g.id for g in self.goals.values() if not g.state.terminal]
+        unsettled = [g.id for g in self.goals.values() if not g.state.finished]
         if self.goals:
             self.log.info("loaded %d goals from %s (%d not finished: %s)", len(self.goals), s.db_path, len(unsettled),
                           ", ".join(unsettled[:10]) or "none")
@@ -226,7 +226,7 @@ class GatewayNode(Node):
         with self._mutex:
             out["goals"] = len(self.goals)
             out["goals_waiting_handover"] = sum(1 for g in self.goals.values() if not g.handed_over
-                                                and not g.state.terminal)
+                                                and not g.state.finished)
         out["db_writes"] = self.store.writes
         out["event_streams"] = self.events.streams
         out.update(self.gc.counters())
@@ -332,7 +332,7 @@ class GatewayNode(Node):
                     g = self.goals.get(goal_id)
                     if g is None:
                         raise Refused(Refusal.UNKNOWN_ID, f"no goal {goal_id!r}")
-                    if g.state.terminal:
+                    if g.state.finished:
                         raise Refused(Refusal.FINISHED, f"goal {goal_id!r} has already {g.state.value}: "
                                                         f"{g.reason or 'no reason'}", g)
                     if not g.handed_over:
@@ -356,7 +356,7 @@ class GatewayNode(Node):
                         changed = False
                     if not rep.accepted:
                         err = convert.refusal(rep.error)
-                        if err is Refusal.UNKNOWN_ID and not g.state.terminal:
+                        if err is Refusal.UNKNOWN_ID and not g.state.finished:
                             g.state, g.cause, g.updated = GoalState.FAILED, "unknown", now
                             g.reason = "the executive does not know this goal (its state was lost)"
                             changed = True
@@ -416,7 +416,7 @@ class GatewayNode(Node):
             dropped = []
             if engaged and changed:
                 for g in self.goals.values():  # as the executive does with its queued missions
-                    if not g.handed_over and not g.state.terminal:
+                    if not g.handed_over and not g.state.finished:
                         g.state, g.cause, g.updated = GoalState.CANCELED, "estop", now
                         g.reason = f"e-stop engaged before the hand-over ({source})"
                         dropped.append(g)
@@ -522,7 +522,7 @@ class GatewayNode(Node):
 
     def _has_pending(self) -> bool:
         with self._mutex:
-            return any(not g.handed_over and not g.state.terminal for g in self.goals.values())
+            return any(not g.handed_over and not g.state.finished for g in self.goals.values())
 
     # ---- the mirror and the hand-over (worker thread) --------------------------------------------------
     def _sync_loop(self) -> None:
@@ -584,7 +584,7 @@ class GatewayNode(Node):
                     changed.append(g)
                 elif apply_mirror(g, convert.mirrored(r), now):
                     changed.append(g)
-            lost = [g for g in self.goals.values() if g.handed_over and not g.state.terminal and g.id not in seen]
+            lost = [g for g in self.goals.values() if g.handed_over and not g.state.finished and g.id not in seen]
         for g in lost:  # not in the queue (nor its bounded history): ask about it alone
             try:
                 rep = self.bus.query("robot/mission/state", mission.MissionStateRequest(id=g.id),
@@ -609,7 +609,7 @@ class GatewayNode(Node):
 
     def _hand_over(self) -> None:
         with self._mutex:
-            waiting = [g for g in self.goals.values() if not g.handed_over and not g.state.terminal]
+            waiting = [g for g in self.goals.values() if not g.handed_over and not g.state.finished]
         for g in waiting:
             try:
                 rep = self._command(convert.submit_command(g))
