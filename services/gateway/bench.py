@@ -214,6 +214,11 @@ def run_wrk(port: int, seconds: float, connections: int, threads: int, pace_ms: 
     try:
         proc = subprocess.Popen([*args, f"http://127.0.0.1:{port}/api/v1/status"], stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
+        # wrk's own threads: how long they waited for a CPU (a response read late is latency wrk counts)
+        time.sleep(min(0.5, seconds / 4))
+        w0, tw0 = _safe_sched(proc.pid), time.monotonic()
+        time.sleep(max(0.0, seconds - 2 * min(0.5, seconds / 4)))
+        w1, tw1 = _safe_sched(proc.pid), time.monotonic()
         text, _ = proc.communicate(timeout=seconds + 60)
         wall = time.monotonic() - t0
         ru = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -229,7 +234,8 @@ def run_wrk(port: int, seconds: float, connections: int, threads: int, pace_ms: 
     return {"rps": rps, "p50_ms": lat.get("50"), "p90_ms": lat.get("90"), "p99_ms": lat.get("99"), "requests": total,
             "non_2xx": int(errors.group(1)) if errors else 0,
             "socket_errors": sum(map(int, sock.groups())) if sock else 0, "raw": text,
-            "wall_s": wall, "wrk_cpu_s": ru.ru_utime + ru.ru_stime - ru0.ru_utime - ru0.ru_stime}
+            "wrk_waited_for_cpu": sched_during(w0, w1, tw1 - tw0)["busiest_thread_waited_for_cpu"] if w0 and w1
+            else None, "wall_s": wall, "wrk_cpu_s": ru.ru_utime + ru.ru_stime - ru0.ru_utime - ru0.ru_stime}
 
 
 def thread_sched(pid: int) -> dict[int, tuple[float, float]]:
@@ -244,9 +250,16 @@ def thread_sched(pid: int) -> dict[int, tuple[float, float]]:
     return out
 
 
+def _safe_sched(pid: int) -> dict:
+    try:
+        return thread_sched(pid)
+    except OSError:  # it has ended
+        return {}
+
+
 def sched_during(before: dict, after: dict, seconds: float) -> dict:
-    """The gateway's busiest thread during a window (its HTTP event loop under wrk): the share of the window it ran
-    and the share it was runnable but waited for a CPU (taken by other processes: the machine, not the gateway)."""
+    """A process's busiest thread during a window (the gateway's: its HTTP event loop under wrk): the share of the
+    window it ran and the share it was runnable but waited for a CPU (other processes had the cores)."""
     deltas = [(after[t][0] - before.get(t, (0.0, 0.0))[0], after[t][1] - before.get(t, (0.0, 0.0))[1]) for t in after]
     run, wait = max(deltas, default=(0.0, 0.0))
     return {"busiest_thread_ran": run / seconds, "busiest_thread_waited_for_cpu": wait / seconds,
@@ -419,7 +432,8 @@ def main(argv: list[str] | None = None) -> int:
                 ("  gateway CPU [cores]", x["gw_cores"], ".2f"),
                 ("  gateway busiest thread ran [share]", x["busiest_thread_ran"], ".2f"),
                 ("  ... runnable, waiting for a CPU [share]", x["busiest_thread_waited_for_cpu"], ".2f"),
-                ("  wrk CPU [cores]", x["wrk_cores"], ".2f")]
+                ("  wrk CPU [cores]", x["wrk_cores"], ".2f"),
+                ("  wrk's busiest thread waited for a CPU [share]", x["wrk_waited_for_cpu"] or 0.0, ".2f")]
 
     rows += wrk_rows(w)
     if paced is not None:
@@ -458,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
               "gateway_cpu_ms_per_status": round(w["gw_cpu_ms_per_req"], 3), "gateway_cores": round(w["gw_cores"], 2),
               "gateway_thread_ran": r(w["busiest_thread_ran"]),
               "gateway_thread_waited_for_cpu": r(w["busiest_thread_waited_for_cpu"]),
-              "wrk_cores": r(w["wrk_cores"]),
+              "wrk_cores": r(w["wrk_cores"]), "wrk_waited_for_cpu": r(w["wrk_waited_for_cpu"]),
               "paced_pace_ms": a.pace_ms if paced else None,
               "paced_status_rps": r(paced["rps"], 1) if paced else None,
               "paced_status_p50_ms": paced["p50_ms"] if paced else None,
