@@ -23,6 +23,7 @@ layers in that window grown by their radii, and returns the rectangle that chang
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from enum import IntEnum, IntFlag
@@ -183,6 +184,17 @@ def check_transform(T: np.ndarray) -> np.ndarray:
     return T
 
 
+def _pixel_rays(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
+    """(u - cx) / fx and (v - cy) / fy of every pixel, row-major: a point is (rx z, ry z, z) in the optical frame."""
+    return _rays(camera.fx, camera.fy, camera.cx, camera.cy, camera.width, camera.height)
+
+
+@functools.lru_cache(maxsize=8)
+def _rays(fx: float, fy: float, cx: float, cy: float, w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    return ((u - cx) / fx).ravel(), ((v - cy) / fy).ravel()
+
+
 class Mapper:
     """The map: an OctoMap, the layered grid over it, and the IR / slice evidence."""
 
@@ -268,14 +280,18 @@ class Mapper:
         if d.shape != (camera.height, camera.width):
             raise BadInput("bad_depth_size", f"depth image is {d.shape[1] if d.ndim > 1 else '?'}x{d.shape[0]}, "
                                              f"camera is {camera.width}x{camera.height}")
-        fin = np.isfinite(d)
-        valid = fin & (d >= camera.depth_min) & (d <= camera.depth_max)
-        rejected = int(np.count_nonzero(~valid & ~(fin & (d == 0))))
-        vv, uu = np.nonzero(valid)
-        if len(vv) == 0:
+        flat = d.ravel()
+        valid = (flat >= camera.depth_min) & (flat <= camera.depth_max)  # NaN compares False: not valid
+        idx = np.flatnonzero(valid)
+        rejected = flat.size - len(idx) - int(np.count_nonzero(flat == 0))  # no return (0) is not a rejection
+        if len(idx) == 0:
             raise BadInput("no_valid_depth", f"no valid depth in the frame ({rejected} pixels NaN or out of range)")
-        z = d[vv, uu]
-        P = np.stack([(uu - camera.cx) / camera.fx * z, (vv - camera.cy) / camera.fy * z, z], axis=1)
+        z = flat[idx]
+        rx, ry = _pixel_rays(camera)
+        P = np.empty((len(idx), 3))
+        P[:, 0] = rx[idx] * z
+        P[:, 1] = ry[idx] * z
+        P[:, 2] = z
         return Scan(P @ T[:3, :3].T + T[:3, 3], T[:3, 3].copy(), rejected)
 
     def integrate_depth(self, depth_m: np.ndarray, camera: CameraModel, T_map_camera: np.ndarray) -> int:

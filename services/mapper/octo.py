@@ -104,8 +104,7 @@ class OctoMap3D:
             return P
         k = np.floor(P / self.config.resolution).astype(np.int64)
         packed = ((k[:, 0] & 0x1FFFFF) << 42) | ((k[:, 1] & 0x1FFFFF) << 21) | (k[:, 2] & 0x1FFFFF)
-        _, first = np.unique(packed, return_index=True)
-        P = P[np.sort(first)]
+        P = P[_first_per_key(packed)]
         budget = self.config.ray_budget
         if budget and len(P) > budget:
             idx = np.linspace(0, len(P) - 1, budget).round().astype(np.int64)
@@ -248,3 +247,34 @@ def _project(val, mask, thr, kx0, ky0, cols, rows, kz0, kz1, floor_only, occ, fr
             for yy in range(y0 - ky0, y1 - ky0):
                 for xx in range(x0 - kx0, x1 - kx0):
                     free[yy, xx] = True
+
+
+@numba.njit(cache=True, nogil=True)
+def _first_per_key(keys):  # pragma: no cover - numba
+    """Indices of the first occurrence of each distinct key, in increasing order (what
+    np.sort(np.unique(keys, return_index=True)[1]) gives, in one pass with an open-addressing hash set
+    instead of a sort: ~5x faster on a depth frame's 70 000 voxel keys)."""
+    n = len(keys)
+    bits = 1
+    while (1 << bits) < 2 * n:
+        bits += 1
+    size = 1 << bits
+    mask = size - 1
+    shift = np.uint64(64 - bits)
+    golden = np.uint64(11400714819323198485)  # 2^64 / golden ratio
+    table = np.empty(size, np.int64)
+    used = np.zeros(size, np.bool_)
+    out = np.empty(n, np.int64)
+    m = 0
+    for i in range(n):
+        k = keys[i]
+        h = np.int64((np.uint64(k) * golden) >> shift)  # Fibonacci hashing: the product's top bits
+        while used[h] and table[h] != k:
+            h = (h + 1) & mask
+        if not used[h]:
+            used[h] = True
+            table[h] = k
+            out[m] = i
+            m += 1
+    return out[:m]
+

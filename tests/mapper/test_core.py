@@ -13,6 +13,7 @@ from mapper import frontiers as fr
 from mapper import layers as ly
 from mapper.core import BadInput, CellState, IrReading, Mapper, MapperConfig, RawFlag
 from mapper.laser import Beams, SliceConfig, scan, slice_geometry
+from mapper.octo import OctoConfig, OctoMap3D, _first_per_key
 from runtime.camera import CameraModel
 from runtime.robot import load_robot
 
@@ -387,3 +388,17 @@ def test_free_rule_floor_leaves_the_blind_strip_ahead_unexplored():
     assert state_at(any_, 0.25, 0.0) in (CellState.FREE, CellState.FRONTIER)
     assert state_at(floor, 0.25, 0.0) == CellState.UNEXPLORED
     assert state_at(floor, 1.0, 0.0) in (CellState.FREE, CellState.FRONTIER)
+
+
+@pytest.mark.parametrize("n, spread, stride", [(0, 1, 1), (1, 1, 1), (7, 3, 1), (5000, 900, 1), (70000, 20000, 1 << 21),
+                                                (70000, 60000, 1 << 42), (4096, 4096, 1)])
+def test_one_endpoint_per_voxel_keeps_the_first_in_order(n, spread, stride):
+    # the hash-set reduction must give exactly what sorting gives, also for keys differing only in high bits
+    keys = np.random.default_rng(n).integers(0, spread, n).astype(np.int64) * stride
+    want = np.sort(np.unique(keys, return_index=True)[1])
+    assert np.array_equal(_first_per_key(keys), want)
+    P = np.random.default_rng(1).uniform(-3, 3, (3000, 3))
+    P[1500:] = P[:1500]  # every point twice: the first copies are kept
+    got = OctoMap3D(OctoConfig(ray_budget=0)).reduce(P, 10.0)
+    k = np.floor(P[:1500] / 0.05).astype(np.int64)
+    assert len(got) == len({tuple(r) for r in k}) and np.all(np.isin(got, P[:1500]).all(axis=1))
