@@ -107,7 +107,10 @@ class Stack:
                 p.wait(max(0.1, end - time.monotonic()))
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
-                p.wait(2)
+                try:
+                    p.wait(30)  # a starved process can take a while to go even after SIGKILL (seen at load 35)
+                except subprocess.TimeoutExpired:
+                    print(f"bench-gateway: pid {p.pid} ({p.args[-1]}) still there after SIGKILL", file=sys.stderr)
 
 
 class Http:
