@@ -23,6 +23,7 @@ from pathlib import Path
 
 import yaml
 
+from runtime.priority import Priority, apply_nice, parse_nice
 from runtime.proc import die_with_parent
 from runtime.robot import REPO_ROOT
 from runtime.threads import single_threaded_math
@@ -39,12 +40,14 @@ class ServiceSpec:
     env: dict[str, str] = field(default_factory=dict)
     enabled: bool = True
     doc: str = ""
+    nice: int = 0  # CPU priority relative to robotctl's own (runtime/priority.py): 0 first, higher waits
 
 
 @dataclass
 class Stack:
     router_port: int
     services: list[ServiceSpec]
+    router_nice: int = 0
 
 
 class StackError(ValueError):
@@ -61,17 +64,44 @@ def load_stack(path: Path) -> Stack:
     for i, s in enumerate(data.get("services") or []):
         if not isinstance(s, dict) or "name" not in s or "module" not in s:
             raise StackError(f"{path}: services[{i}] needs at least 'name' and 'module'")
-        unknown = set(s) - {"name", "module", "args", "env", "enabled", "doc"}
+        unknown = set(s) - {"name", "module", "args", "env", "enabled", "doc", "nice"}
         if unknown:
             raise StackError(f"{path}: services[{i}] ({s['name']}): unknown field(s) {sorted(unknown)}")
         # values may use environment variables: ${USER}, ${HOME}, ...
         env = {k: os.path.expandvars(str(v)) for k, v in (s.get("env") or {}).items()}
+        nice = _nice(s.get("nice", 0), f"{path}: services[{i}] ({s['name']})")
         services.append(ServiceSpec(s["name"], s["module"], [os.path.expandvars(str(a)) for a in s.get("args") or []],
-                                    env, bool(s.get("enabled", True)), s.get("doc", "")))
+                                    env, bool(s.get("enabled", True)), s.get("doc", ""), nice))
     names = [s.name for s in services]
     if len(set(names)) != len(names):
         raise StackError(f"{path}: duplicate service names in {names}")
-    return Stack(int((data.get("router") or {}).get("port", 7447)), services)
+    router = data.get("router") or {}
+    unknown = set(router) - {"port", "nice"}
+    if unknown:
+        raise StackError(f"{path}: router: unknown field(s) {sorted(unknown)}")
+    return Stack(int(router.get("port", 7447)), services, _nice(router.get("nice", 0), f"{path}: router"))
+
+
+def _nice(value: object, where: str) -> int:
+    try:
+        return parse_nice(value, where)
+    except ValueError as e:
+        raise StackError(str(e)) from None
+
+
+def priority_report(applied: dict[str, Priority]) -> list[str]:
+    """Log lines for the priorities given to started services: one summary, then one line per problem."""
+    if not applied:
+        return []
+    parts = [f"{name} {p.autogroup if p.autogroup is not None else '-'}/{p.process if p.process is not None else '-'}"
+             for name, p in applied.items()]
+    lines = ["CPU priority (nice of autogroup/process; see deploy/stack.yaml): " + ", ".join(parts)]
+    by_problem: dict[str, list[str]] = {}  # one line per problem (a kernel without autogroups: all services)
+    for name, p in applied.items():
+        for msg in p.problems:
+            by_problem.setdefault(msg, []).append(f"{name} (nice {p.asked:+d})")
+    lines += [f"CPU priority not applied as asked for {', '.join(names)}: {msg}" for msg, names in by_problem.items()]
+    return lines
 
 
 def register(sub) -> None:
@@ -101,6 +131,7 @@ class Supervisor:
     def __init__(self, stack: Stack, port: int, grace: float):
         self.stack, self.port, self.grace = stack, port, grace
         self.procs: dict[str, subprocess.Popen] = {}
+        self.priorities: dict[str, Priority] = {}
         self._print_lock = threading.Lock()
         self._tty = sys.stdout.isatty()
         self.width = max([len(s.name) for s in stack.services] + [len("router"), len("run")])
@@ -119,7 +150,8 @@ class Supervisor:
         for raw in proc.stdout:
             self.say(name, raw.rstrip("\n"), colour)
 
-    def start(self, name: str, module: str, args: list[str], env: dict[str, str], colour: str) -> None:
+    def start(self, name: str, module: str, args: list[str], env: dict[str, str], colour: str,
+              nice: int = 0) -> None:
         full_env = single_threaded_math(dict(os.environ))
         full_env.update({
             "ROBOT_SERVICE": name,
@@ -134,6 +166,7 @@ class Supervisor:
                                 stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True,
                                 preexec_fn=die_with_parent)
         self.procs[name] = proc
+        self.priorities[name] = apply_nice(proc.pid, nice)
         threading.Thread(target=self._pump, args=(name, proc, colour), daemon=True).start()
 
     def stop_all(self) -> None:
@@ -193,7 +226,7 @@ def cmd_run(args) -> int:
     if args.list:
         for s in stack.services:
             mark = "*" if s in chosen else " "
-            print(f"{mark} {s.name:<14} python -m {s.module} {' '.join(s.args)}  {s.doc}")
+            print(f"{mark} {s.name:<14} nice {s.nice:<3} python -m {s.module} {' '.join(s.args)}  {s.doc}")
         return 0
     port = args.port or stack.router_port
     if wait_port(port, 0.05):
@@ -220,13 +253,15 @@ def cmd_run(args) -> int:
                        "-H 'Content-Type: application/json' -d '{\"x\": 1.0, \"y\": 0.0}'")
         sup.say("run", f"  watch events: curl -N {api}/events      (OpenAPI: http://127.0.0.1:8080/docs; "
                        "robotctl goal 1 0, robotctl goals, robotctl status)")
-    sup.start("router", "router", [], {}, "1")
+    sup.start("router", "router", [], {}, "1", stack.router_nice)
     if not wait_port(port, 10.0):
         sup.say("run", f"router did not open port {port} within 10 s")
         sup.stop_all()
         return 1
     for i, s in enumerate(chosen):
-        sup.start(s.name, s.module, s.args, s.env, COLOURS[i % len(COLOURS)])
+        sup.start(s.name, s.module, s.args, s.env, COLOURS[i % len(COLOURS)], s.nice)
+    for line in priority_report(sup.priorities):
+        sup.say("run", line)
     sup.say("run", "all started; `robotctl health` lists them; Ctrl-C stops everything")
     t_end = time.monotonic() + args.duration if args.duration else float("inf")
     failed = False
