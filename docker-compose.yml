@@ -15,6 +15,11 @@
 #     command: [python, -m, planner]
 #     environment: {<<: *env, ROBOT_SERVICE: planner}
 # (and `profiles: [sim]` or `[robot]` if it runs in one of them only; `volumes:` for what it keeps).
+#
+# CPU priority: `cpu_shares` (the cgroup's cpu.shares / cpu.weight) is the kernel's weight of the service's
+# `nice` in deploy/stack.yaml (runtime/priority.py cpu_weight: 1024 at nice 0, 335 at 5, 110 at 10): the safety
+# path (router, motor bridge, gateway, executive) at 1024, the heavy compute below it, so that a busy VSLAM or
+# mapper cannot keep the e-stop waiting for a CPU. Shares only matter when the cores are all busy.
 
 x-env: &env
   ROBOT_BUS__MODE: client
@@ -43,6 +48,7 @@ x-service: &service
 services:
   router:
     <<: *service
+    cpu_shares: 1024
     command: [python, -m, router]
     environment:
       ROBOT_SERVICE: router
@@ -55,12 +61,14 @@ services:
   # ---- in both profiles ----------------------------------------------------------------------------------------
   executive:
     <<: *service
+    cpu_shares: 1024
     command: [python, -m, executive]
     environment: {<<: *env, ROBOT_SERVICE: executive, ROBOT_STATE_DIR: /var/lib/robot/missions}
     volumes: ["missions:/var/lib/robot/missions"]  # the mission queue, kept across restarts and upgrades
 
   gateway:
     <<: *service
+    cpu_shares: 1024
     command: [python, -m, gateway]
     environment:
       <<: *env
@@ -77,12 +85,14 @@ services:
 
   vslam:
     <<: *service
+    cpu_shares: 110
     command: [python, -m, vslam]
     environment: {<<: *env, ROBOT_SERVICE: vslam, ROBOT_WIDTH: "320"}
     volumes: ["maps:/var/lib/robot/maps"]  # `robotctl vslam save /var/lib/robot/maps/NAME`; ROBOT_LOAD_MAP
 
   mapper:
     <<: *service
+    cpu_shares: 110
     command: [python, -m, mapper]
     environment:
       <<: *env
@@ -93,17 +103,20 @@ services:
 
   planner:
     <<: *service
+    cpu_shares: 335
     command: [python, -m, planner]
     environment: {<<: *env, ROBOT_SERVICE: planner}
 
   vision:
     <<: *service
+    cpu_shares: 110
     command: [python, -m, vision]
     environment: {<<: *env, ROBOT_SERVICE: vision, ROBOT_POSE_SOURCE: vslam}
 
   # ---- simulation (profile sim) ----------------------------------------------------------------------------------
   replay:
     <<: *service
+    cpu_shares: 335
     profiles: [sim]
     command: [python, -m, replay]
     environment:
@@ -116,6 +129,7 @@ services:
 
   camera_ingest_sim:
     <<: *service
+    cpu_shares: 110
     profiles: [sim]
     command: [python, -m, camera_ingest]
     environment: {<<: *env, ROBOT_SERVICE: camera_ingest, ROBOT_DRIVER: replay, ROBOT_DOWNSAMPLE: "2"}
@@ -125,6 +139,7 @@ services:
 
   motor_bridge_sim:
     <<: *service
+    cpu_shares: 1024
     profiles: [sim]
     command: [python, -m, motor_bridge]
     # ROBOT_ESTOP_LATCH: after a (re)start the wheels stay stopped until the gateway's e-stop state arrives
@@ -136,6 +151,7 @@ services:
   # ---- the robot's hardware (profile robot; device names from the udev rules of docs/deploy.md) ----------------
   camera_ingest:
     <<: *service
+    cpu_shares: 110
     profiles: [robot]
     command: [python, -m, camera_ingest]
     environment:
@@ -149,6 +165,7 @@ services:
 
   motor_bridge:
     <<: *service
+    cpu_shares: 1024
     profiles: [robot]
     command: [python, -m, motor_bridge]
     environment: {<<: *env, ROBOT_SERVICE: motor_bridge, ROBOT_PORT: /dev/arduino, ROBOT_ESTOP_LATCH: "true"}

@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from robotctl.stack import load_stack
+from runtime.priority import cpu_weight
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPOSE = yaml.safe_load((ROOT / "docker-compose.yml").read_text())
@@ -109,6 +110,19 @@ def test_the_stack_files_settings_are_the_sims():
             if value.startswith("/") or key == "ROBOT_CLOCK":
                 continue
             assert env.get(key) == value, f"{spec.name}: {key} is {value!r} in stack.yaml, {env.get(key)!r} in compose"
+
+
+def test_the_containers_cpu_shares_are_the_stack_files_nice():
+    """cpu_shares of each container is the kernel's weight of the service's `nice` in deploy/stack.yaml, so that
+    the safety path has the same priority over the heavy compute in containers as under `robotctl run`."""
+    stack = load_stack(ROOT / "deploy" / "stack.yaml")
+    nice = {s.name: s.nice for s in stack.services} | {"router": stack.router_nice}
+    for name, s in services(COMPOSE).items():
+        service = s["environment"]["ROBOT_SERVICE"]
+        if service in nice:
+            assert s.get("cpu_shares") == cpu_weight(nice[service]), \
+                f"{name}: cpu_shares {s.get('cpu_shares')}, stack.yaml's nice {nice[service]} is {cpu_weight(nice[service])}"
+    assert services(COMPOSE)["motor_bridge"]["cpu_shares"] > services(COMPOSE)["vslam"]["cpu_shares"]
 
 
 def _norm(name: str) -> str:
