@@ -34,6 +34,7 @@ import time
 from pathlib import Path
 
 from robotctl.stack import DEFAULT_STACK, load_stack, wait_port
+from runtime.priority import Priority, apply_nice, autogroup_of
 from runtime.proc import die_with_parent
 from runtime.robot import REPO_ROOT
 from runtime.threads import single_threaded_math
@@ -60,7 +61,9 @@ class Stack:
         self.link = tmp / "arduino"
         self.procs: list[subprocess.Popen] = []
         self.pids: dict[str, int] = {}
+        self.priorities: dict[str, Priority] = {}  # as `robotctl run` gives them (deploy/stack.yaml's `nice`)
         spec = load_stack(DEFAULT_STACK)
+        self.router_nice = spec.router_nice
         self.services = [s for s in spec.services if s.enabled and s.name != "motor_bridge"
                          and (services is None or s.name in services)]
 
@@ -73,7 +76,7 @@ class Stack:
     def start(self) -> None:
         env = self.env("router", {"ROBOT_BUS__LISTEN": json.dumps([f"tcp/127.0.0.1:{self.port}"])})
         env.pop("ROBOT_BUS__CONNECT")
-        self._spawn("router", "router", [], env)
+        self._spawn("router", "router", [], env, self.router_nice)
         if not wait_port(self.port, 20):
             raise RuntimeError("the router did not start")
         for s in self.services:
@@ -85,17 +88,18 @@ class Stack:
             if s.name == "gateway":
                 extra.update(ROBOT_PORT=str(self.http_port), ROBOT_DB_PATH=str(self.tmp / "gateway.sqlite"),
                              ROBOT_API_TOKEN=TOKEN)
-            self._spawn(s.name, s.module, s.args, self.env(s.name, extra))
+            self._spawn(s.name, s.module, s.args, self.env(s.name, extra), s.nice)
 
     def pid(self, name: str) -> int:
         return self.procs[self.pids[name]].pid
 
-    def _spawn(self, name, module, args, env) -> None:
+    def _spawn(self, name, module, args, env, nice: int) -> None:
         log = open(self.tmp / f"{name}.log", "w")  # noqa: SIM115
         self.pids[name] = len(self.procs)
         self.procs.append(subprocess.Popen([sys.executable, "-m", module, *args], env=env, stdout=log,
                                            stderr=subprocess.STDOUT, start_new_session=True, cwd=REPO_ROOT,
                                            preexec_fn=die_with_parent))
+        self.priorities[name] = apply_nice(self.procs[-1].pid, nice)
 
     def stop(self) -> None:
         for p in reversed(self.procs):
@@ -241,15 +245,16 @@ def run_wrk(port: int, seconds: float, connections: int, threads: int, pace_ms: 
             else None, "wall_s": wall, "wrk_cpu_s": ru.ru_utime + ru.ru_stime - ru0.ru_utime - ru0.ru_stime}
 
 
-def thread_sched(pid: int) -> dict[int, tuple[float, float]]:
-    """Per thread of `pid`: (seconds on a CPU, seconds runnable but waiting for one) so far (/proc/.../schedstat)."""
+def thread_sched(pid: int) -> dict[int, tuple[float, float, int]]:
+    """Per thread of `pid`: (seconds on a CPU, seconds runnable but waiting for one, times it got a CPU) so far
+    (/proc/.../schedstat)."""
     out = {}
     for task in Path(f"/proc/{pid}/task").iterdir():
         try:
-            run_ns, wait_ns, _ = (int(x) for x in (task / "schedstat").read_text().split())
+            run_ns, wait_ns, slices = (int(x) for x in (task / "schedstat").read_text().split())
         except (OSError, ValueError):
             continue
-        out[int(task.name)] = (run_ns / 1e9, wait_ns / 1e9)
+        out[int(task.name)] = (run_ns / 1e9, wait_ns / 1e9, slices)
     return out
 
 
@@ -263,10 +268,14 @@ def _safe_sched(pid: int) -> dict:
 def sched_during(before: dict, after: dict, seconds: float) -> dict:
     """A process's busiest thread during a window (the gateway's: its HTTP event loop under wrk): the share of the
     window it ran and the share it was runnable but waited for a CPU (other processes had the cores)."""
-    deltas = [(after[t][0] - before.get(t, (0.0, 0.0))[0], after[t][1] - before.get(t, (0.0, 0.0))[1]) for t in after]
-    run, wait = max(deltas, default=(0.0, 0.0))
+    zero = (0.0, 0.0, 0)
+    deltas = [tuple(a - b for a, b in zip(after[t], before.get(t, zero), strict=True)) for t in after]
+    run, wait, _ = max(deltas, default=zero)
+    slices = sum(d[2] for d in deltas)
     return {"busiest_thread_ran": run / seconds, "busiest_thread_waited_for_cpu": wait / seconds,
-            "all_threads_waited_for_cpu_s": sum(w for _, w in deltas)}
+            "all_threads_waited_for_cpu_s": sum(d[1] for d in deltas),
+            # how long a thread of the process, once runnable, waited for a CPU on average (a wake-up's delay)
+            "mean_wait_for_cpu_ms": sum(d[1] for d in deltas) / slices * 1000 if slices else None}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -367,6 +376,10 @@ def main(argv: list[str] | None = None) -> int:
         parts: list[dict] = []
         misses = 0
         print(f"e-stop trials ({a.trials}) ...", flush=True)
+        # what the e-stop path's processes waited for a CPU during the trials: the gateway, the router, this process
+        # (the motor bridge, with the bench's own driving and timing threads)
+        path_pids = {"gateway": gw_pid, "router": stack.pid("router"), "bridge": os.getpid()}
+        es0, ets0 = {k: _safe_sched(v) for k, v in path_pids.items()}, time.monotonic()
         for i in range(a.trials):
             api.request("DELETE", "/estop")
             driving.set()
@@ -391,6 +404,8 @@ def main(argv: list[str] | None = None) -> int:
                           "published": (got[0][1] - t0_wall) * 1000 if got else None,
                           "received": (got[0][0] - t0) * 1000 if got else None})
         stop.set()
+        es1, ets1 = {k: _safe_sched(v) for k, v in path_pids.items()}, time.monotonic()
+        estop_waits = {k: sched_during(es0[k], es1[k], ets1 - ets0) for k in path_pids if es0[k] and es1[k]}
         api.request("DELETE", "/estop")
         n_health, end = len(health), time.monotonic() + 5
         while len(health) == n_health and time.monotonic() < end:  # one report after everything
@@ -435,6 +450,7 @@ def main(argv: list[str] | None = None) -> int:
                 ("  gateway CPU [cores]", x["gw_cores"], ".2f"),
                 ("  gateway busiest thread ran [share]", x["busiest_thread_ran"], ".2f"),
                 ("  ... runnable, waiting for a CPU [share]", x["busiest_thread_waited_for_cpu"], ".2f"),
+                ("  gateway threads' mean wait for a CPU [ms]", x["mean_wait_for_cpu_ms"] or 0.0, ".3f"),
                 ("  wrk CPU [cores]", x["wrk_cores"], ".2f"),
                 ("  wrk's busiest thread waited for a CPU [share]", x["wrk_waited_for_cpu"] or 0.0, ".2f")]
 
@@ -460,14 +476,27 @@ def main(argv: list[str] | None = None) -> int:
                  ("  median: HTTP response back at [ms]", med["response"], ".2f")]
         for k, v in (segments() or {}).items():
             rows.append((f"  {k} stretch p50 / max [ms]", f"{v['p50']:.2f} / {v['max']:.2f}", ""))
+        for k, v in estop_waits.items():
+            rows.append((f"  during the trials, {k}: mean / busiest thread's wait for a CPU",
+                         f"{v['mean_wait_for_cpu_ms'] or 0.0:.3f} ms / {v['busiest_thread_waited_for_cpu']:.2f}", ""))
     rows.append(("gateway CPU with no HTTP load (bus inputs) [cores]", idle_cores, ".3f"))
     if gc_counts:
         rows += [("gateway full GC collections (whole bench)", gc_counts.get("gc_full_collections", 0), "d"),
                  ("  longest full GC pause [ms]", gc_counts.get("gc_full_pause_max_us", 0) / 1000, ".2f"),
                  ("  longest young GC pause [ms]", gc_counts.get("gc_young_pause_max_us", 0) / 1000, ".2f")]
+    own = autogroup_of()
+    rows.append(("CPU priority (deploy/stack.yaml `nice`, as `robotctl run`): autogroup / process nice", None, None))
+    for name, p in stack.priorities.items():
+        rows.append((f"  {name} (nice {p.asked:+d})", f"{p.autogroup if p.autogroup is not None else '-'} / "
+                     f"{p.process if p.process is not None else '-'}", ""))
+    rows.append(("  motor bridge (in this process, not re-niced)",
+                 f"{own[1] if own else '-'} / {os.getpriority(os.PRIO_PROCESS, 0)}", ""))
+    problems = [f"{name}: {msg}" for name, p in stack.priorities.items() for msg in p.problems]
     print()
     for label, v, fmt in rows:
         print(label if v is None else f"{label:<46} {format(v, fmt):>10}")
+    for msg in problems:
+        print(f"CPU priority not applied as asked: {msg}")
     print(f"load average (1 min) before wrk {load0:.1f}, after wrk {load1:.1f}, at the end {os.getloadavg()[0]:.1f} "
           f"on {os.cpu_count()} cores (all the machine's work counts)")
     result = {"status_rps": round(w["rps"], 1), "status_p50_ms": w["p50_ms"], "status_p99_ms": w["p99_ms"],
@@ -475,6 +504,7 @@ def main(argv: list[str] | None = None) -> int:
               "gateway_cpu_ms_per_status": round(w["gw_cpu_ms_per_req"], 3), "gateway_cores": round(w["gw_cores"], 2),
               "gateway_thread_ran": r(w["busiest_thread_ran"]),
               "gateway_thread_waited_for_cpu": r(w["busiest_thread_waited_for_cpu"]),
+              "gateway_mean_wait_for_cpu_ms": r(w["mean_wait_for_cpu_ms"], 3),
               "wrk_cores": r(w["wrk_cores"]), "wrk_waited_for_cpu": r(w["wrk_waited_for_cpu"]),
               "paced_pace_ms": a.pace_ms if paced else None,
               "paced_status_rps": r(paced["rps"], 1) if paced else None,
@@ -485,10 +515,15 @@ def main(argv: list[str] | None = None) -> int:
               "estop_to_stop_p99_ms": r(percentile(lat, 99)) if lat else None,
               "estop_to_stop_max_ms": r(max(lat)) if lat else None,
               "estop_slowest_trial_ms": slowest_parts(), "estop_stretches_ms": segments(),
+              "estop_waited_for_cpu": {k: {"mean_ms": r(v["mean_wait_for_cpu_ms"], 3),
+                                           "busiest_thread": r(v["busiest_thread_waited_for_cpu"])}
+                                       for k, v in estop_waits.items()} or None,
               "estop_trials": len(lat), "estop_missed": misses, "connections": a.connections,
               "wrk_threads": a.threads, "duration_s": a.duration,
               "gateway_idle_cores": r(idle_cores, 3), "gateway_gc": gc_counts or None,
               "services": [s.name for s in stack.services] + ["motor_bridge"],
+              "priorities": {name: [p.autogroup, p.process] for name, p in stack.priorities.items()},
+              "priority_problems": problems or None,
               "load_average_1m_before_wrk": round(load0, 1), "load_average_1m_after_wrk": round(load1, 1),
               "load_average_1m": round(os.getloadavg()[0], 1), "cores": os.cpu_count()}
     print(json.dumps(result))
