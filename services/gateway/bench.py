@@ -3,7 +3,9 @@
 The stack runs as processes (a router on a free port and the services of deploy/stack.yaml: simulator with
 its Arduino stand-in on a pty, camera ingest, VSLAM, mapper, planner, executive and the gateway), except the
 motor bridge, which runs in this process so that the moment it writes the zero WHEEL_CMD to the serial port
-is timestamped on the same clock as the HTTP request.
+is timestamped on the same clock as the HTTP request. Each service gets the CPU priority `robotctl run` gives it
+(deploy/stack.yaml's `nice`, applied by runtime.priority to its session's autogroup and its threads; the table
+lists what was applied); `--no-priority` starts them all at nice 0, for a comparison.
 
 1. `wrk` (Debian; C, two threads: not the bottleneck) with 50 connections on GET /api/v1/status for
    `--duration` s: requests per second and the latency distribution (p50, p99).
@@ -54,7 +56,7 @@ def percentile(xs: list[float], q: float) -> float:
 
 
 class Stack:
-    def __init__(self, tmp: Path, services: list[str] | None):
+    def __init__(self, tmp: Path, services: list[str] | None, priority: bool = True):
         self.tmp = tmp
         self.port = free_port()
         self.http_port = free_port()
@@ -63,7 +65,8 @@ class Stack:
         self.pids: dict[str, int] = {}
         self.priorities: dict[str, Priority] = {}  # as `robotctl run` gives them (deploy/stack.yaml's `nice`)
         spec = load_stack(DEFAULT_STACK)
-        self.router_nice = spec.router_nice
+        self.router_nice = spec.router_nice if priority else 0
+        self.priority = priority
         self.services = [s for s in spec.services if s.enabled and s.name != "motor_bridge"
                          and (services is None or s.name in services)]
 
@@ -88,7 +91,7 @@ class Stack:
             if s.name == "gateway":
                 extra.update(ROBOT_PORT=str(self.http_port), ROBOT_DB_PATH=str(self.tmp / "gateway.sqlite"),
                              ROBOT_API_TOKEN=TOKEN)
-            self._spawn(s.name, s.module, s.args, self.env(s.name, extra), s.nice)
+            self._spawn(s.name, s.module, s.args, self.env(s.name, extra), s.nice if self.priority else 0)
 
     def pid(self, name: str) -> int:
         return self.procs[self.pids[name]].pid
@@ -300,12 +303,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=40, help="e-stop trials")
     ap.add_argument("--services", default="", help="comma-separated stack services (default: all but the bridge)")
     ap.add_argument("--keep", action="store_true", help="keep the logs folder")
+    ap.add_argument("--no-priority", action="store_true", help="start every service at nice 0 (not as the product "
+                    "does: for a comparison with deploy/stack.yaml's priorities)")
     a = ap.parse_args(argv)
     if shutil.which("wrk") is None:
         print("bench-gateway: wrk is not installed (Debian package wrk; `make setup` installs it)", file=sys.stderr)
         return 2
     tmp = Path(tempfile.mkdtemp(prefix="bench-gateway-"))
-    stack = Stack(tmp, [s for s in a.services.split(",") if s] or None)
+    stack = Stack(tmp, [s for s in a.services.split(",") if s] or None, priority=not a.no_priority)
     if not any(s.name == "gateway" for s in stack.services) or not any(s.name == "replay" for s in stack.services):
         print("bench-gateway: the services must include gateway and replay", file=sys.stderr)
         return 2
@@ -485,7 +490,9 @@ def main(argv: list[str] | None = None) -> int:
                  ("  longest full GC pause [ms]", gc_counts.get("gc_full_pause_max_us", 0) / 1000, ".2f"),
                  ("  longest young GC pause [ms]", gc_counts.get("gc_young_pause_max_us", 0) / 1000, ".2f")]
     own = autogroup_of()
-    rows.append(("CPU priority (deploy/stack.yaml `nice`, as `robotctl run`): autogroup / process nice", None, None))
+    rows.append(("CPU priority (deploy/stack.yaml `nice`, as `robotctl run`): autogroup / process nice"
+                 if stack.priority else "CPU priority: --no-priority, every service at nice 0 (not as the product)",
+                 None, None))
     for name, p in stack.priorities.items():
         rows.append((f"  {name} (nice {p.asked:+d})", f"{p.autogroup if p.autogroup is not None else '-'} / "
                      f"{p.process if p.process is not None else '-'}", ""))
@@ -522,6 +529,7 @@ def main(argv: list[str] | None = None) -> int:
               "wrk_threads": a.threads, "duration_s": a.duration,
               "gateway_idle_cores": r(idle_cores, 3), "gateway_gc": gc_counts or None,
               "services": [s.name for s in stack.services] + ["motor_bridge"],
+              "priority": stack.priority,
               "priorities": {name: [p.autogroup, p.process] for name, p in stack.priorities.items()},
               "priority_problems": problems or None,
               "load_average_1m_before_wrk": round(load0, 1), "load_average_1m_after_wrk": round(load1, 1),
