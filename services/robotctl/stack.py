@@ -1,7 +1,7 @@
 """`robotctl run`: start the router and every service of the stack as local processes.
 
 Reads the stack description (deploy/stack.yaml), starts the router first, then each
-service with its environment, streams their output with a prefix per service, and on
+service with its environment and CPU priority (its `nice`: runtime/priority.py), streams their output with a prefix per service, and on
 Ctrl-C or SIGTERM stops them all (SIGTERM, then SIGKILL after the grace period) so that no
 process is left behind.
 """
