@@ -56,7 +56,7 @@ def percentile(xs: list[float], q: float) -> float:
 
 
 class Stack:
-    def __init__(self, tmp: Path, services: list[str] | None, priority: bool = True):
+    def __init__(self, tmp: Path, services: list[str] | None, priority: bool = True, stack_file: Path = DEFAULT_STACK):
         self.tmp = tmp
         self.port = free_port()
         self.http_port = free_port()
@@ -64,7 +64,7 @@ class Stack:
         self.procs: list[subprocess.Popen] = []
         self.pids: dict[str, int] = {}
         self.priorities: dict[str, Priority] = {}  # as `robotctl run` gives them (deploy/stack.yaml's `nice`)
-        spec = load_stack(DEFAULT_STACK)
+        spec = load_stack(stack_file)
         self.router_nice = spec.router_nice if priority else 0
         self.priority = priority
         self.services = [s for s in spec.services if s.enabled and s.name != "motor_bridge"
@@ -303,6 +303,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=40, help="e-stop trials")
     ap.add_argument("--services", default="", help="comma-separated stack services (default: all but the bridge)")
     ap.add_argument("--keep", action="store_true", help="keep the logs folder")
+    ap.add_argument("--stack", type=Path, default=DEFAULT_STACK, help="stack file (services, settings, nice)")
     ap.add_argument("--no-priority", action="store_true", help="start every service at nice 0 (not as the product "
                     "does: for a comparison with deploy/stack.yaml's priorities)")
     a = ap.parse_args(argv)
@@ -310,7 +311,7 @@ def main(argv: list[str] | None = None) -> int:
         print("bench-gateway: wrk is not installed (Debian package wrk; `make setup` installs it)", file=sys.stderr)
         return 2
     tmp = Path(tempfile.mkdtemp(prefix="bench-gateway-"))
-    stack = Stack(tmp, [s for s in a.services.split(",") if s] or None, priority=not a.no_priority)
+    stack = Stack(tmp, [s for s in a.services.split(",") if s] or None, priority=not a.no_priority, stack_file=a.stack)
     if not any(s.name == "gateway" for s in stack.services) or not any(s.name == "replay" for s in stack.services):
         print("bench-gateway: the services must include gateway and replay", file=sys.stderr)
         return 2
