@@ -86,20 +86,15 @@ def test_deterministic_per_seed_and_blind_to_ground_truth(cli_run, near_world):
     assert other["path_length_m"] != first["path_length_m"]  # another seed: another jittered start
 
 
-def test_a_missing_service_is_a_clear_failure(near_world):
-    bad = dataclasses.replace(cfg(near_world, 1), services=("camera_ingest", "nonexistent"))
-    (r,) = run_configs([bad])
-    assert not r["success"] and r["failure_cause"] == "crash" and "nonexistent" in r["failure_detail"]
-
-
-def test_no_trial_starts_after_the_budget(near_world):
-    # (crashing trials: they end at once) the pool may already hold one or two beyond the running one
+def test_a_missing_service_is_a_clear_failure_and_no_trial_starts_after_the_budget(near_world):
     bad = dataclasses.replace(cfg(near_world, 1), services=("camera_ingest", "nonexistent"))
     seen = []
-    rs = run_configs([dataclasses.replace(bad, seed=s) for s in range(6)], workers=1,
-                     on_result=lambda r, done, total: seen.append((r["seed"], done, total)),
-                     start_before=time.monotonic())
+    # the budget is over at once: the pool may already hold one or two beyond the first (crashing trials end
+    # at once, so this costs one process start)
+    rs = run_configs([dataclasses.replace(bad, seed=s) for s in range(5)], workers=1,
+                     on_result=lambda r, done, total: seen.append((r["seed"], total)), start_before=time.monotonic())
+    r = rs[0]
+    assert not r["success"] and r["failure_cause"] == "crash" and "nonexistent" in r["failure_detail"]
     ran = [r for r in rs if r is not None]
-    assert 1 <= len(ran) <= 3 and rs[-1] is None and rs[-2] is None, rs
-    assert [r["seed"] for r in ran] == [s for s, _, _ in sorted(seen)] and all(t == 6 for _, _, t in seen)
-    assert all(rs[i] is None for i in range(len(ran), 6))  # in order: the first ones ran
+    assert 1 <= len(ran) <= 3 and all(x is None for x in rs[len(ran):]), rs  # in order: the first ones ran
+    assert sorted(seen) == [(r["seed"], 5) for r in ran]
