@@ -6,9 +6,11 @@ fast path, `mam.reference` for the brute-force definition it equals, `mam.conver
 
 from mam.camera import camera_from_robot_yaml
 from mam.model import MapPointAssociationModel, predict
-from mam.types import CameraModel, MamConfig, MapPointSet, OccupancyGrid
+from mam.types import DEFAULT_CONFIG, PAPER_CODE, CameraModel, MamConfig, MapPointSet, OccupancyGrid
 
 __all__ = [
+    "DEFAULT_CONFIG",
+    "PAPER_CODE",
     "CameraModel",
     "MamConfig",
     "MapPointAssociationModel",

@@ -183,11 +183,11 @@ def occluded(cx, cy, px, py, margin, occ, clear, gox, goy, res):
 
 # Argument bundles (tuples, so that numba types them once):
 #   cam      = (fx, fy, cx, cy, width, height)                      [px], floats
-#   cond     = (cos_alpha_max, occlusion_margin)                     [-], [m]
-#   flags    = (fov, scale, angle, occlusion)                        bools
+#   cond     = (cos_alpha_max, occlusion_margin, border scales s_k, border margins m_k)  [-], [m], arrays
+#   flags    = (fov, scale, angle, occlusion, border)                bools
 #   groups   = (start, center, radius, lo, hi)                       coarse cubes of clusters
 #   clusters = (start, center, radius, axis, cos_a, sin_a, prunable, lo, hi)
-#   pts      = (positions, normals, lo, hi, weights)                 sorted by cluster
+#   pts      = (positions, normals, lo, hi, weights, d_max)          sorted by cluster
 #   grid     = (occupied u8, clear u8, origin_x, origin_y, resolution)
 #   M        = R_map_camera as 9 floats, row-major (m00, m01, ..., m22); o = camera centre in map
 
@@ -234,9 +234,10 @@ def _sphere_rejected(ex, ey, ez, D, r, lo, hi, flags, M, planes):
 def _points_sum(i0, i1, o, M, cam, cond, flags, pts, grid):
     """Sum of the weights of points i0..i1-1 that pass every condition: the reference's exact tests."""
     fx, fy, ccx, ccy, width, height = cam
-    cos_max, margin = cond
-    use_fov, use_scale, use_angle, use_occ = flags
-    pos, nrm, lo, hi, w = pts
+    cos_max, margin, b_scales, b_margins = cond
+    use_fov, use_scale, use_angle, use_occ, use_border = flags
+    pos, nrm, lo, hi, w, dmax = pts
+    n_lv = b_scales.shape[0]
     occ, clear, gox, goy, res = grid
     ox, oy, oz = o
     total = 0
@@ -258,6 +259,13 @@ def _points_sum(i0, i1, o, M, cam, cond, flags, pts, grid):
             if not (0.0 <= u and u < width and 0.0 <= v and v < height):
                 continue
         dist = math.sqrt((dx * dx + dy * dy) + dz * dz)
+        if use_fov and use_border:
+            lv = 0
+            while lv < n_lv - 1 and dist * b_scales[lv] < dmax[i]:
+                lv += 1
+            mk = b_margins[lv]
+            if not (mk <= u and u < width - mk and mk <= v and v < height - mk):
+                continue
         if use_scale:
             if not (lo[i] <= dist and dist <= hi[i]):
                 continue

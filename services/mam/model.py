@@ -126,6 +126,9 @@ class MapPointAssociationModel:
         self.group_size = float(group_size)
         self._planes = _frustum_planes(camera)
         self._T = np.ascontiguousarray(camera.T_base_camera, dtype=np.float64)
+        b_scales, b_margins = config.border_table(camera.width)
+        self._b_scales = np.array(b_scales, dtype=np.float64)
+        self._b_margins = np.array(b_margins, dtype=np.float64)
         self._prepare_points()
         if config.occlusion:
             assert grid is not None
@@ -142,18 +145,19 @@ class MapPointAssociationModel:
     def _prepare_points(self) -> None:
         cfg = self.config
         pts = self.points
-        w = pts.ratio_weights() if cfg.ratio else np.full(len(pts), 1 << 32, dtype=np.int64)
+        w = pts.ratio_weights(cfg.ratio_prior_found, cfg.ratio_prior_visible) if cfg.ratio else np.full(len(pts), 1 << 32, dtype=np.int64)
         keep = np.flatnonzero(w > 0)
         pos = pts.positions[keep]
         nrm = pts.normals[keep]
         lo = np.maximum(cfg.scale_near * pts.d_min[keep], cfg.distance_min)
         hi = np.minimum(cfg.scale_far * pts.d_max[keep], cfg.distance_max)
+        dmax = pts.d_max[keep]
         w = w[keep]
         n = len(keep)
         if n == 0:
             self._pos = np.zeros((0, 3))
             self._nrm = np.zeros((0, 3))
-            self._lo = self._hi = np.zeros(0)
+            self._lo = self._hi = self._dmax = np.zeros(0)
             self._w = np.zeros(0, np.int64)
             z = np.zeros(0)
             e = np.zeros(1, np.int64)
@@ -165,7 +169,7 @@ class MapPointAssociationModel:
         tile = np.floor(pos / self.cluster_size).astype(np.int64)
         nbin = np.argmax(nrm @ _DIRS.T, axis=1)
         order = np.lexsort((nbin, tile[:, 2], tile[:, 1], tile[:, 0], group[:, 2], group[:, 1], group[:, 0]))
-        pos, nrm, lo, hi, w = pos[order], nrm[order], lo[order], hi[order], w[order]
+        pos, nrm, lo, hi, w, dmax = pos[order], nrm[order], lo[order], hi[order], w[order], dmax[order]
         group, tile, nbin = group[order], tile[order], nbin[order]
         g_change = np.any(group[1:] != group[:-1], axis=1)
         change = g_change | np.any(tile[1:] != tile[:-1], axis=1) | (nbin[1:] != nbin[:-1])
@@ -190,6 +194,7 @@ class MapPointAssociationModel:
         self._lo = np.ascontiguousarray(lo)
         self._hi = np.ascontiguousarray(hi)
         self._w = np.ascontiguousarray(w)
+        self._dmax = np.ascontiguousarray(dmax, dtype=np.float64)
         self._clusters = _Clusters(
             start=start,
             center=np.ascontiguousarray(center),
@@ -248,11 +253,11 @@ class MapPointAssociationModel:
             self._T,
             self._planes,
             (cam.fx, cam.fy, cam.cx, cam.cy, float(cam.width), float(cam.height)),
-            (cfg.cos_alpha_max, cfg.occlusion_margin),
-            (cfg.fov, cfg.scale, cfg.angle, cfg.occlusion),
+            (cfg.cos_alpha_max, cfg.occlusion_margin, self._b_scales, self._b_margins),
+            (cfg.fov, cfg.scale, cfg.angle, cfg.occlusion, cfg.fov and cfg.border_px > 0.0),
             (k.g_start, k.g_center, k.g_radius, k.g_lo, k.g_hi),
             (k.start, k.center, k.radius, k.axis, k.cos_a, k.sin_a, k.prunable, k.lo, k.hi),
-            (self._pos, self._nrm, self._lo, self._hi, self._w),
+            (self._pos, self._nrm, self._lo, self._hi, self._w, self._dmax),
             (self._occ, self._clear, self._grid_origin[0], self._grid_origin[1], self._res),
         )
         return out

@@ -12,10 +12,14 @@ Canonical arithmetic for a pose (x, y, theta) [m, m, rad] of base_link in map an
     R_map_camera[0][j] = c*R[0][j] - s*R[1][j];  [1][j] = s*R[0][j] + c*R[1][j];  [2][j] = R[2][j]
     d = p - o;   camera coordinates  Xj = (M0j*dx + M1j*dy) + M2j*dz
     condition 1: Z > 0, u = (fx*X)*(1/Z) + cx, v = (fy*Y)*(1/Z) + cy, 0 <= u < width, 0 <= v < height
+    condition 1, detector border (border_px > 0): with (s_k, m_k) = config.border_table(width), k = the
+                 first level with dist * s_k >= d_max (else the last): m_k <= u < width - m_k and
+                 m_k <= v < height - m_k (the widths as floats)
     condition 2: dist = sqrt((dx*dx + dy*dy) + dz*dz);  lo <= dist <= hi with
                  lo = max(scale_near*d_min, distance_min), hi = min(scale_far*d_max, distance_max)
     condition 3: (nx*dx + ny*dy) + nz*dz > cos(alpha_max) * dist   (n unit; no arccos)
-    weight: ceil(2**32 * min(n_found, n_visible) / n_visible) as an integer (0 if n_visible == 0),
+    weight: ceil(2**32 * (min(n_found, n_visible) + a_f) / (n_visible + a_v)) as an integer (0 if the
+            denominator is 0; a_f, a_v the config's ratio_prior_found, ratio_prior_visible),
             or 2**32 with the ratio switched off; the count is (sum of weights) >> 32.
     occlusion: see `occluded`.
 """
@@ -29,12 +33,14 @@ import numpy as np
 from mam.types import DEFAULT_CONFIG, RATIO_ONE, RATIO_SHIFT, CameraModel, MamConfig, MapPointSet, OccupancyGrid
 
 
-def ratio_weight(n_found: int, n_visible: int) -> int:
-    """Association ratio as an integer in units of 2**-32, rounded up (exact integer arithmetic)."""
-    if n_visible <= 0:
+def ratio_weight(n_found: int, n_visible: int, prior_found: int = 0, prior_visible: int = 0) -> int:
+    """Association ratio (min(n_found, n_visible) + prior_found) / (n_visible + prior_visible) as an integer in
+    units of 2**-32, rounded up (exact integer arithmetic); 0 when the denominator is 0."""
+    nv = n_visible + prior_visible
+    if nv <= 0:
         return 0
-    nf = min(n_found, n_visible)
-    return -((-(nf << RATIO_SHIFT)) // n_visible)
+    nf = min(n_found, n_visible) + prior_found
+    return -((-(nf << RATIO_SHIFT)) // nv)
 
 
 def occupied_cell_bounds(grid: OccupancyGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -113,6 +119,8 @@ def predict_reference(
     fx, fy, cx, cy = camera.fx, camera.fy, camera.cx, camera.cy
     width, height = float(camera.width), float(camera.height)
     cos_max = config.cos_alpha_max
+    use_border = config.fov and config.border_px > 0.0
+    b_scales, b_margins = config.border_table(camera.width)
     out = np.zeros(len(poses), dtype=np.int64)
     for k in range(len(poses)):
         x, y, theta = (float(v) for v in poses[k])
@@ -127,7 +135,8 @@ def predict_reference(
         total = 0
         for i in range(len(points)):
             if config.ratio:
-                w = ratio_weight(int(points.n_found[i]), int(points.n_visible[i]))
+                w = ratio_weight(int(points.n_found[i]), int(points.n_visible[i]), config.ratio_prior_found,
+                                 config.ratio_prior_visible)
                 if w == 0:
                     continue
             else:
@@ -148,6 +157,14 @@ def predict_reference(
                 if not (0.0 <= u < width and 0.0 <= v < height):
                     continue
             dist = math.sqrt((dx * dx + dy * dy) + dz * dz)
+            if use_border:
+                d_max = float(points.d_max[i])
+                lv = 0
+                while lv < len(b_scales) - 1 and dist * b_scales[lv] < d_max:
+                    lv += 1
+                mk = b_margins[lv]
+                if not (mk <= u < width - mk and mk <= v < height - mk):
+                    continue
             if config.scale:
                 lo = max(config.scale_near * float(points.d_min[i]), config.distance_min)
                 hi = min(config.scale_far * float(points.d_max[i]), config.distance_max)

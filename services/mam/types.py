@@ -17,7 +17,8 @@ import numpy as np
 
 from runtime.camera import CameraModel
 
-__all__ = ["CameraModel", "MamConfig", "MapPointSet", "OccupancyGrid", "DEFAULT_CONFIG", "RATIO_ONE", "RATIO_SHIFT"]
+__all__ = ["CameraModel", "MamConfig", "MapPointSet", "OccupancyGrid", "DEFAULT_CONFIG", "PAPER_CODE", "RATIO_ONE",
+           "RATIO_SHIFT"]
 
 #: Fixed-point unit of the association-ratio weights: a weight of 1.0 is RATIO_ONE.
 RATIO_SHIFT = 32
@@ -39,16 +40,36 @@ class MamConfig:
     occlusion_margin: [m] an occupied cell hides a point only if the ray, in the floor plane, meets
         it more than this distance before the point (see `OccupancyGrid`); so a point on or just
         inside a wall surface still counts.
+    border_px, border_scale, border_levels, feature_width: the detector's border (part of condition 1,
+        beyond the paper): ORB finds no keypoint within its edge threshold (border_px, 19 px in the
+        VSLAM's OpenCV ORB) of the border of each pyramid level, i.e. border_px * border_scale**k px
+        at level k in the full image, and the tracker searches levels k-1..k+1 around a point's
+        predicted level k. So a point counts only when its projection lies at least
+        m_k = border_px * border_scale**max(k - 1, 0) * (camera.width / feature_width) px inside the
+        image, k = the smallest level in 0..border_levels-1 with dist * border_scale**k >= d_max
+        (ORB-SLAM's PredictScale, ceil(log(d_max / dist) / log(scale)), without logarithms), or the
+        last. feature_width: the width of the images the VSLAM extracts features from (the stack:
+        320); the margin scales to the camera model's width. border_px = 0 switches it off.
+    ratio_prior_found, ratio_prior_visible: pseudo-counts added to each point's counts before the
+        ratio, v = (min(n_found, n_visible) + ratio_prior_found) / (n_visible + ratio_prior_visible)
+        (a Beta prior of mean found/visible; integers, so the weights stay exact). 0, 0 is the paper's
+        n_a / n_s. 0 <= ratio_prior_found <= ratio_prior_visible.
     fov, scale, angle, ratio, occlusion: switch each term on or off (ablation). With ratio off
         every counted point weighs 1. occlusion needs a grid given to the model.
     """
 
     alpha_max: float = math.radians(30.0)
-    scale_near: float = 0.8
-    scale_far: float = 1.2
+    scale_near: float = 1.0
+    scale_far: float = 1.0
     distance_min: float = 0.0
     distance_max: float = math.inf
     occlusion_margin: float = 0.08
+    border_px: float = 19.0
+    border_scale: float = 1.2
+    border_levels: int = 8
+    feature_width: int = 320
+    ratio_prior_found: int = 0
+    ratio_prior_visible: int = 1
     fov: bool = True
     scale: bool = True
     angle: bool = True
@@ -68,9 +89,31 @@ class MamConfig:
             )
         if not (math.isfinite(self.occlusion_margin) and self.occlusion_margin >= 0.0):
             raise ValueError(f"MamConfig.occlusion_margin must be finite and >= 0 m, got {self.occlusion_margin!r}")
+        if not (math.isfinite(self.border_px) and self.border_px >= 0.0):
+            raise ValueError(f"MamConfig.border_px must be finite and >= 0, got {self.border_px!r}")
+        if not (math.isfinite(self.border_scale) and self.border_scale >= 1.0):
+            raise ValueError(f"MamConfig.border_scale must be finite and >= 1, got {self.border_scale!r}")
+        for name in ("border_levels", "feature_width"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 100_000:
+                raise ValueError(f"MamConfig.{name} must be a positive int, got {v!r}")
+        for name in ("ratio_prior_found", "ratio_prior_visible"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < 2**31:
+                raise ValueError(f"MamConfig.{name} must be an int in [0, 2**31), got {v!r}")
+        if self.ratio_prior_found > self.ratio_prior_visible:
+            raise ValueError("MamConfig.ratio_prior_found must not exceed ratio_prior_visible")
         for name in ("fov", "scale", "angle", "ratio", "occlusion"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"MamConfig.{name} must be a bool, got {getattr(self, name)!r}")
+
+    def border_table(self, camera_width: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(level scales border_scale**k, margins m_k [px]) for k = 0..border_levels-1, as Python floats:
+        the one definition both the reference and the fast path use."""
+        f = self.border_px * (float(camera_width) / float(self.feature_width))
+        scales = tuple(self.border_scale**k for k in range(self.border_levels))
+        margins = tuple(f * scales[max(k - 1, 0)] for k in range(self.border_levels))
+        return scales, margins
 
     @property
     def cos_alpha_max(self) -> float:
@@ -78,8 +121,13 @@ class MamConfig:
         return math.cos(self.alpha_max)
 
 
-#: The paper's code's model: alpha_max 30 deg, [0.8 d_min, 1.2 d_max], ratio on, no occlusion.
+#: The default, calibrated against what our VSLAM associates (services/mam/README.md, "Calibration"):
+#: alpha_max 30 deg, the paper's (d_min, d_max) without slack, the detector's border at the predicted
+#: level, ratio n_found / (n_visible + 1), no occlusion.
 DEFAULT_CONFIG = MamConfig()
+#: The paper's code's model (the default before calibration): ORB-SLAM2's [0.8 d_min, 1.2 d_max], no
+#: detector border, ratio n_found / n_visible.
+PAPER_CODE = MamConfig(scale_near=0.8, scale_far=1.2, border_px=0.0, ratio_prior_visible=0)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -172,17 +220,22 @@ class MapPointSet:
             v = np.where(self.n_visible > 0, self.n_found / np.where(nv > 0, nv, 1.0), 0.0)
         return np.clip(v, 0.0, 1.0)
 
-    def ratio_weights(self) -> np.ndarray:
-        """Ratios as exact fixed-point integers: ceil(v * 2**32), so that sums are exact (int64).
+    def ratio_weights(self, prior_found: int = 0, prior_visible: int = 0) -> np.ndarray:
+        """Ratios as exact fixed-point integers: ceil(v * 2**32), so that sums are exact (int64);
+        v = (min(n_found, n_visible) + prior_found) / (n_visible + prior_visible), 0 if that is 0 / 0.
 
         The count of eq. (3) is sum(weights) >> 32. Rounding each ratio up to the 2**-32 grid makes
         the sum exact and independent of order; the count equals floor(sum of the exact rational
         ratios) except when that sum lies less than N * 2**-32 below an integer, where it is one more.
         """
-        nv = self.n_visible.astype(np.uint64)
-        nf = np.minimum(self.n_found, self.n_visible).astype(np.uint64)
+        nv = self.n_visible.astype(np.uint64) + np.uint64(prior_visible)
+        nf = np.minimum(self.n_found, self.n_visible).astype(np.uint64) + np.uint64(prior_found)
         safe = np.where(nv > 0, nv, np.uint64(1))
-        # nf < nv < 2**32, so nf * 2**32 + nv - 1 < 2**64: no overflow in uint64.
+        # nf <= nv < 2**32 gives nf * 2**32 + nv - 1 < 2**64: no overflow in uint64. The priors can lift nv
+        # past 2**32 (counts near the message's 2**32 - 1 clip): then exact Python ints.
+        if nv.size and int(nv.max()) >= 1 << 32:
+            pairs = zip(nf.tolist(), nv.tolist(), strict=True)
+            return np.array([0 if b == 0 else -((-(a << RATIO_SHIFT)) // b) for a, b in pairs], dtype=np.int64)
         w = ((nf << np.uint64(RATIO_SHIFT)) + safe - np.uint64(1)) // safe
         w = np.where(nv > 0, w, np.uint64(0))
         return w.astype(np.int64)

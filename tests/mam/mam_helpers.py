@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -64,7 +65,13 @@ def viewed_point(camera, pose, u=None, v=None, depth=2.0, normal_tilt=0.0, **kw)
     return points([p], [n], **kw)
 
 
-def count(pts, camera, pose, config=mam.types.DEFAULT_CONFIG, grid=None) -> int:
+def paper_code(**kw) -> mam.MamConfig:
+    """The paper's code's model (ORB-SLAM2's scale slack, no detector border, n_found / n_visible), changed by kw:
+    the condition tests are written against it."""
+    return dataclasses.replace(mam.PAPER_CODE, **kw)
+
+
+def count(pts, camera, pose, config=mam.PAPER_CODE, grid=None) -> int:
     """Count at one pose from the fast path, asserting the reference agrees."""
     fast = mam.MapPointAssociationModel(pts, camera, config, grid).predict(np.array([pose], dtype=np.float64))
     ref = predict_reference(pts, camera, np.array([pose], dtype=np.float64), config, grid)

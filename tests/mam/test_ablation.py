@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from mam_helpers import paper_code
 
 import mam
 from mam import synthetic
@@ -23,7 +24,7 @@ def room(camera):
 
 def _predict(room, camera, **flags):
     points, grid, poses = room
-    return mam.MapPointAssociationModel(points, camera, mam.MamConfig(**flags), grid).predict(poses)
+    return mam.MapPointAssociationModel(points, camera, paper_code(**flags), grid).predict(poses)
 
 
 def test_switching_a_condition_off_never_lowers_the_count_and_matters(room, camera):
@@ -49,7 +50,7 @@ def test_only_the_ratio_on_sums_all_ratios(room, camera):
 
 def test_ratio_off_counts_each_point_once(camera, room):
     points, grid, poses = room
-    on = mam.MamConfig(occlusion=True)
+    on = paper_code(occlusion=True)
     off = dataclasses.replace(on, ratio=False)
     # With the ratio off, the count is the number of points that satisfy the geometric conditions;
     # with it on, each of those weighs its ratio (<= 1).
@@ -72,6 +73,6 @@ def test_single_condition_models_on_a_line_of_points(camera):
         np.arange(n), pos, np.tile(T[:3, 2], (n, 1)), np.full(n, 2.0), np.full(n, 4.0), np.ones(n, int), np.ones(n, int)
     )
     for scale_near, scale_far in ((0.8, 1.2), (1.0, 1.0)):
-        cfg = mam.MamConfig(fov=False, angle=False, scale_near=scale_near, scale_far=scale_far)
+        cfg = paper_code(fov=False, angle=False, scale_near=scale_near, scale_far=scale_far)
         want = int(np.sum((depths >= 2.0 * scale_near - 1e-9) & (depths <= 4.0 * scale_far + 1e-9)))
         assert mam.MapPointAssociationModel(pts, camera, cfg).predict(pose)[0] == want

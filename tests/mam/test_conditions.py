@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
-from mam_helpers import camera_centre, count, point_seen_at, points, viewed_point
+from mam_helpers import camera_centre, count, paper_code, point_seen_at, points, viewed_point
 
 import mam
 
@@ -22,7 +23,7 @@ def test_point_behind_the_camera_does_not_count(camera):
     c = camera_centre(camera, POSE)
     pts = points([p], [(p - c) / np.linalg.norm(p - c)])
     assert count(pts, camera, POSE) == 0
-    assert count(pts, camera, POSE, mam.MamConfig(fov=False)) == 1
+    assert count(pts, camera, POSE, paper_code(fov=False)) == 1
 
 
 @pytest.mark.parametrize(
@@ -41,7 +42,7 @@ def test_point_behind_the_camera_does_not_count(camera):
 def test_image_border(camera, u, v, inside):
     pts = viewed_point(camera, POSE, u=u, v=v, depth=1.5)
     assert count(pts, camera, POSE) == int(inside)
-    assert count(pts, camera, POSE, mam.MamConfig(fov=False)) == 1
+    assert count(pts, camera, POSE, paper_code(fov=False)) == 1
 
 
 @pytest.mark.parametrize(
@@ -53,37 +54,37 @@ def test_too_near(camera, depth_over_dmin, expected):
     # On the optical axis the depth equals the distance to the camera centre.
     pts = viewed_point(camera, POSE, depth=depth_over_dmin * d_min, d_min=d_min, d_max=10.0)
     assert count(pts, camera, POSE) == expected
-    assert count(pts, camera, POSE, mam.MamConfig(scale=False)) == 1
+    assert count(pts, camera, POSE, paper_code(scale=False)) == 1
 
 
 def test_paper_region_without_slack(camera):
     pts = viewed_point(camera, POSE, depth=0.9, d_min=1.0, d_max=2.0)
     assert count(pts, camera, POSE) == 1  # ORB-SLAM2's 0.8 d_min slack
-    assert count(pts, camera, POSE, mam.MamConfig(scale_near=1.0, scale_far=1.0)) == 0
+    assert count(pts, camera, POSE, paper_code(scale_near=1.0, scale_far=1.0)) == 0
     pts = viewed_point(camera, POSE, depth=2.1, d_min=1.0, d_max=2.0)
     assert count(pts, camera, POSE) == 1
-    assert count(pts, camera, POSE, mam.MamConfig(scale_near=1.0, scale_far=1.0)) == 0
+    assert count(pts, camera, POSE, paper_code(scale_near=1.0, scale_far=1.0)) == 0
 
 
 def test_global_distance_range(camera):
     """The paper's code also bounds the distance to 0.5-6 m, on top of each point's region."""
-    paper_code = mam.MamConfig(distance_min=0.5, distance_max=6.0)
+    code = paper_code(distance_min=0.5, distance_max=6.0)
     far = viewed_point(camera, POSE, depth=7.0, d_min=1.0, d_max=10.0)
     assert count(far, camera, POSE) == 1
-    assert count(far, camera, POSE, paper_code) == 0
-    assert count(far, camera, POSE, mam.MamConfig(distance_min=0.5, distance_max=6.0, scale=False)) == 1
+    assert count(far, camera, POSE, code) == 0
+    assert count(far, camera, POSE, paper_code(distance_min=0.5, distance_max=6.0, scale=False)) == 1
     near = viewed_point(camera, POSE, depth=0.45, d_min=0.3, d_max=1.0)
     assert count(near, camera, POSE) == 1
-    assert count(near, camera, POSE, paper_code) == 0
+    assert count(near, camera, POSE, code) == 0
     inside = viewed_point(camera, POSE, depth=3.0, d_min=1.0, d_max=10.0)
-    assert count(inside, camera, POSE, paper_code) == 1
+    assert count(inside, camera, POSE, code) == 1
 
 
 @pytest.mark.parametrize(("depth_over_dmax", "expected"), [(1.18, 1), (1.22, 0), (3.0, 0)])
 def test_too_far(camera, depth_over_dmax, expected):
     pts = viewed_point(camera, POSE, depth=depth_over_dmax * 2.0, d_min=0.5, d_max=2.0)
     assert count(pts, camera, POSE) == expected
-    assert count(pts, camera, POSE, mam.MamConfig(scale=False)) == 1
+    assert count(pts, camera, POSE, paper_code(scale=False)) == 1
 
 
 @pytest.mark.parametrize(
@@ -92,13 +93,13 @@ def test_too_far(camera, depth_over_dmax, expected):
 def test_seen_from_the_side(camera, tilt_deg, expected):
     pts = viewed_point(camera, POSE, normal_tilt=math.radians(tilt_deg))
     assert count(pts, camera, POSE) == expected
-    assert count(pts, camera, POSE, mam.MamConfig(angle=False)) == 1
+    assert count(pts, camera, POSE, paper_code(angle=False)) == 1
 
 
 def test_alpha_max_is_configurable(camera):
     pts = viewed_point(camera, POSE, normal_tilt=math.radians(35.0))
     assert count(pts, camera, POSE) == 0
-    assert count(pts, camera, POSE, mam.MamConfig(alpha_max=math.radians(40.0))) == 1
+    assert count(pts, camera, POSE, paper_code(alpha_max=math.radians(40.0))) == 1
 
 
 def test_angle_has_no_wrap_at_pi(camera):
@@ -131,14 +132,14 @@ def _point_at_x(camera, x: float, y: float = 0.0, z: float = 0.1):
     return pose, points([p], [(p - c) / np.linalg.norm(p - c)])
 
 
-OCC = mam.MamConfig(occlusion=True)
+OCC = paper_code(occlusion=True)
 
 
 def test_behind_a_wall(camera):
     grid = _wall_grid(2.0)
     pose, pts = _point_at_x(camera, 2.5)
     assert count(pts, camera, pose, OCC, grid) == 0
-    assert count(pts, camera, pose, mam.MamConfig(), grid) == 1
+    assert count(pts, camera, pose, paper_code(), grid) == 1
 
 
 def test_on_the_wall_surface(camera):
@@ -153,7 +154,7 @@ def test_occlusion_margin_rule(camera):
     grid = _wall_grid(2.0)  # occupied x in [2.0, 2.1)
     c = camera_centre(camera, (0.0, 0.0, 0.0))
     for margin in (0.0, 0.05, 0.08, 0.2):
-        cfg = mam.MamConfig(occlusion=True, occlusion_margin=margin)
+        cfg = paper_code(occlusion=True, occlusion_margin=margin)
         for x in (2.03, 2.07, 2.12, 2.15, 2.25, 2.4):
             pose, pts = _point_at_x(camera, x)
             hidden = (2.0 - c[0]) < (x - c[0]) - margin
@@ -171,7 +172,7 @@ def test_ray_through_a_gap_along_a_grid_line_and_past_a_corner(camera):
     occ[10:20, 30] = True  # wall x in [1.0, 1.1), y in [-1.0, 0.0)
     occ[21:30, 30] = True  # wall x in [1.0, 1.1), y in [0.1, 1.0): a gap at y in [0, 0.1)
     grid = mam.OccupancyGrid(occ, res, (-2.0, -2.0))
-    cfg = mam.MamConfig(occlusion=True, occlusion_margin=0.0, fov=False, angle=False)
+    cfg = paper_code(occlusion=True, occlusion_margin=0.0, fov=False, angle=False)
     pose = (0.0, 0.0, 0.0)
     assert camera_centre(camera, pose)[1] == 0.0  # camera centre (0.08, 0): rays to y = 0 run along a grid line
     assert count(points([[1.5, 0.05, 0.2]]), camera, pose, cfg, grid) == 1  # through the gap
@@ -191,7 +192,7 @@ def test_point_outside_the_grid_and_camera_outside(camera):
     occ = np.zeros((10, 10), dtype=bool)
     occ[:, 5] = True  # x in [0.5, 0.6)
     grid = mam.OccupancyGrid(occ, 0.1, (0.0, 0.0))
-    cfg = mam.MamConfig(occlusion=True, fov=False, angle=False)
+    cfg = paper_code(occlusion=True, fov=False, angle=False)
     assert count(points([[3.0, 0.5, 0.2]]), camera, (-2.0, 0.5, 0.0), cfg, grid) == 0
     assert count(points([[3.0, 1.5, 0.2]]), camera, (-2.0, 1.5, 0.0), cfg, grid) == 1
 
@@ -203,7 +204,7 @@ def test_ratio_weighting_and_floor(camera):
     n = np.repeat(base.normals, 5, axis=0)
 
     def c(n_visible, n_found, **kw):
-        return count(points(p, n, n_visible=n_visible, n_found=n_found), camera, pose, mam.MamConfig(**kw))
+        return count(points(p, n, n_visible=n_visible, n_found=n_found), camera, pose, paper_code(**kw))
 
     assert c([3, 3, 3, 1, 1], [1, 1, 1, 0, 0]) == 1  # 1/3 * 3 = 1 exactly, not 0.999...
     assert c([10, 10, 10, 10, 10], [9, 9, 9, 9, 9]) == 4  # 4.5 -> 4
@@ -223,3 +224,43 @@ def test_many_points_sum(camera):
         np.repeat(base.positions, n, 0), np.repeat(base.normals, n, 0), n_visible=np.full(n, 10), n_found=np.full(n, 7)
     )
     assert count(pts, camera, POSE) == 700
+
+
+def test_detector_border_at_the_predicted_level(camera):
+    """ORB finds no keypoint within 19 px of each pyramid level's border (at the VSLAM's 320 px wide images: 38 px
+    of this 640 px camera at level 0); the tracker searches down to the level below the predicted one."""
+    cfg = mam.MamConfig(scale=False, angle=False, ratio=False)
+    depth = 1.5
+    for u, d_max, inside in [
+        (37.9, depth, False),  # level 0: margin 38 px
+        (38.1, depth, True),
+        (45.0, depth, True),
+        (45.0, depth * 1.2**3, False),  # predicted level 3: margin 38 * 1.2**2 = 54.7 px
+        (56.0, depth * 1.2**3, True),
+        (640.0 - 38.1, depth, True),
+        (640.0 - 37.9, depth, False),
+    ]:
+        pts = viewed_point(camera, POSE, u=u, depth=depth, d_min=0.1, d_max=d_max)
+        assert count(pts, camera, POSE, cfg) == int(inside), (u, d_max)
+        assert count(pts, camera, POSE, dataclasses.replace(cfg, border_px=0.0)) == 1
+    assert count(viewed_point(camera, POSE, v=30.0, depth=depth, d_max=depth), camera, POSE, cfg) == 0
+    assert count(viewed_point(camera, POSE, v=30.0, depth=depth, d_max=depth), camera, POSE,
+                 dataclasses.replace(cfg, feature_width=640)) == 1  # 19 px at 640 px wide
+
+
+def test_default_ratio_is_laplace_on_the_trackers_trials(camera):
+    """Counts start at visible 1, found 1 when the point is made; n_found / (n_visible + 1) is Laplace's rule
+    (found - 1 + 1) / (visible - 1 + 2) over the tracker's own trials."""
+    base = viewed_point(camera, POSE, depth=1.5, d_min=0.5, d_max=2.0)
+    p = np.repeat(base.positions, 4, axis=0)
+    n = np.repeat(base.normals, 4, axis=0)
+
+    def c(n_visible, n_found, **kw):
+        return count(points(p, n, d_min=0.5, d_max=2.0, n_visible=n_visible, n_found=n_found), camera, POSE,
+                     mam.MamConfig(**kw))
+
+    assert c([1, 1, 1, 1], [1, 1, 1, 1]) == 2  # just made: 1/2 each
+    assert c([9, 9, 9, 9], [9, 9, 9, 9]) == 3  # 0.9 each
+    assert c([9, 9, 9, 9], [9, 9, 9, 9], ratio_prior_visible=0) == 4
+    assert c([3, 3, 3, 3], [0, 0, 0, 0], ratio_prior_found=1, ratio_prior_visible=2) == 0  # 1/5 each
+    assert c([0, 0, 0, 0], [0, 0, 0, 0]) == 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -75,6 +76,17 @@ def scenes(draw, occlusion: bool | None = None):
         scale_near=draw(st.sampled_from([0.8, 1.0, 0.5])),
         scale_far=draw(st.sampled_from([1.2, 1.0, 1.5])),
         occlusion_margin=draw(st.sampled_from([0.0, 0.01, 0.08, 0.3])),
+        border_px=draw(st.sampled_from([0.0, 19.0, 60.0, 150.0])),
+        border_scale=draw(st.sampled_from([1.2, 1.0, 1.5])),
+        border_levels=draw(st.sampled_from([8, 1, 3])),
+        feature_width=draw(st.sampled_from([320, 640])),
+        **dict(
+            zip(
+                ("ratio_prior_found", "ratio_prior_visible"),
+                draw(st.sampled_from([(0, 0), (2, 5), (1, 1), (0, 3), (7, 7)])),
+                strict=True,
+            )
+        ),
         **dict(
             zip(
                 ("distance_min", "distance_max"),
@@ -140,11 +152,12 @@ def test_fast_equals_reference_on_the_synthetic_room(occlusion):
     points = synthetic.room_map(3000, rng, grid)
     poses = synthetic.free_poses(grid, 60, rng)
     camera = mam.camera_from_robot_yaml({"camera": CAMERA})
-    config = mam.MamConfig(occlusion=occlusion)
-    fast = mam.MapPointAssociationModel(points, camera, config, grid).predict(poses)
-    ref = predict_reference(points, camera, poses, config, grid)
-    assert fast.tolist() == ref.tolist()
-    assert fast.max() > 20  # the scene is not trivially empty
+    for base, least in ((mam.DEFAULT_CONFIG, 15), (mam.PAPER_CODE, 20)):
+        config = dataclasses.replace(base, occlusion=occlusion)
+        fast = mam.MapPointAssociationModel(points, camera, config, grid).predict(poses)
+        ref = predict_reference(points, camera, poses, config, grid)
+        assert fast.tolist() == ref.tolist()
+        assert fast.max() > least  # the scene is not trivially empty
 
 
 def test_parallel_kernel_gives_the_same_counts():

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from mam_helpers import count, points
+from mam_helpers import count, paper_code, points
 
 import mam
 from runtime.robot import R_BODY_OPTICAL
@@ -28,7 +28,7 @@ def test_image_borders_are_half_open():
     assert count(points([[2.0, -1.25, 0.0]], [[2.0, -1.25, 0.0]]), CAM, POSE) == 0  # u = 640
     assert count(points([[2.0, 0.0, 0.9375]], [[2.0, 0.0, 0.9375]]), CAM, POSE) == 1  # v = 0
     assert count(points([[2.0, 0.0, -0.9375]], [[2.0, 0.0, -0.9375]]), CAM, POSE) == 0  # v = 480
-    assert count(points([[0.0, 0.0, 0.0]], [ALONG_X]), CAM, POSE, mam.MamConfig(angle=False, scale=False)) == 0  # Z = 0
+    assert count(points([[0.0, 0.0, 0.0]], [ALONG_X]), CAM, POSE, paper_code(angle=False, scale=False)) == 0  # Z = 0
 
 
 def _solve(f, target: float, guess: float) -> float:
@@ -56,5 +56,5 @@ def test_angle_limit_is_strict():
     pts = points([[2.0, 0.0, 0.0]], [[math.cos(0.4), math.sin(0.4), 0.0]])
     nx = float(pts.normals[0, 0])  # stored after normalisation
     alpha = _solve(math.cos, nx, math.acos(nx))  # cos(alpha_max) * 2 == nx * 2 == dot
-    assert count(pts, CAM, POSE, mam.MamConfig(alpha_max=alpha)) == 0
-    assert count(pts, CAM, POSE, mam.MamConfig(alpha_max=alpha + 1e-12)) == 1
+    assert count(pts, CAM, POSE, paper_code(alpha_max=alpha)) == 0
+    assert count(pts, CAM, POSE, paper_code(alpha_max=alpha + 1e-12)) == 1

@@ -67,6 +67,13 @@ def test_map_point_set_rejects(field, value, match):
         dict(distance_min=2.0, distance_max=1.0),
         dict(distance_min=-1.0),
         dict(fov=1),
+        dict(border_px=-1.0),
+        dict(border_scale=0.9),
+        dict(border_levels=0),
+        dict(feature_width=0),
+        dict(ratio_prior_found=2, ratio_prior_visible=1),
+        dict(ratio_prior_visible=-1),
+        dict(ratio_prior_visible=1.5),
     ],
 )
 def test_config_rejects(kw):
@@ -74,10 +81,19 @@ def test_config_rejects(kw):
         mam.MamConfig(**kw)
 
 
-def test_config_defaults_are_the_papers_code():
+def test_config_defaults_are_the_calibrated_model():
     cfg = mam.MamConfig()
-    assert cfg.alpha_max == pytest.approx(math.radians(30)) and (cfg.scale_near, cfg.scale_far) == (0.8, 1.2)
+    assert cfg == mam.DEFAULT_CONFIG
+    assert cfg.alpha_max == pytest.approx(math.radians(30)) and (cfg.scale_near, cfg.scale_far) == (1.0, 1.0)
+    assert (cfg.border_px, cfg.border_scale, cfg.border_levels, cfg.feature_width) == (19.0, 1.2, 8, 320)
+    assert (cfg.ratio_prior_found, cfg.ratio_prior_visible) == (0, 1)
     assert cfg.fov and cfg.scale and cfg.angle and cfg.ratio and not cfg.occlusion
+
+
+def test_paper_code_config():
+    cfg = mam.PAPER_CODE
+    assert cfg.alpha_max == pytest.approx(math.radians(30)) and (cfg.scale_near, cfg.scale_far) == (0.8, 1.2)
+    assert cfg.border_px == 0.0 and (cfg.ratio_prior_found, cfg.ratio_prior_visible) == (0, 0)
 
 
 def test_camera_from_robot_description(camera):

@@ -28,6 +28,9 @@ BOUNDS = (-0.3, -0.3, 5.3, 3.3)
 RES = 0.05
 RADIUS = 0.213  # footprint radius 0.163 + clearance 0.05 (deploy/robot.yaml)
 LAMBDA = 8
+#: the MAM the room was built for: the paper's code's model (the synthetic room's regions and ratios are not
+#: our VSLAM's, so the calibrated default would only thin it out; the planner does not depend on which)
+MAM = mam.PAPER_CODE
 
 
 @functools.cache
@@ -58,7 +61,7 @@ def planner(lam: int = LAMBDA, grid: PlanningGrid | None = None, config: RrtConf
     g, pts, _ = world()
     grid = grid or g
     config = config or RrtConfig()
-    model = mam.MapPointAssociationModel(points if points is not None else pts, camera(), mam.MamConfig())
+    model = mam.MapPointAssociationModel(points if points is not None else pts, camera(), MAM)
     checker = StateChecker(grid, ValidityConfig(RADIUS, 0.0, True, lam), model, cache=cache,
                            search_margin=search_margin_for(config))
     return FeatureRrtStar(checker, config)
@@ -66,7 +69,7 @@ def planner(lam: int = LAMBDA, grid: PlanningGrid | None = None, config: RrtConf
 
 def reference_mam(points=None):
     pts = points if points is not None else world()[1]
-    return lambda poses: predict_reference(pts, camera(), poses, mam.MamConfig())
+    return lambda poses: predict_reference(pts, camera(), poses, MAM)
 
 
 def violations(result, lam: int = LAMBDA, grid: PlanningGrid | None = None, points=None) -> list[str]:

@@ -19,6 +19,9 @@ from runtime.msgs import map as map_pb
 from support.wait import wait_for
 
 LAM = 8
+#: the room's map points: denser than planner_helpers' 600, since the node runs the MAM's calibrated default,
+#: which counts about half of what the paper's code's model counts on this synthetic room
+N_POINTS = 1500
 
 
 def grid_msg(grid, version=1, map_id="m1", full=True):
@@ -53,7 +56,7 @@ class Rig:
         self.grid_pub = self.mapper.publisher("robot/map/grid", map_pb.OccupancyGrid)
         self.pts_pub = self.vslam.publisher("robot/vslam/map_points", slam.MapPoints)
         self.snapshots = 0
-        grid, pts, _ = world()
+        grid, pts, _ = world(N_POINTS)
         self.grid, self.pts = grid, pts
         self.mapper.queryable("robot/map/grid/snapshot", common.SnapshotRequest, map_pb.OccupancyGrid, self._snap)
         self.node.start()
@@ -154,7 +157,7 @@ def test_planner_process_over_zenoh(stack):
     mapper = stack.bus("mapper")
     vslam = stack.bus("vslam")
     ex = stack.bus("executive")
-    grid, pts, _ = world()
+    grid, pts, _ = world(N_POINTS)
     gp = mapper.publisher("robot/map/grid", map_pb.OccupancyGrid)
     pp = vslam.publisher("robot/vslam/map_points", slam.MapPoints)
     req = planning.PlanRequest(id="z", tolerance_xy=0.15, tolerance_theta=math.pi, allow_partial=True,

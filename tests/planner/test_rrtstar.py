@@ -157,13 +157,13 @@ def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it()
     """Beyond x = 2.55 nothing is explored; the goal lies there, behind the partial wall (x 2.4..2.5, y 0..1.9).
     From the dead end against the wall's lower part nothing valid leads nearer the goal in straight line; the
     optimistic route goes round the wall's end, so the path heads there."""
-    from planner_helpers import RADIUS, camera
+    from planner_helpers import MAM, RADIUS, camera
 
     from planner.core import CoreConfig, PlannerCore
 
     g, pts, _ = world()
     grid = with_unexplored(g, 2.55)
-    core = PlannerCore(CoreConfig(RADIUS, LAMBDA), camera())
+    core = PlannerCore(CoreConfig(RADIUS, LAMBDA, mam=MAM), camera())
     dead_end = (2.17, 0.6, 0.0)
     goal = (3.5, 0.6, 0.0)
     sub = core._subgoal(grid, q(start=dead_end, goal=goal)) if core.checker(grid, pts, ("test", 1), LAMBDA) else None
@@ -173,6 +173,6 @@ def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it()
     last = r.states[-1]
     assert last.y > 1.6, f"ended at ({last.x:.2f}, {last.y:.2f}): not toward the wall's end"
     assert violations(r, grid=grid) == []
-    straight = PlannerCore(CoreConfig(RADIUS, LAMBDA, optimistic=False), camera())
+    straight = PlannerCore(CoreConfig(RADIUS, LAMBDA, optimistic=False, mam=MAM), camera())
     with pytest.raises(NoValidPath):
         straight.plan(q(start=dead_end, goal=goal, seed=1), grid, pts, ("test", 1))
