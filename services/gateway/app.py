@@ -23,6 +23,7 @@ from fastapi.responses import JSONResponse, Response
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.sse import EventSourceResponse, ServerSentEvent
 from pydantic import Field, create_model
+from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gateway import convert, models
@@ -30,9 +31,11 @@ from gateway.core import EStopState, GoalRecord, Refused, Workspace, token_match
 from gateway.events import EventHub
 from gateway.mapimage import LAYERS
 from gateway.store import Request as LogRow
-from gateway.store import body_text
+from gateway.store import StoreError, body_text
 
 PREFIX = "/api/v1"
+STATUS_PATH = f"{PREFIX}/status"
+JSON = b"application/json"
 EVENT_KINDS = ("goal", "status", "estop", "health")
 READ_METHODS = ("GET", "HEAD", "OPTIONS")
 BEARER = HTTPBearer(auto_error=False, description="the API token (ROBOT_API_TOKEN)")
@@ -51,6 +54,7 @@ class Backend(Protocol):
     def cancel(self, goal_id: str, req: LogRow) -> GoalRecord: ...
     def list_goals(self, state: str | None = None) -> list[GoalRecord]: ...
     def goal(self, goal_id: str) -> GoalRecord | None: ...
+    def stop_now(self, source: str, reason: str) -> None: ...
     def set_estop(self, engaged: bool, source: str, reason: str, req: LogRow | None) -> EStopState: ...
     def status_view(self) -> dict: ...
     def map_info(self) -> dict | None: ...
@@ -72,7 +76,8 @@ class ApiError(StarletteHTTPException):
 ERRORS = {401: {"model": models.Error, "description": "missing or wrong token"},
           404: {"model": models.Error}, 409: {"model": models.Error}, 413: {"model": models.Error},
           422: {"description": "invalid input (the field is named)"}, 429: {"model": models.Error},
-          503: {"model": models.Error, "description": "the executive is not reachable"}}
+          503: {"model": models.Error, "description": "the executive is not reachable, or the database cannot be "
+                                                          "written (an e-stop engage is in effect all the same)"}}
 
 
 def _pick(*codes: int) -> dict:
@@ -208,6 +213,10 @@ def create_app(backend: Backend, settings) -> FastAPI:
             headers["Allow"] = ", ".join(allowed)
         return JSONResponse({"detail": detail, "error": error}, status_code=exc.status_code, headers=headers or None)
 
+    @app.exception_handler(StoreError)
+    async def _database(request: Request, exc: StoreError):  # the health says degraded, with the reason
+        return JSONResponse({"detail": str(exc), "error": "database"}, status_code=503, headers={"Retry-After": "2"})
+
     @app.exception_handler(Refused)
     async def _refused(request: Request, exc: Refused):
         headers = {"Retry-After": "2"} if exc.http_status in (429, 503) else None
@@ -216,7 +225,7 @@ def create_app(backend: Backend, settings) -> FastAPI:
 
     # ---- goals ---------------------------------------------------------------------------------------
     @app.post(f"{PREFIX}/goals", status_code=202, response_model=models.GoalAccepted, dependencies=write,
-              responses=_pick(401, 409, 413, 422, 429), tags=["goals"],
+              responses=_pick(401, 409, 413, 422, 429, 503), tags=["goals"],
               summary="send a goal (map frame); the executive queues it")
     def post_goal(request: Request, body: goal_body):  # type: ignore[valid-type]
         problems = backend.workspace.problems(body.x, body.y)
@@ -257,16 +266,19 @@ def create_app(backend: Backend, settings) -> FastAPI:
     def get_estop():
         return JSONResponse(convert.estop_view(backend.estop))
 
-    @app.post(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write, responses=_pick(401, 413, 422),
-              tags=["e-stop"], summary="engage the e-stop (latched until DELETE /estop)")
-    def post_estop(request: Request, body: models.EStopRequest | None = None):
+    @app.post(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write,
+              responses=_pick(401, 413, 422, 503), tags=["e-stop"],
+              summary="engage the e-stop (latched until DELETE /estop)")
+    async def post_estop(request: Request, body: models.EStopRequest | None = None):
         request.state.logged = True
         reason = body.reason if body is not None else ""
-        e = backend.set_estop(True, f"api {_client(request)}", reason,
-                              _row(request, 200, body.model_dump_json() if body else ""))
+        source = f"api {_client(request)}"
+        backend.stop_now(source, reason)  # on the event loop, at once: in memory and on the bus, no disk
+        e = await run_in_threadpool(backend.set_estop, True, source, reason,  # then recorded (the disk)
+                                    _row(request, 200, body.model_dump_json() if body else ""))
         return JSONResponse(convert.estop_view(e))
 
-    @app.delete(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write, responses=_pick(401),
+    @app.delete(f"{PREFIX}/estop", response_model=models.EStop, dependencies=write, responses=_pick(401, 503),
                 tags=["e-stop"], summary="release the e-stop (the robot waits for a new command)")
     def delete_estop(request: Request):
         request.state.logged = True
@@ -348,7 +360,11 @@ def create_app(backend: Backend, settings) -> FastAPI:
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins),
                            allow_methods=["GET", "POST", "DELETE"], allow_headers=["Authorization", "Content-Type"])
-    return RequestLog(app, backend, settings.max_body_bytes)
+    # GET /status, open and without CORS, is answered by the outer middleware itself from the same cache: the
+    # route's response bytes and headers, without FastAPI's routing, dependencies and middleware stack (a third
+    # of the CPU per request; the route stays, for the schema and for protected reads or CORS)
+    fast_status = status_cache if not (settings.protect_reads or settings.cors_origins) else None
+    return RequestLog(app, backend, settings.max_body_bytes, fast_status)
 
 
 class RequestLog:
@@ -356,8 +372,9 @@ class RequestLog:
     refuse a declared body beyond the limit with a JSON 413 at once (a chunked one is cut off by FastAPI's
     own limit of the same size)."""
 
-    def __init__(self, app: FastAPI, backend: Backend, max_body: int):
+    def __init__(self, app: FastAPI, backend: Backend, max_body: int, status_cache: StatusCache | None = None):
         self.app, self.backend, self.max_body = app, backend, max_body
+        self.status_cache = status_cache
 
     def __getattr__(self, name):  # openapi(), routes, ... of the wrapped app
         return getattr(self.app, name)
@@ -365,6 +382,13 @@ class RequestLog:
     async def __call__(self, scope, receive, send):
         if scope["type"] != "http":
             await self.app(scope, receive, send)
+            return
+        if self.status_cache is not None and scope["path"] == STATUS_PATH and scope["method"] == "GET":
+            body = self.status_cache.body()
+            await send({"type": "http.response.start", "status": 200,
+                        "headers": [(b"content-length", str(len(body)).encode()), (b"content-type", JSON)]})
+            await send({"type": "http.response.body", "body": body})
+            self.backend.count_request(200)
             return
         state = scope.setdefault("state", {})
         body = bytearray()

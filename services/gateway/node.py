@@ -24,9 +24,10 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, SecretStr, model_validator
 
-from gateway import convert
+from gateway import convert, gcwatch
 from gateway.core import EStopState, GoalRecord, GoalState, Refusal, Refused, ServiceHealth, Workspace, apply_mirror
 from gateway.events import EventHub
+from gateway.gcwatch import GcWatch
 from gateway.store import Request, Store, StoreError
 from runtime import codec
 from runtime.bus import Qos, QueryError
@@ -103,6 +104,8 @@ class GatewaySettings(ServiceSettings):
     status_max_age: float = Field(0.05, ge=0, le=1.0, description="GET /status serves a body built at most this "
                                   "long ago when no bus input changed it since [s] (its ages and time-outs)")
     serve: bool = Field(True, description="run the HTTP server (off: the bus bridge alone, tests)")
+    gc_freeze: bool = Field(True, description="with serve: after start-up, freeze the objects made so far (gc.freeze) "
+                            "so that a full collection, which stops every thread, stays short")
 
     @model_validator(mode="after")
     def _token(self):
@@ -135,13 +138,17 @@ class GatewayNode(Node):
                                  "sync_errors", "auth_failures", "bad_requests", "estop_engaged", "estop_released",
                                  "estop_foreign_release_ignored", "grid_gaps", "bad_inputs", "db_errors", "requests",
                                  "server_errors")}
-        self._mutex = threading.RLock()  # goals, e-stop, latest inputs
+        self._mutex = threading.RLock()  # goals and the e-stop's record (held across database writes)
+        self._inputs = threading.Lock()  # the latest bus inputs /status shows; never held across the disk, so
+        # GET /status, answered on the HTTP event loop, never waits for a database write
         self._grid_lock = threading.Lock()  # the grid mirror (apart: applying a grid must not hold up /status)
         self._status_counter = itertools.count(1)
         self.status_generation = 0  # moves after every change of what /status shows (GET /status caches on it)
         self._cmd_lock = threading.Lock()  # one conversation with the executive at a time
         self.goals: dict[str, GoalRecord] = {g.id: g for g in self.store.goals()}
         self.estop = self.store.estop() or EStopState()
+        self._estop_lock = threading.Lock()  # self.estop and its publication; never held across the disk
+        self._estop_recorded = True  # self.estop is in the database (an engage is published first)
         self.mirror_revision = 0
         self._need_sync = True  # after a (re)start: ask the executive about every goal once
         self._status: mission.MissionStatus | None = None
@@ -154,7 +161,7 @@ class GatewayNode(Node):
 
         self.grid = GridMirror()
         self._grid_gap = False
-        unsettled = [g.id for g in self.goals.values() if not g.state.terminal]
+        unsettled = [g.id for g in self.goals.values() if not g.state.finished]
         if self.goals:
             self.log.info("loaded %d goals from %s (%d not finished: %s)", len(self.goals), s.db_path, len(unsettled),
                           ", ".join(unsettled[:10]) or "none")
@@ -179,8 +186,12 @@ class GatewayNode(Node):
         self._worker = threading.Thread(target=self._sync_loop, name="gateway-sync", daemon=True)
         self._worker.start()
         self.server = None
+        self.gc = GcWatch()
         if s.serve:
             self._start_http()
+            if s.gc_freeze:
+                self.log.info("%d objects of the start-up frozen (gc.freeze)", gcwatch.freeze())
+        self.gc.reset()  # the counters count what came after the start-up
 
     def _start_http(self) -> None:
         import uvicorn
@@ -210,15 +221,17 @@ class GatewayNode(Node):
             self._http.join(3.0)
         self._worker.join(3.0)
         self.store.close()
+        self.gc.close()
 
     def counters(self) -> dict[str, int]:
         out = dict(self.n)
         with self._mutex:
             out["goals"] = len(self.goals)
             out["goals_waiting_handover"] = sum(1 for g in self.goals.values() if not g.handed_over
-                                                and not g.state.terminal)
+                                                and not g.state.finished)
         out["db_writes"] = self.store.writes
         out["event_streams"] = self.events.streams
+        out.update(self.gc.counters())
         return out
 
     # ---- the executive ---------------------------------------------------------------------------
@@ -244,7 +257,7 @@ class GatewayNode(Node):
             raise
 
     def _status_changed(self) -> None:
-        """After (never before) a change of what status_view shows, in the same hold of the mutex where there is
+        """After (never before) a change of what status_view shows, in the same hold of the lock where there is
         one (whoever sees the change in status_view then sees the generation moved); next() of a count is atomic."""
         self.status_generation = next(self._status_counter)
 
@@ -321,7 +334,7 @@ class GatewayNode(Node):
                     g = self.goals.get(goal_id)
                     if g is None:
                         raise Refused(Refusal.UNKNOWN_ID, f"no goal {goal_id!r}")
-                    if g.state.terminal:
+                    if g.state.finished:
                         raise Refused(Refusal.FINISHED, f"goal {goal_id!r} has already {g.state.value}: "
                                                         f"{g.reason or 'no reason'}", g)
                     if not g.handed_over:
@@ -345,7 +358,7 @@ class GatewayNode(Node):
                         changed = False
                     if not rep.accepted:
                         err = convert.refusal(rep.error)
-                        if err is Refusal.UNKNOWN_ID and not g.state.terminal:
+                        if err is Refusal.UNKNOWN_ID and not g.state.finished:
                             g.state, g.cause, g.updated = GoalState.FAILED, "unknown", now
                             g.reason = "the executive does not know this goal (its state was lost)"
                             changed = True
@@ -372,39 +385,68 @@ class GatewayNode(Node):
             return self.goals.get(goal_id)
 
     # ---- REST: e-stop ----------------------------------------------------------------------------
+    def stop_now(self, source: str, reason: str) -> None:
+        """An engage's first half, from any thread (the HTTP event loop): the e-stop engaged in memory and on the
+        bus at once, without the disk and without the mutex a database write may hold; set_estop(True, ...) then
+        records it, cancels what it cancels and tells."""
+        with self._estop_lock:
+            if self.estop.engaged:
+                return
+            self.estop = EStopState(True, source, reason, time.time())
+            self._estop_recorded = False
+            self._publish_estop_locked()
+        self._status_changed()
+
     def set_estop(self, engaged: bool, source: str, reason: str, req: Request | None) -> EStopState:
-        """Engage or release (the API; an engage also from the bus). Persisted before it is published."""
+        """Engage or release (the API; an engage also from the bus). An engage is published before it is
+        persisted (stopping never waits for the disk, and a database that cannot be written does not keep the
+        robot moving); a release is persisted before it is published."""
         now = time.time()
         with self._mutex:
-            changed = engaged != self.estop.engaged
-            new = EStopState(engaged, source, reason, now) if changed else self.estop
-            if changed and not engaged:
-                new.reason = reason or "released"
+            with self._estop_lock:
+                cur = self.estop
+                fresh = engaged and cur.engaged and not self._estop_recorded  # stop_now() took it just now
+                changed = fresh or engaged != cur.engaged
+                new = cur if fresh or not changed else EStopState(engaged, source, reason, now)
+                if changed and not engaged:
+                    new.reason = reason or "released"
+                if engaged and changed and not fresh:  # stop first (an engage from the bus, or without stop_now)
+                    self.estop, self._estop_recorded = new, False
+                    self._publish_estop_locked()
+            if engaged and changed:
+                self._status_changed()
             dropped = []
             if engaged and changed:
                 for g in self.goals.values():  # as the executive does with its queued missions
-                    if not g.handed_over and not g.state.terminal:
+                    if not g.handed_over and not g.state.finished:
                         g.state, g.cause, g.updated = GoalState.CANCELED, "estop", now
                         g.reason = f"e-stop engaged before the hand-over ({source})"
                         dropped.append(g)
             if req is not None:
                 req.outcome = ("engaged" if engaged else "released") + ("" if changed else " (already)")
             self._write(dropped, req, new if changed else None)
-            self.estop = new
+            with self._estop_lock:
+                self.estop, self._estop_recorded = new, True
+                if changed and not engaged:
+                    self._publish_estop_locked()
             self._status_changed()
         if changed:
             self.n["estop_engaged" if engaged else "estop_released"] += 1
             self.log.warning("e-stop %s by %s%s", "ENGAGED" if engaged else "released", source,
                              f": {reason}" if reason else "")
-            self.publish_estop()
             self.events.publish("estop", convert.estop_view(new))
             for g in dropped:
                 self._goal_event(g)
         return new
 
     def publish_estop(self) -> None:
-        with self._mutex:
-            e = self.estop
+        """The latched state on robot/safety/estop (every estop_period, and at once on a change)."""
+        with self._estop_lock:
+            self._publish_estop_locked()
+
+    def _publish_estop_locked(self) -> None:
+        # under _estop_lock: the periodic republication never sends a state older than one already sent
+        e = self.estop
         if not self.bus.closed:
             src = f"gateway ({e.source})" if e.source else "gateway"
             self.estop_pub.put(convert.estop_msg(EStopState(e.engaged, src, e.reason, e.since), self.header("")))
@@ -423,7 +465,7 @@ class GatewayNode(Node):
 
     # ---- bus inputs ------------------------------------------------------------------------------
     def on_mission_status(self, msg: mission.MissionStatus) -> None:
-        with self._mutex:
+        with self._inputs:
             self._status, self._status_seen = msg, time.monotonic()
             self._status_changed()
         if msg.queue_revision != self.mirror_revision or self._need_sync or self._has_pending():
@@ -435,12 +477,12 @@ class GatewayNode(Node):
             self.n["bad_inputs"] += 1
             return
         trusted = msg.state in (slam.TRACKING_STATE_OK, slam.TRACKING_STATE_RELOCALIZED)
-        with self._mutex:
+        with self._inputs:
             self._pose = ((p.x, p.y, p.theta), time.monotonic(), trusted)
             self._status_changed()
 
     def on_tracking(self, msg: slam.TrackingState) -> None:
-        with self._mutex:
+        with self._inputs:
             self._tracking = (msg, time.monotonic())
             self._status_changed()
 
@@ -462,7 +504,7 @@ class GatewayNode(Node):
         if not name:
             return
         h = ServiceHealth(name, convert.health_state(msg.state), msg.reason, time.monotonic(), dict(msg.counters))
-        with self._mutex:
+        with self._inputs:
             old = self.health_by_service.get(name)
             self.health_by_service[name] = h
             self._status_changed()
@@ -471,9 +513,10 @@ class GatewayNode(Node):
 
     def on_liveliness(self, key: str, alive: bool) -> None:
         name = key.rsplit("/", 1)[-1]
-        was = self._alive.get(name)
-        self._alive[name] = alive
-        self._status_changed()
+        with self._inputs:
+            was = self._alive.get(name)
+            self._alive[name] = alive
+            self._status_changed()
         if was is not None and was != alive:
             self.events.publish("health", {"service": name, "state": "ok" if alive else "gone",
                                            "reason": "" if alive else "its liveliness token went away"})
@@ -482,7 +525,7 @@ class GatewayNode(Node):
 
     def _has_pending(self) -> bool:
         with self._mutex:
-            return any(not g.handed_over and not g.state.terminal for g in self.goals.values())
+            return any(not g.handed_over and not g.state.finished for g in self.goals.values())
 
     # ---- the mirror and the hand-over (worker thread) --------------------------------------------------
     def _sync_loop(self) -> None:
@@ -517,7 +560,7 @@ class GatewayNode(Node):
         """Hand over waiting goals, then mirror the executive's queue if its revision moved."""
         with self._cmd_lock:
             self._hand_over()
-            with self._mutex:
+            with self._inputs:
                 st = self._status
             if not self._need_sync and st is not None and st.queue_revision == self.mirror_revision:
                 return
@@ -544,7 +587,7 @@ class GatewayNode(Node):
                     changed.append(g)
                 elif apply_mirror(g, convert.mirrored(r), now):
                     changed.append(g)
-            lost = [g for g in self.goals.values() if g.handed_over and not g.state.terminal and g.id not in seen]
+            lost = [g for g in self.goals.values() if g.handed_over and not g.state.finished and g.id not in seen]
         for g in lost:  # not in the queue (nor its bounded history): ask about it alone
             try:
                 rep = self.bus.query("robot/mission/state", mission.MissionStateRequest(id=g.id),
@@ -569,7 +612,7 @@ class GatewayNode(Node):
 
     def _hand_over(self) -> None:
         with self._mutex:
-            waiting = [g for g in self.goals.values() if not g.handed_over and not g.state.terminal]
+            waiting = [g for g in self.goals.values() if not g.handed_over and not g.state.finished]
         for g in waiting:
             try:
                 rep = self._command(convert.submit_command(g))
@@ -598,7 +641,7 @@ class GatewayNode(Node):
     def status_view(self) -> dict:
         s: GatewaySettings = self.settings  # type: ignore[assignment]
         now = time.monotonic()
-        with self._mutex:
+        with self._inputs:
             st, pose, tr, est = self._status, self._pose, self._tracking, self.estop
             health = dict(self.health_by_service)
             alive = dict(self._alive)
@@ -656,7 +699,7 @@ class GatewayNode(Node):
                 return None
             snapshot = {k: v.copy() for k, v in g.layers.items() if k in ("occupancy", "thick", "cost")}
             origin, res, thick_at = g.origin, g.resolution, g.thick_occupied_at
-        with self._mutex:
+        with self._inputs:
             st, pose = self._status, self._pose
         pts = [(p.pose.x, p.pose.y) for p in st.path.states] if (path and st is not None) else []
         rob = None

@@ -10,7 +10,7 @@ import math
 import cv2
 import numpy as np
 import pytest
-from gw_helpers import AUTH, TOKEN, Rig
+from gw_helpers import AUTH, TOKEN, Rig, TestClient
 
 from gateway.core import Workspace, bearer_token, token_matches
 from gateway.node import GatewaySettings
@@ -156,6 +156,9 @@ def test_body_size_limit_and_cors(tmp_path):
         pre = r.client.options("/api/v1/goals", headers={"Origin": "http://other",
                                                          "Access-Control-Request-Method": "POST"})
         assert "access-control-allow-origin" not in pre.headers
+        # GET /status with CORS on goes through the route (and the CORS middleware), not the fast path
+        got = r.get("/status", headers={"Origin": "http://ui.local"})
+        assert got.status_code == 200 and got.headers["access-control-allow-origin"] == "http://ui.local"
     finally:
         r.close()
 
@@ -229,6 +232,49 @@ def test_estop_latched_engage_from_any_operator_release_only_through_the_api(rig
     assert Store(rig.settings.db_path).estop().engaged
 
 
+def test_an_engage_is_on_the_bus_before_it_is_on_disk_and_a_release_after(rig, monkeypatch):
+    import threading
+
+    from gateway.store import StoreError
+
+    real_write, disk = rig.node.store.write, threading.Event()
+
+    def slow_write(*a, **kw):  # a disk that takes its time
+        assert disk.wait(10), "the test did not let the write go"
+        return real_write(*a, **kw)
+
+    monkeypatch.setattr(rig.node.store, "write", slow_write)
+    replies = []
+    t = threading.Thread(target=lambda: replies.append(rig.client.post("/api/v1/estop", json={"reason": "r"},
+                                                                       headers=AUTH)))
+    t.start()
+    try:  # the wheels are told to stop while the database write has not even started
+        wait_for(lambda: (m := rig.estops.last()) is not None and m.engaged and m.reason == "r",
+                 what="the engage on the bus before the write")
+        assert not replies and not Store(rig.settings.db_path).estop()
+    finally:
+        disk.set()
+        t.join(10)
+    assert replies[0].status_code == 200 and replies[0].json()["engaged"]
+    assert Store(rig.settings.db_path).estop().engaged and rig.node.n["estop_engaged"] == 1
+
+    def failing_write(*a, **kw):
+        raise StoreError("cannot write the gateway database: disk I/O error")
+
+    monkeypatch.setattr(rig.node.store, "write", failing_write)
+    d = rig.delete("/estop")  # a release that cannot be recorded does not happen
+    assert d.status_code == 503 and d.json()["error"] == "database"
+    assert rig.node.estop.engaged and rig.get("/estop").json()["engaged"] and rig.estops.last().engaged
+    monkeypatch.setattr(rig.node.store, "write", real_write)
+    assert rig.delete("/estop").status_code == 200
+    wait_for(lambda: not rig.estops.last().engaged, what="the release on the bus")
+    monkeypatch.setattr(rig.node.store, "write", failing_write)
+    e = rig.client.post("/api/v1/estop", json={"reason": "no disk"}, headers=AUTH)
+    assert e.status_code == 503 and "disk I/O error" in e.json()["detail"]  # not recorded, and said so ...
+    assert rig.node.estop.engaged and rig.estops.last().engaged  # ... but the robot is stopped all the same
+    wait_for(lambda: rig.get("/status").json()["estop"]["engaged"], what="the engage in /status")
+
+
 def test_status_and_map(rig):
     assert rig.get("/map").status_code == 404 and rig.get("/map.png").json()["error"] == "no_map"
     pubs = InputPubs(rig)
@@ -285,6 +331,19 @@ def test_status_body_is_built_once_per_change_and_at_most_max_age_old():
     assert [json.loads(fresh.body())["build"] for _ in range(3)] == [3, 4, 5]
 
 
+def test_open_status_is_served_before_the_router_with_the_routes_bytes_and_headers(rig):
+    inner = TestClient(rig.client.app.app)  # the FastAPI app without the outer middleware: the route itself
+    before = rig.node.counters()["requests"]
+    fast, route = rig.get("/status"), inner.get("/api/v1/status")
+    assert fast.status_code == route.status_code == 200
+    assert fast.json().keys() == route.json().keys()  # the same cache (bus inputs may move it in between)
+    assert fast.headers["content-type"] == route.headers["content-type"] == "application/json"
+    assert int(fast.headers["content-length"]) == len(fast.content)
+    assert rig.node.counters()["requests"] == before + 1  # counted (only the outer one passes the counter)
+    assert rig.get("/status?anything=1").json().keys() == fast.json().keys()  # as the route: a query is ignored
+    assert rig.client.post("/api/v1/status", headers=AUTH).status_code == 405  # other methods: the router
+
+
 def test_status_shows_a_bus_input_at_once_however_long_the_cache_may_keep_it(tmp_path):
     r = Rig(tmp_path, executive=False, status_max_age=1.0)
     try:
@@ -294,6 +353,37 @@ def test_status_shows_a_bus_input_at_once_however_long_the_cache_may_keep_it(tmp
             pubs.pose(x, 0.0, 0.0)
             wait_for(lambda x=x: (r.node.status_view()["pose"] or {}).get("x") == x, what="the pose at the gateway")
             assert r.get("/status").json()["pose"]["x"] == x  # the first request after it, not a second later
+    finally:
+        r.close()
+
+
+def test_status_never_waits_for_a_database_write(tmp_path):
+    import threading
+
+    r = Rig(tmp_path, executive=False)
+    try:
+        pubs = InputPubs(r)
+        got, writing, done = [], threading.Event(), threading.Event()
+
+        def slow_write():  # what a goal's or an e-stop's write does: the disk under the node's mutex
+            with r.node._mutex:
+                writing.set()
+                done.wait(60)  # until the test has its answer (or gave up)
+
+        w = threading.Thread(target=slow_write)
+        w.start()
+        try:
+            assert writing.wait(5)
+            pubs.pose(4.0, 0.0, 0.0)  # the bus inputs go on ...
+            wait_for(lambda: (r.node._pose or ((None,),))[0][0] == 4.0, timeout=5.0,
+                     what="the pose at the gateway during the write")
+            t = threading.Thread(target=lambda: got.append(r.get("/status")), daemon=True)
+            t.start()
+            t.join(5)  # ... and /status is built and answered meanwhile
+            assert got and got[0].json()["pose"]["x"] == 4.0, "GET /status waited for the database write"
+        finally:
+            done.set()
+            w.join(5)
     finally:
         r.close()
 
