@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import mam
 from runtime.bus import Qos, Role
 from runtime.bus.lockstep import LockstepBus, LockstepHub
 from runtime.clock import ManualClock, from_timestamp
@@ -88,6 +89,11 @@ class TrialConfig:
         d["camera_width"], d["camera_height"] = self.image_size
         d["services"] = list(self.services)
         d["deviations"] = dict(self.deviations)
+        # the rest of the planner's MAM (its defaults; alpha_max above): the constraint counts with these
+        m = mam.DEFAULT_CONFIG
+        d["mam"] = {"scale_near": m.scale_near, "scale_far": m.scale_far, "border_px": m.border_px,
+                    "feature_width": m.feature_width, "ratio_prior": [m.ratio_prior_found, m.ratio_prior_visible],
+                    "occlusion": False}
         return d
 
 

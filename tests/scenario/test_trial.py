@@ -68,7 +68,7 @@ def test_json_lines_one_per_trial_then_the_summary(cli_run):
     params = s["parameters"]
     for k in ("lambda", "alpha_max_deg", "lost_threshold", "proximity_floor", "exploration_radius", "tolerance_xy",
               "tolerance_theta", "frontier_as_obstacles", "resolution", "camera_width", "camera_height",
-              "camera_rate"):
+              "camera_rate", "mam"):
         assert k in params, k
     assert (params["camera_width"], params["camera_height"], params["camera_rate"]) == (320, 240, 10.0)
     assert "[2/2] seed" in p.stderr  # progress as it goes
