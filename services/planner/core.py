@@ -12,13 +12,14 @@ when either changes: the checker's cache belongs to one version) and answers:
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 import mam
 from planner import gridsearch, tsp
-from planner.grid import PlanningGrid
+from planner.grid import CELL_FREE, CELL_OCCUPIED, CELL_UNEXPLORED, PlanningGrid
 from planner.motion import Motion, PathState, path_length, path_rotation, wrap
 from planner.rrtstar import (
     FeatureRrtStar,
@@ -206,6 +207,40 @@ class PlannerCore:
         for (x0, y0), (x1, y1) in zip(r.points[:-1], r.points[1:], strict=True):
             out.append(PathState(float(x1), float(y1), math.atan2(y1 - y0, x1 - x0), Motion.FORWARD))
         return out
+
+    # ---- start-up -------------------------------------------------------------------------------
+    def warm_up(self) -> float:
+        """Plan once in a small made-up room (a partial wall, map points on the walls, part unexplored), with
+        and without the constraint, and a route: the first call of each numba kernel compiles it (about 14 s
+        of CPU with an empty cache on a loaded 2-core machine, far over a client's plan timeout), so a service
+        pays it at start-up, while it reports `starting`, not in its first mission. Returns the seconds taken.
+        The core's cached model and checker are left as they were."""
+        from mam import synthetic
+
+        t0 = time.perf_counter()
+        walls = np.array([(-0.1, -0.1, 3.1, 0.0), (-0.1, 2.0, 3.1, 2.1), (-0.1, -0.1, 0.0, 2.1),
+                          (3.0, -0.1, 3.1, 2.1), (1.4, 0.0, 1.5, 1.2)])
+        g = synthetic.wall_grid(0.05, walls, (-0.3, -0.3, 3.3, 2.3))
+        pts = synthetic.room_map(300, np.random.default_rng(0), g, walls)
+        occ = np.where(g.occupied, CELL_OCCUPIED, CELL_FREE).astype(np.uint8)
+        occ[:, -8:] = np.where(occ[:, -8:] == CELL_OCCUPIED, CELL_OCCUPIED, CELL_UNEXPLORED)
+        grid = PlanningGrid(occ, 0.05, g.origin, map_id="warm-up", version=1)
+        saved = (self._model_key, self._model, self._checker_key, self._checker)
+        try:
+            for lam in (1, 0):
+                q = PlanQuery(start=(0.5, 0.5, 0.0), goal=(2.2, 0.5, 0.0), time_budget=0.0, iteration_budget=200)
+                try:
+                    self.plan(q, grid, pts, ("warm-up", lam), lam=lam)
+                except PlanFailure:
+                    pass  # only the compiling matters; the made-up room may well be too hard for 200 iterations
+            try:
+                self.route(grid, (0.5, 0.5, 0.0), None, to_unknown=True)
+            except (PlanFailure, gridsearch.RouteError):
+                pass
+            tsp.solve(tsp.euclidean_matrix(np.random.default_rng(0).uniform(0, 3, (5, 2))), 0, True)
+        finally:
+            self._model_key, self._model, self._checker_key, self._checker = saved
+        return time.perf_counter() - t0
 
     # ---- tsp ------------------------------------------------------------------------------------
     def travel_costs(self, grid: PlanningGrid | None, points) -> np.ndarray:

@@ -48,6 +48,8 @@ class PlannerSettings(ServiceSettings):
     workspace: list[float] | None = Field(None, description="[x0, y0, x1, y1] goals must lie in [m]; default the grid")
     max_grid_age: float = Field(0.0, ge=0, description="refuse plans on a grid older than this [s] (0 = off)")
     snapshot_timeout: float = Field(2.0, gt=0, description="wait this long for a snapshot reply [s]")
+    warm_up: bool = Field(True, description="plan once in a made-up room at start-up, while `starting`, so the "
+                                            "kernels' compilation does not fall on the first mission's plan")
 
     @field_validator("workspace")
     @classmethod
@@ -72,6 +74,9 @@ class PlannerNode(Node):
                          cache=s.mam_cache, cost_weight=s.cost_weight,
                          workspace=tuple(s.workspace) if s.workspace else None)
         self.core = PlannerCore(cfg, mam.camera_from_robot_yaml(s.robot_description))
+        if s.warm_up:
+            self.log.info("warming up (the first plan compiles the MAM's and the planner's kernels) ...")
+            self.log.info("warmed up in %.1f s", self.core.warm_up())
         self.grid = GridStore()
         self.points = MapPointStore()
         self.stats: Counter[str] = Counter()

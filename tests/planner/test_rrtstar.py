@@ -176,3 +176,18 @@ def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it()
     straight = PlannerCore(CoreConfig(RADIUS, LAMBDA, optimistic=False, mam=MAM), camera())
     with pytest.raises(NoValidPath):
         straight.plan(q(start=dead_end, goal=goal, seed=1), grid, pts, ("test", 1))
+
+
+def test_warm_up_leaves_the_maps_alone_and_plans_the_same_afterwards():
+    from planner_helpers import MAM, RADIUS, camera
+
+    from planner.core import CoreConfig, PlannerCore
+
+    g, pts, _ = world()
+    core = PlannerCore(CoreConfig(RADIUS, LAMBDA, mam=MAM), camera())
+    before = core.plan(q(seed=4, iteration_budget=100), g, pts, ("test", 1))
+    checker = core._checker
+    assert core.warm_up() > 0
+    assert core._checker is checker and core._checker_key == (g.map_id, g.version, ("test", 1), LAMBDA)
+    after = core.plan(q(seed=4, iteration_budget=100), g, pts, ("test", 1))
+    assert [(s.x, s.y, s.theta) for s in after.states] == [(s.x, s.y, s.theta) for s in before.states]
