@@ -81,6 +81,14 @@ class VslamConfig:
     ba_window: int = 10
     ba_fixed_max: int = 10
     ba_iterations: int = 10
+    odom_prior_weight: float = 1.0
+    odom_sigma_xy: float = 0.0015
+    odom_sigma_xy_rel: float = 0.025
+    odom_sigma_yaw: float = 0.0015
+    odom_sigma_yaw_rel: float = 0.025
+    odom_sigma_yaw_per_m: float = 0.01
+    odom_sigma_z: float = 0.005
+    odom_sigma_tilt: float = 0.01
 
     def __post_init__(self) -> None:
         for f in fields(self):

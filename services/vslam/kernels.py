@@ -173,8 +173,9 @@ def pose_optimize(R0, t0, X, obs, has_depth, inv_sigma2, cam, bf, rounds, iters,
     X (n, 3) map points; obs (n, 3) = (u, v, u_r) measured (u_r = u - bf / depth, ignored without depth);
     has_depth (n,) bool; inv_sigma2 (n,) information per edge. Each round runs `iters` Gauss-Newton steps
     on the current inliers with a Huber kernel (none in the last rounds, as ORB-SLAM), then re-classifies
-    every edge by its chi-square (5.991 without depth, 7.815 with). prior_info (6,) diagonal information
-    of a prior on the pose (rho, phi in the camera frame, about prior_R, prior_t); all zero: no prior.
+    every edge by its chi-square (5.991 without depth, 7.815 with). prior_info (6, 6) information of a
+    prior on the pose: the error log(T T_prior^-1) as (rho, phi) in the camera frame (small-angle), about
+    prior_R, prior_t (wheel odometry's motion since the last frame); all zero: no prior.
 
     Returns (R, t, inlier (n,) bool, chi2 (n,)).
     """
@@ -185,7 +186,10 @@ def pose_optimize(R0, t0, X, obs, has_depth, inv_sigma2, cam, bf, rounds, iters,
     inlier = np.ones(n, np.bool_)
     chi2 = np.zeros(n)
     dR = np.empty((3, 3))
-    use_prior = prior_info[0] > 0 or prior_info[3] > 0
+    use_prior = False
+    for p in range(6):
+        if prior_info[p, p] > 0:
+            use_prior = True
     for rnd in range(rounds):
         robust = rnd < 2
         for _it in range(iters):
@@ -242,8 +246,10 @@ def pose_optimize(R0, t0, X, obs, has_depth, inv_sigma2, cam, bf, rounds, iters,
                 ph2 = 0.5 * (Rp[1, 0] - Rp[0, 1])
                 pr = (tp[0], tp[1], tp[2], ph0, ph1, ph2)
                 for p in range(6):
-                    g[p] += prior_info[p] * pr[p]
-                    H[p, p] += prior_info[p]
+                    for q in range(6):
+                        g[p] += prior_info[p, q] * pr[q]
+                    for q in range(p, 6):
+                        H[p, q] += prior_info[p, q]
             for p in range(6):
                 for q in range(p):
                     H[p, q] = H[q, p]

@@ -225,6 +225,27 @@ class Tracker:
         # T_cw(to) = T_cb @ T_b^-1 @ T_bc @ T_cw(from)
         return self.T_cb @ inv(T_b) @ self.T_bc
 
+    def _odom_prior_info(self, odom_from, odom_to) -> np.ndarray | None:
+        """(6, 6) information of the wheel odometry's motion between two frames, as the pose optimisation's prior
+        term wants it: (rho, phi) in the camera frame. The odometry's uncertainty is set in base_link (a floor
+        of timing and interpolation error, a part of the distance driven and of the angle turned, the heading
+        error slip makes per metre; pitch and roll loose: a braking robot tilts) and carried to the camera by
+        the adjoint of T_camera_base. None without odometry or with the prior off."""
+        c = self.cfg
+        if odom_from is None or odom_to is None or c.odom_prior_weight <= 0:
+            return None
+        dist = math.hypot(odom_to[0] - odom_from[0], odom_to[1] - odom_from[1])
+        turn = abs(math.remainder(odom_to[2] - odom_from[2], 2 * math.pi))
+        s_xy = c.odom_sigma_xy + c.odom_sigma_xy_rel * dist
+        s_yaw = c.odom_sigma_yaw + c.odom_sigma_yaw_rel * turn + c.odom_sigma_yaw_per_m * dist
+        var_b = np.array([s_xy, s_xy, c.odom_sigma_z, c.odom_sigma_tilt, c.odom_sigma_tilt, s_yaw]) ** 2
+        R, t = self.T_cb[:3, :3], self.T_cb[:3, 3]
+        tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+        Ad = np.zeros((6, 6))
+        Ad[:3, :3], Ad[:3, 3:], Ad[3:, 3:] = R, tx @ R, R
+        cov_c = Ad @ np.diag(var_b) @ Ad.T
+        return c.odom_prior_weight * np.linalg.inv(cov_c)
+
     def _predict(self, f: FrameInput, prev_stamp: float | None) -> tuple[np.ndarray, bool]:
         """Predicted T_cw and whether a prior (odometry or motion model) made it."""
         last = self.last
@@ -256,7 +277,7 @@ class Tracker:
         obs[:, :2] = feats.uv[kps]
         obs[has, 2] = feats.uv[kps[has], 0] - self.bf / z[has]
         if prior is None:
-            prior, prior_info = np.eye(4), np.zeros(6)
+            prior, prior_info = np.eye(4), np.zeros((6, 6))
         R, t, inl, _ = kernels.pose_optimize(T_cw[:3, :3].copy(), T_cw[:3, 3].copy(), m.pos[pids], obs, has,
                                              self.inv_sigma2[feats.octave[kps]], self.camvec, self.bf, 4, 10,
                                              prior[:3, :3].copy(), prior[:3, 3].copy(), prior_info)
@@ -339,6 +360,8 @@ class Tracker:
         c = self.cfg
         last = self.last
         T_pred, had_prior = self._predict(f, prev_stamp)
+        info = self._odom_prior_info(last.odom, f.odom)  # wheel odometry as the prior term, when there
+        prior = T_pred if info is not None else None
         seed = np.flatnonzero(last.pids >= 0)
         seed_pids = last.pids[seed]
         good = ~self.map.bad[seed_pids]
@@ -346,7 +369,7 @@ class Tracker:
         recently = self.frame_index - self.relocalized_at <= 2
         T, pids, visible, n_match = self._track_against(
             feats, T_pred, seed_pids, last.feats.octave[seed], c.motion_window_px * self.px,
-            (3.0 if recently else c.local_window) * self.px)
+            (3.0 if recently else c.local_window) * self.px, prior, info)
         n_inl = np.count_nonzero(pids >= 0)
         # ORB-SLAM tracks the reference keyframe when there is no motion model (after a relocalisation or a gap)
         if (not had_prior or n_inl < c.recover_below * c.lost_threshold
@@ -582,10 +605,14 @@ class Tracker:
             driven = math.hypot(f.odom[0] - self.last.odom[0], f.odom[1] - self.last.odom[1])
             kfs = self._candidates_near(T_dr)
             pids = self._local_points(kfs)
+            # the odometry since the last tracked frame is the prior here too (its uncertainty grows with the
+            # distance driven and the angle turned while lost)
+            info = self._odom_prior_info(self.last.odom, f.odom)
             if len(pids):
                 T, pid_of_kp, visible, n_match = self._track_against(feats, T_dr, pids, np.full(len(pids), -1),
                                                                      4.0 * c.motion_window_px * self.px,
-                                                                     3.0 * self.px)
+                                                                     3.0 * self.px, T_dr if info is not None else None,
+                                                                     info)
                 n_inl = int(np.count_nonzero(pid_of_kp >= 0))
                 if n_inl >= c.reloc_min_inliers and self._consistent(T, T_dr, driven):
                     return self._relocalized(f, feats, t0, problems, T, pid_of_kp, visible, n_match)
