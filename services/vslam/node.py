@@ -38,6 +38,9 @@ class VslamSettings(ServiceSettings):
     lost_threshold: int = Field(30, ge=1, description="LOST below this many associated map points")
     use_odometry: bool = Field(True, description="wheel odometry (robot/drive/odom) as the motion prior")
     odom_max_age: float = Field(0.25, gt=0, description="odometry farther than this from a frame's stamp is unused [s]")
+    odom_prior_weight: float = Field(1.0, ge=0, description="weight of the wheel odometry's motion since the last "
+                                                            "frame as a prior term of the pose optimisation (its "
+                                                            "information times this; 0: odometry only predicts)")
     map_period: float = Field(1.0, gt=0, le=10, description="seconds between map-point deltas")
     load_map: Path | None = Field(None, description="a folder saved by `robotctl vslam save` to continue in")
     stale_after: float = Field(3.0, gt=0, description="degraded when no frame came for this long [s]")
@@ -53,7 +56,8 @@ class VslamNode(Node):
         s: VslamSettings = self.settings
         self.camera = CameraModel.from_robot(self.robot.camera, s.width)
         self.config = VslamConfig(n_features=s.n_features, lost_threshold=s.lost_threshold,
-                                  depth_min=self.camera.depth_min, depth_max=self.camera.depth_max)
+                                  depth_min=self.camera.depth_min, depth_max=self.camera.depth_max,
+                                  odom_prior_weight=s.odom_prior_weight)
         m = None
         if s.load_map is not None:
             m, meta = load_map(s.load_map)
