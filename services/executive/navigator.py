@@ -110,6 +110,9 @@ class NavConfig:
     max_blocked_replans: int = 5  # new paths blocked at once, in a row, before BLOCKED
     backoff_distance: float = 0.15  # [m] along its axis, away from the obstacle, when the start is too close
     max_backoffs: int = 3  # back-offs without a plan in between before the start's occupancy counts as a failure
+    look_range: float = 4.0  # [m] a partial path's end this near (the mapper's ray range) is faced before driving
+    look_min: float = 0.8  # [m] ... and at least this far (nearer, the view of it is no wider than from its end)
+    look_facing: float = 0.5  # [rad] within this of the heading toward it counts as facing it
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -211,6 +214,7 @@ class Navigator:
         self._backing_off = False  # the follower drives a back-off move, not a plan
         self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
+        self._looks: list[tuple[float, float, float]] = []  # (x, y, heading) where the robot faced a path's end
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -259,6 +263,10 @@ class Navigator:
             if not f.segments:  # the robot stands on the most advanced state already
                 self._iteration_end(obs, "the plan does not move the robot")
                 return
+            look = None if res.reaches_goal else self._look_heading(f, obs)
+            if look is not None:
+                self._start_look(obs, look)
+                return
             self._follower = f
             self._following_since = obs.now
             self._set(Phase.FOLLOWING, f"following a {'' if res.reaches_goal else 'partial '}path of "
@@ -277,6 +285,48 @@ class Navigator:
                 return
             self._retry_at = obs.now + self.cfg.plan_retry_delay
             self.reason = f"planner: {res.status.value}: {res.message}; retrying"
+
+    def _look_heading(self, f: PathFollower, obs: Observation) -> float | None:
+        """The heading toward the end of a partial path, when the robot should face it before driving there:
+        the end is in view range and in line of sight, the robot would not drive toward it facing it (its last
+        straight motion is backward, or shorter than look_min), and it has not looked that way from about here
+        before. A partial path ends next to what is not known yet (the most advanced state, or the known place
+        nearest the goal along optimistic routes): seen from a distance, the unknown there is mapped in one look;
+        driven to backward, or reached up close, it is not, and the next plan leads to the next bit of it."""
+        if obs.pose is None:
+            return None
+        x, y, th = obs.pose.pose
+        end = f.segments[-1].end
+        d = math.hypot(end[0] - x, end[1] - y)
+        if not self.cfg.look_min <= d <= self.cfg.look_range:
+            return None
+        h = math.atan2(end[1] - y, end[0] - x)
+        straight = [s for s in f.segments if s.motion is not Motion.TURN]
+        if straight and straight[-1].motion is Motion.FORWARD and straight[-1].length >= min(d, self.cfg.look_min) - 1e-6:
+            return None  # it will face the end as it drives there
+        if abs(wrap(h - th)) <= self.cfg.look_facing:
+            return None  # facing it already
+        if obs.grid is not None and not obs.grid.line_of_sight((x, y), (end[0], end[1])):
+            return None
+        if any(math.hypot(x - lx, y - ly) <= self.cfg.blacklist_radius and abs(wrap(h - lh)) <= self.cfg.look_facing
+               for lx, ly, lh in self._looks):
+            return None
+        if self._beyond_a_floor_stop(obs.pose.pose, h):
+            return None
+        return h
+
+    def _start_look(self, obs: Observation, h: float) -> None:
+        p = obs.pose.pose
+        self._looks.append((p[0], p[1], h))
+        self.proximity_explorations += 1
+        floor = self.cfg.proximity_floor
+        if obs.tracking is not None and obs.tracking.associated < floor:
+            floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
+        fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
+        self._explore = _Exploration(p, [h], floor, obs.now, fcfg, return_after=False)
+        self._explore.floor_stops = self._floor_stops
+        self._set(Phase.EXPLORING, f"facing the end of a partial path ({math.degrees(wrap(h - p[2])):+.0f} deg) "
+                  "before driving there")
 
     def _backoff(self, obs: Observation) -> PathFollower | None:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
@@ -590,8 +640,10 @@ class _Exploration:
     """Proximity exploration at one pose: face each target heading in turn while the associated map points
     stay at or above the floor, then rotate back (retracing the rotation) to the heading it started at."""
 
-    def __init__(self, start: Pose2, headings: list[float], floor: int, now: float, fcfg: FollowerConfig):
+    def __init__(self, start: Pose2, headings: list[float], floor: int, now: float, fcfg: FollowerConfig,
+                 return_after: bool = True):
         self.start, self.floor, self.fcfg = start, floor, fcfg
+        self.return_after = return_after  # False: stay facing the last heading (a look), unless the floor stopped it
         self.todo = list(headings)
         self.faced = 0
         self.stopped_by_floor = False
@@ -625,6 +677,8 @@ class _Exploration:
                 self._turn_from = pose[2]
                 self.turned = True
                 self._turn_started = obs.now
+            elif not self._returning and not self.return_after and not self.stopped_by_floor:
+                return None
             elif not self._returning:
                 self._begin_return(pose, obs.now)
             if self._turn is None:
