@@ -17,7 +17,11 @@ truth.
 The path is also left for a replan when the mapper's grid shows an obstacle on what remains of it, or when
 the robot is off it. A plan refused because the start is within the clearance of an obstacle (a few cm of pose
 error at the end of a path) is answered by backing off along the robot's axis (no turn: the camera keeps its
-view) and replanning. Proximity exploration turns slowly (the floor is checked on every frame), faces the
+view) and replanning. A partial path whose end the robot would not face on the way (driven to backward, or
+only the last few decimetres forward) is preceded by a look: the robot turns toward its end, when that is in view
+range and line of sight (the unknown next to it is mapped from a distance in one look rather than bit by bit from
+up close), the short way round first and, when the map-point floor stops that turn, back and the other way round;
+it stays facing the end and replans. Proximity exploration turns slowly (the floor is checked on every frame), faces the
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS (that many iterations without getting
 closer to the goal or learning a larger part of the map), TRACKING_LOST (recovery did not bring tracking back), PLAN_FAILED,
@@ -205,7 +209,7 @@ class Navigator:
         self._well: Pose2 | None = None  # last well-tracked pose
         self._trail: list[Pose2] = []  # well-tracked poses, >= 5 cm apart, newest last (to retrace)
         self._attempts: list[list] = []  # [x, y, attempts] per frontier faced
-        self._explore: _Exploration | None = None
+        self._explore: _Exploration | _Look | None = None
         self._recovery: _Recovery | None = None
         self.recoveries = 0
         self._blocked_in_a_row = 0
@@ -264,8 +268,7 @@ class Navigator:
                 self._iteration_end(obs, "the plan does not move the robot")
                 return
             look = None if res.reaches_goal else self._look_heading(f, obs)
-            if look is not None:
-                self._start_look(obs, look)
+            if look is not None and self._start_look(obs, look):
                 return
             self._follower = f
             self._following_since = obs.now
@@ -311,22 +314,26 @@ class Navigator:
         if any(math.hypot(x - lx, y - ly) <= self.cfg.blacklist_radius and abs(wrap(h - lh)) <= self.cfg.look_facing
                for lx, ly, lh in self._looks):
             return None
-        if self._beyond_a_floor_stop(obs.pose.pose, h):
-            return None
         return h
 
-    def _start_look(self, obs: Observation, h: float) -> None:
+    def _start_look(self, obs: Observation, h: float) -> bool:
         p = obs.pose.pose
         self._looks.append((p[0], p[1], h))
-        self.proximity_explorations += 1
         floor = self.cfg.proximity_floor
         if obs.tracking is not None and obs.tracking.associated < floor:
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
+        short = wrap(h - p[2])
+        sgn = 1 if short >= 0 else -1
+        ways = [w for w in (sgn, -sgn) if not self._beyond_a_floor_stop(p, h, w)]
+        if not ways:
+            return False
+        self.proximity_explorations += 1
         fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
-        self._explore = _Exploration(p, [h], floor, obs.now, fcfg, return_after=False)
+        self._explore = _Look(p, h, ways, floor, obs.now, fcfg)
         self._explore.floor_stops = self._floor_stops
-        self._set(Phase.EXPLORING, f"facing the end of a partial path ({math.degrees(wrap(h - p[2])):+.0f} deg) "
-                  "before driving there")
+        self._set(Phase.EXPLORING, f"facing the end of a partial path ({math.degrees(short):+.0f} deg) before "
+                  "driving there")
+        return True
 
     def _backoff(self, obs: Observation) -> PathFollower | None:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
@@ -491,10 +498,13 @@ class Navigator:
         out.sort()
         return [h for _, h in out]
 
-    def _beyond_a_floor_stop(self, p: Pose2, h: float) -> bool:
-        """Whether turning (the short way) from p's heading to h passes a heading where an exploring turn from
-        about here, the same way round, already met the map-point floor (it would only meet it again)."""
+    def _beyond_a_floor_stop(self, p: Pose2, h: float, way: int = 0) -> bool:
+        """Whether turning from p's heading to h (the short way, or `way` +1 counter-clockwise / -1 clockwise)
+        passes a heading where an exploring turn from about here, the same way round, already met the map-point
+        floor (it would only meet it again)."""
         turn = wrap(h - p[2])
+        if way and turn * way < 0:
+            turn += way * 2.0 * math.pi
         for x, y, th_from, th_stop in self._floor_stops:
             if math.hypot(p[0] - x, p[1] - y) > self.cfg.blacklist_radius:
                 continue
@@ -640,10 +650,8 @@ class _Exploration:
     """Proximity exploration at one pose: face each target heading in turn while the associated map points
     stay at or above the floor, then rotate back (retracing the rotation) to the heading it started at."""
 
-    def __init__(self, start: Pose2, headings: list[float], floor: int, now: float, fcfg: FollowerConfig,
-                 return_after: bool = True):
+    def __init__(self, start: Pose2, headings: list[float], floor: int, now: float, fcfg: FollowerConfig):
         self.start, self.floor, self.fcfg = start, floor, fcfg
-        self.return_after = return_after  # False: stay facing the last heading (a look), unless the floor stopped it
         self.todo = list(headings)
         self.faced = 0
         self.stopped_by_floor = False
@@ -677,8 +685,6 @@ class _Exploration:
                 self._turn_from = pose[2]
                 self.turned = True
                 self._turn_started = obs.now
-            elif not self._returning and not self.return_after and not self.stopped_by_floor:
-                return None
             elif not self._returning:
                 self._begin_return(pose, obs.now)
             if self._turn is None:
@@ -696,6 +702,61 @@ class _Exploration:
         self._returning = True
         self._turn = _turn_path(pose, -self._net, self.fcfg) if abs(self._net) > self.fcfg.angle_tolerance else None
         self._turn_started = now
+
+
+class _Look:
+    """Face one heading before driving: turn toward it one way round (the short way first), and when the map-point
+    floor stops the turn, turn back to where it started and try the other way round; stay facing the heading once
+    reached. The interface of `_Exploration` (step, summary, faced, turned, floor_stops)."""
+
+    def __init__(self, start: Pose2, heading: float, ways: list[int], floor: int, now: float, fcfg: FollowerConfig):
+        self.start, self.heading, self.ways, self.floor, self.fcfg = start, heading, list(ways), floor, fcfg
+        self.faced = 0
+        self.turned = False
+        self.stopped_by_floor = False
+        self.floor_stops: list[tuple[float, float, float, float]] = []
+        self._turn: PathFollower | None = None
+        self._turn_started = now
+        self._returning = False
+        self._net = 0.0
+        self._last_theta = start[2]
+
+    def summary(self) -> str:
+        s = "faced the heading" if self.faced else "did not face the heading"
+        return s + (", stopped at the map-point floor" if self.stopped_by_floor else "")
+
+    def step(self, obs: Observation, dt: float) -> Command | None:
+        pose = obs.pose.pose
+        self._net += wrap(pose[2] - self._last_theta)
+        self._last_theta = pose[2]
+        t = obs.tracking
+        if not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
+                and t.associated < self.floor:
+            self.stopped_by_floor = True
+            self.floor_stops.append((pose[0], pose[1], self.start[2], pose[2]))
+            self._returning = True
+            back = -self._net
+            self._turn = _turn_path(pose, back, self.fcfg) if abs(back) > self.fcfg.angle_tolerance else None
+            self._turn_started = obs.now
+        if self._turn is None:
+            self._returning = False
+            if not self.ways:
+                return None
+            sgn = self.ways.pop(0)
+            turn = wrap(self.heading - pose[2])
+            if turn * sgn < 0:
+                turn += sgn * 2.0 * math.pi
+            self._turn = _turn_path(pose, turn, self.fcfg)
+            self.turned = True
+            self._turn_started = obs.now
+        cmd = self._turn.step(pose, dt)
+        if cmd.done:
+            self._turn = None
+            if not self._returning:
+                self.faced = 1
+                return None
+            return self.step(obs, dt)
+        return cmd
 
 
 def _turn_path(pose: Pose2, turn: float, fcfg: FollowerConfig) -> PathFollower:

@@ -314,3 +314,56 @@ def test_a_turn_that_met_the_floor_is_not_tried_again_from_the_same_place():
     turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
     starts = [i for i, e in enumerate(turning) if i == 0 or turning[i - 1][0] < e[0] - 2 * DT]
     assert len(starts) == 1, "turned toward the same frontier again from where the floor had stopped it"
+
+
+def _backward_partial_world(points=lambda p: 300) -> World:
+    """The first plan drives 2 m backward to a partial path's end (the robot would never face it); the plans
+    after it lead to the goal beyond that end."""
+    def planner(world, start, goal):
+        if not world.plans[1:]:
+            x, y, th = start
+            return PlanResult(PlanStatus.PARTIAL, [Waypoint(x, y, th, Motion.START),
+                                                   Waypoint(x - 2.0, y, th, Motion.BACKWARD)], False)
+        return direct(world, start, goal)
+
+    return World(planner, points)
+
+
+def test_the_end_of_a_partial_path_driven_to_backward_is_faced_first_then_the_robot_replans():
+    w = _backward_partial_world()
+    nav = Navigator(Goal(-2.5, 0.0))
+    out = w.run(nav)
+    assert out.success, out
+    first_move = next(e for e in w.log if abs(e[2]) > 1e-6)
+    assert abs(wrap(first_move[1][2] - math.pi)) < 0.2, "drove before facing the partial path's end"
+    assert [e[4] for e in w.log if e[0] < first_move[0]].count(Phase.EXPLORING) > 0
+    assert len(w.plans) == 2 and nav.proximity_explorations == 1
+
+
+def test_facing_a_partial_paths_end_stops_at_the_floor_and_turns_back_then_drives():
+    """Beyond +100 degrees the associated points drop under the floor: the look stops there and turns back,
+    and the replanned (same) path is driven without a second look."""
+    w = _backward_partial_world(points=lambda p: 80 if abs(wrap(p[2])) > math.radians(100) else 400)
+    nav = Navigator(Goal(-2.5, 0.0), NavConfig(no_progress_iterations=2))
+    w.planner = lambda world, start, goal: PlanResult(PlanStatus.PARTIAL, [
+        Waypoint(*start, Motion.START), Waypoint(start[0] - 2.0, start[1], start[2], Motion.BACKWARD)], False)
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS
+    looking = [e for e in w.log if e[4] is Phase.EXPLORING and e[0] < 15.0]
+    assert math.radians(90) < max(abs(e[1][2]) for e in looking) < math.radians(100) + 0.25
+    moving = [e for e in w.log if abs(e[2]) > 1e-6]
+    assert moving and abs(wrap(moving[0][1][2])) < 0.1, "did not turn back from the floor before driving"
+
+
+def test_a_look_stopped_by_the_floor_one_way_round_goes_the_other_way():
+    """The short way round to the partial path's end (counter-clockwise, through +90 degrees) meets the floor; the
+    clockwise way does not: the robot ends up facing the end, having turned through -90 degrees."""
+    w = _backward_partial_world(points=lambda p: 80 if math.radians(40) < wrap(p[2]) < math.radians(150) else 400)
+    w.pose = (0.0, 0.0, 0.05)  # the end (heading pi) is a little nearer counter-clockwise
+    out = w.run(Navigator(Goal(-2.5, 0.0)))
+    assert out.success, out
+    first_move = next(e for e in w.log if abs(e[2]) > 1e-6)
+    assert abs(wrap(first_move[1][2] - math.pi)) < 0.2
+    before = [e[1][2] for e in w.log if e[0] < first_move[0]]
+    assert not any(math.radians(40) + 0.25 < h < math.radians(150) for h in before)
+    assert any(abs(h + math.pi / 2) < 0.1 for h in before), "did not go the other way round"
