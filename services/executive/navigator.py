@@ -17,11 +17,7 @@ truth.
 The path is also left for a replan when the mapper's grid shows an obstacle on what remains of it, or when
 the robot is off it. A plan refused because the start is within the clearance of an obstacle (a few cm of pose
 error at the end of a path) is answered by backing off along the robot's axis (no turn: the camera keeps its
-view) and replanning. A partial path whose end the robot would not face on the way (driven to backward, or
-only the last few decimetres forward) is preceded by a look: the robot turns toward its end, when that is in view
-range and line of sight (the unknown next to it is mapped from a distance in one look rather than bit by bit from
-up close), the short way round first and, when the map-point floor stops that turn, back and the other way round;
-it stays facing the end and replans. Proximity exploration turns slowly (the floor is checked on every frame), faces the
+view) and replanning. Proximity exploration turns slowly (the floor is checked on every frame), faces the
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS (that many iterations without getting
 closer to the goal or learning a larger part of the map), TRACKING_LOST (recovery did not bring tracking back), PLAN_FAILED,
@@ -114,9 +110,6 @@ class NavConfig:
     max_blocked_replans: int = 5  # new paths blocked at once, in a row, before BLOCKED
     backoff_distance: float = 0.15  # [m] along its axis, away from the obstacle, when the start is too close
     max_backoffs: int = 3  # back-offs without a plan in between before the start's occupancy counts as a failure
-    look_range: float = 4.0  # [m] a partial path's end this near (the mapper's ray range) is faced before driving
-    look_min: float = 0.8  # [m] ... and at least this far (nearer, the view of it is no wider than from its end)
-    look_facing: float = 0.5  # [rad] within this of the heading toward it counts as facing it
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -209,7 +202,7 @@ class Navigator:
         self._well: Pose2 | None = None  # last well-tracked pose
         self._trail: list[Pose2] = []  # well-tracked poses, >= 5 cm apart, newest last (to retrace)
         self._attempts: list[list] = []  # [x, y, attempts] per frontier faced
-        self._explore: _Exploration | _Look | None = None
+        self._explore: _Exploration | None = None
         self._recovery: _Recovery | None = None
         self.recoveries = 0
         self._blocked_in_a_row = 0
@@ -218,7 +211,6 @@ class Navigator:
         self._backing_off = False  # the follower drives a back-off move, not a plan
         self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
-        self._looks: list[tuple[float, float, float]] = []  # (x, y, heading) where the robot faced a path's end
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -267,9 +259,6 @@ class Navigator:
             if not f.segments:  # the robot stands on the most advanced state already
                 self._iteration_end(obs, "the plan does not move the robot")
                 return
-            look = None if res.reaches_goal else self._look_heading(f, obs)
-            if look is not None and self._start_look(obs, look):
-                return
             self._follower = f
             self._following_since = obs.now
             self._set(Phase.FOLLOWING, f"following a {'' if res.reaches_goal else 'partial '}path of "
@@ -288,52 +277,6 @@ class Navigator:
                 return
             self._retry_at = obs.now + self.cfg.plan_retry_delay
             self.reason = f"planner: {res.status.value}: {res.message}; retrying"
-
-    def _look_heading(self, f: PathFollower, obs: Observation) -> float | None:
-        """The heading toward the end of a partial path, when the robot should face it before driving there:
-        the end is in view range and in line of sight, the robot would not drive toward it facing it (its last
-        straight motion is backward, or shorter than look_min), and it has not looked that way from about here
-        before. A partial path ends next to what is not known yet (the most advanced state, or the known place
-        nearest the goal along optimistic routes): seen from a distance, the unknown there is mapped in one look;
-        driven to backward, or reached up close, it is not, and the next plan leads to the next bit of it."""
-        if obs.pose is None:
-            return None
-        x, y, th = obs.pose.pose
-        end = f.segments[-1].end
-        d = math.hypot(end[0] - x, end[1] - y)
-        if not self.cfg.look_min <= d <= self.cfg.look_range:
-            return None
-        h = math.atan2(end[1] - y, end[0] - x)
-        straight = [s for s in f.segments if s.motion is not Motion.TURN]
-        if straight and straight[-1].motion is Motion.FORWARD and straight[-1].length >= min(d, self.cfg.look_min) - 1e-6:
-            return None  # it will face the end as it drives there
-        if abs(wrap(h - th)) <= self.cfg.look_facing:
-            return None  # facing it already
-        if obs.grid is not None and not obs.grid.line_of_sight((x, y), (end[0], end[1])):
-            return None
-        if any(math.hypot(x - lx, y - ly) <= self.cfg.blacklist_radius and abs(wrap(h - lh)) <= self.cfg.look_facing
-               for lx, ly, lh in self._looks):
-            return None
-        return h
-
-    def _start_look(self, obs: Observation, h: float) -> bool:
-        p = obs.pose.pose
-        self._looks.append((p[0], p[1], h))
-        floor = self.cfg.proximity_floor
-        if obs.tracking is not None and obs.tracking.associated < floor:
-            floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
-        short = wrap(h - p[2])
-        sgn = 1 if short >= 0 else -1
-        ways = [w for w in (sgn, -sgn) if not self._beyond_a_floor_stop(p, h, w)]
-        if not ways:
-            return False
-        self.proximity_explorations += 1
-        fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
-        self._explore = _Look(p, h, ways, floor, obs.now, fcfg)
-        self._explore.floor_stops = self._floor_stops
-        self._set(Phase.EXPLORING, f"facing the end of a partial path ({math.degrees(short):+.0f} deg) before "
-                  "driving there")
-        return True
 
     def _backoff(self, obs: Observation) -> PathFollower | None:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
@@ -498,13 +441,10 @@ class Navigator:
         out.sort()
         return [h for _, h in out]
 
-    def _beyond_a_floor_stop(self, p: Pose2, h: float, way: int = 0) -> bool:
-        """Whether turning from p's heading to h (the short way, or `way` +1 counter-clockwise / -1 clockwise)
-        passes a heading where an exploring turn from about here, the same way round, already met the map-point
-        floor (it would only meet it again)."""
+    def _beyond_a_floor_stop(self, p: Pose2, h: float) -> bool:
+        """Whether turning (the short way) from p's heading to h passes a heading where an exploring turn from
+        about here, the same way round, already met the map-point floor (it would only meet it again)."""
         turn = wrap(h - p[2])
-        if way and turn * way < 0:
-            turn += way * 2.0 * math.pi
         for x, y, th_from, th_stop in self._floor_stops:
             if math.hypot(p[0] - x, p[1] - y) > self.cfg.blacklist_radius:
                 continue
@@ -702,61 +642,6 @@ class _Exploration:
         self._returning = True
         self._turn = _turn_path(pose, -self._net, self.fcfg) if abs(self._net) > self.fcfg.angle_tolerance else None
         self._turn_started = now
-
-
-class _Look:
-    """Face one heading before driving: turn toward it one way round (the short way first), and when the map-point
-    floor stops the turn, turn back to where it started and try the other way round; stay facing the heading once
-    reached. The interface of `_Exploration` (step, summary, faced, turned, floor_stops)."""
-
-    def __init__(self, start: Pose2, heading: float, ways: list[int], floor: int, now: float, fcfg: FollowerConfig):
-        self.start, self.heading, self.ways, self.floor, self.fcfg = start, heading, list(ways), floor, fcfg
-        self.faced = 0
-        self.turned = False
-        self.stopped_by_floor = False
-        self.floor_stops: list[tuple[float, float, float, float]] = []
-        self._turn: PathFollower | None = None
-        self._turn_started = now
-        self._returning = False
-        self._net = 0.0
-        self._last_theta = start[2]
-
-    def summary(self) -> str:
-        s = "faced the heading" if self.faced else "did not face the heading"
-        return s + (", stopped at the map-point floor" if self.stopped_by_floor else "")
-
-    def step(self, obs: Observation, dt: float) -> Command | None:
-        pose = obs.pose.pose
-        self._net += wrap(pose[2] - self._last_theta)
-        self._last_theta = pose[2]
-        t = obs.tracking
-        if not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
-                and t.associated < self.floor:
-            self.stopped_by_floor = True
-            self.floor_stops.append((pose[0], pose[1], self.start[2], pose[2]))
-            self._returning = True
-            back = -self._net
-            self._turn = _turn_path(pose, back, self.fcfg) if abs(back) > self.fcfg.angle_tolerance else None
-            self._turn_started = obs.now
-        if self._turn is None:
-            self._returning = False
-            if not self.ways:
-                return None
-            sgn = self.ways.pop(0)
-            turn = wrap(self.heading - pose[2])
-            if turn * sgn < 0:
-                turn += sgn * 2.0 * math.pi
-            self._turn = _turn_path(pose, turn, self.fcfg)
-            self.turned = True
-            self._turn_started = obs.now
-        cmd = self._turn.step(pose, dt)
-        if cmd.done:
-            self._turn = None
-            if not self._returning:
-                self.faced = 1
-                return None
-            return self.step(obs, dt)
-        return cmd
 
 
 def _turn_path(pose: Pose2, turn: float, fcfg: FollowerConfig) -> PathFollower:
