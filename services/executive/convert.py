@@ -138,7 +138,8 @@ def plan_request(ask: PlanAsk, header, mission_id: str, planner: str, time_budge
     req = planning.PlanRequest(header=header, id=f"{mission_id}/{ask.number}", tolerance_xy=g.tolerance_xy,
                                tolerance_theta=g.tolerance_theta if g.has_theta else math.pi, planner=planner,
                                time_budget=time_budget, iteration_budget=iterations, seed=seed,
-                               allow_partial=True, min_grid_version=min_grid_version)
+                               allow_partial=True, min_grid_version=min_grid_version,
+                               prefer_optimistic_route=ask.optimistic)
     req.start.x, req.start.y, req.start.theta = ask.start
     req.goal.x, req.goal.y, req.goal.theta = g.x, g.y, g.theta if g.has_theta else 0.0
     req.constraint.min_map_points = g.min_map_points

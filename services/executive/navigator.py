@@ -17,7 +17,10 @@ truth.
 The path is also left for a replan when the mapper's grid shows an obstacle on what remains of it, or when
 the robot is off it. A plan refused because the start is within the clearance of an obstacle (a few cm of pose
 error at the end of a path) is answered by backing off along the robot's axis (no turn: the camera keeps its
-view) and replanning. Proximity exploration turns slowly (the floor is checked on every frame), faces the
+view) and replanning. A partial path that ends where a round already ended (within `revisit_radius`: the state
+nearest a goal behind a wall, in the dead end below it) is asked for again with the optimistic route (the planner's
+known place nearest the goal along routes that may cross unexplored space), so the robot does not shuttle between the
+dead end and the way round. Proximity exploration turns slowly (the floor is checked on every frame), faces the
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS (that many iterations without getting
 closer to the goal or learning a larger part of the map), TRACKING_LOST (recovery did not bring tracking back), PLAN_FAILED,
@@ -110,6 +113,8 @@ class NavConfig:
     max_blocked_replans: int = 5  # new paths blocked at once, in a row, before BLOCKED
     backoff_distance: float = 0.15  # [m] along its axis, away from the obstacle, when the start is too close
     max_backoffs: int = 3  # back-offs without a plan in between before the start's occupancy counts as a failure
+    revisit_radius: float = 0.5  # [m] a partial path ending this near where a round ended is asked for again,
+    # the optimistic route this time (no shuttling back to a dead end)
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -143,6 +148,7 @@ class PlanAsk:
     start: Pose2
     goal: Goal
     number: int  # 1 for the first plan of the mission
+    optimistic: bool = False  # ask for the optimistic route straight away (PlanRequest.prefer_optimistic_route)
 
 
 @dataclass(frozen=True)
@@ -211,6 +217,9 @@ class Navigator:
         self._backing_off = False  # the follower drives a back-off move, not a plan
         self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
+        self._round_ends: list[tuple[float, float]] = []  # where rounds of Algorithm 1 ended short of the goal
+        self._optimistic_next = False  # the next plan request asks for the optimistic route
+        self._asked_optimistic = False
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -253,6 +262,11 @@ class Navigator:
             self._plan_failures = 0
             self._backoffs = 0
             self._backing_off = False
+            if not res.reaches_goal and not self._asked_optimistic and res.path and self._revisits(res.path[-1]):
+                self._optimistic_next = True
+                self.reason = ("the partial path ends where a round already ended; asking for the optimistic route "
+                               "instead")
+                return
             self.path = list(res.path)
             self.planned_paths.append(self.path)
             f = PathFollower(self.path, self.cfg.follower)
@@ -277,6 +291,9 @@ class Navigator:
                 return
             self._retry_at = obs.now + self.cfg.plan_retry_delay
             self.reason = f"planner: {res.status.value}: {res.message}; retrying"
+
+    def _revisits(self, end: Waypoint) -> bool:
+        return any(math.hypot(end.x - x, end.y - y) <= self.cfg.revisit_radius for x, y in self._round_ends)
 
     def _backoff(self, obs: Observation) -> PathFollower | None:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
@@ -329,7 +346,8 @@ class Navigator:
             return Step(STOP)
         self._plan_pending = True
         self.plans += 1
-        return Step(STOP, plan=PlanAsk(obs.pose.pose, self.goal, self.plans))
+        self._asked_optimistic, self._optimistic_next = self._optimistic_next, False
+        return Step(STOP, plan=PlanAsk(obs.pose.pose, self.goal, self.plans, self._asked_optimistic))
 
     def _following(self, obs: Observation, dt: float) -> Step:
         f = self._follower
@@ -388,6 +406,8 @@ class Navigator:
     def _iteration_end(self, obs: Observation, why: str) -> None:
         """A round of Algorithm 1 ended short of the goal: check progress, then proximity exploration."""
         d = self._goal_distance(obs)
+        if obs.pose is not None:
+            self._round_ends.append(obs.pose.pose[:2])
         known = int(np.count_nonzero(obs.grid.occupancy != _UNEXPLORED)) if obs.grid is not None else 0
         # a goal behind a wall is approached the way round it, further from it for a while: what the robot
         # learnt of the map counts as progress too

@@ -41,7 +41,8 @@ def plan_query(req, time_budget_default: float) -> PlanQuery:
     tol_th = req.tolerance_theta if req.tolerance_theta > 0 else DEFAULT_TOL_THETA
     tb = req.time_budget if req.time_budget > 0 else (0.0 if req.iteration_budget > 0 else time_budget_default)
     return PlanQuery((req.start.x, req.start.y, req.start.theta), (req.goal.x, req.goal.y, req.goal.theta),
-                     tol_xy, tol_th, tb, int(req.iteration_budget), int(req.seed), bool(req.allow_partial))
+                     tol_xy, tol_th, tb, int(req.iteration_budget), int(req.seed), bool(req.allow_partial),
+                     bool(req.prefer_optimistic_route))
 
 
 def request_lambda(req) -> int | None:

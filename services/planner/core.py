@@ -103,22 +103,24 @@ class PlannerCore:
         rrt = FeatureRrtStar(ch, self.config.rrt, self.config.workspace)
         if planner == "astar":
             return self._plan_astar(rrt, q)
-        try:
-            return rrt.plan(q)
-        except NoValidPath:
-            # nothing valid leads nearer the goal in straight line (a goal behind a wall: the dead end below it)
-            if not (self.config.optimistic and q.allow_partial
-                    and not ch.grid_valid(np.array([q.goal], np.float64))[0]):
-                raise
-            sub = self._subgoal(grid, q)
-            if sub is None:
-                raise
+        optimistic = self.config.optimistic and q.allow_partial and not ch.grid_valid(np.array([q.goal], np.float64))[0]
+        sub = self._subgoal(grid, q) if optimistic and q.prefer_optimistic else None
+        if sub is None:
+            try:
+                return rrt.plan(q)
+            except NoValidPath:
+                # nothing valid leads nearer the goal in straight line (a goal behind a wall: the dead end below it)
+                if not optimistic:
+                    raise
+                sub = self._subgoal(grid, q)
+                if sub is None:
+                    raise
         res = rrt.plan(replace(q, goal=sub, tolerance_theta=math.pi, allow_partial=True))
         last = res.states[-1]
         dist = math.hypot(last.x - q.goal[0], last.y - q.goal[1])
         res.code, res.reaches_goal, res.distance_to_goal = PlanCode.PARTIAL, False, dist
-        res.message = (f"goal not reached (it is not in valid space, and nothing valid leads nearer it in straight "
-                       f"line): path toward the known place nearest it along optimistic routes, ({sub[0]:.2f}, "
+        why = "asked for" if q.prefer_optimistic else "and nothing valid leads nearer it in straight line"
+        res.message = (f"goal not reached (it is not in valid space, {why}): path toward the known place nearest it along optimistic routes, ({sub[0]:.2f}, "
                        f"{sub[1]:.2f}); ends {dist:.2f} m from the goal")
         return res
 

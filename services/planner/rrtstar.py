@@ -166,6 +166,7 @@ class PlanQuery:
     iteration_budget: int = 0
     seed: int = 0
     allow_partial: bool = True
+    prefer_optimistic: bool = False  # PlanRequest.prefer_optimistic_route (PlannerCore.plan)
 
     @property
     def goal_heading_free(self) -> bool:

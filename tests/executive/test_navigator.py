@@ -314,3 +314,27 @@ def test_a_turn_that_met_the_floor_is_not_tried_again_from_the_same_place():
     turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
     starts = [i for i, e in enumerate(turning) if i == 0 or turning[i - 1][0] < e[0] - 2 * DT]
     assert len(starts) == 1, "turned toward the same frontier again from where the floor had stopped it"
+
+
+def test_a_partial_path_back_to_where_a_round_ended_is_asked_for_again_with_the_optimistic_route():
+    """The state nearest the goal in straight line is a dead end at (1, 0); the way round starts at (0, -1). The
+    plain plan always leads to the dead end; once a round ended there, the navigator asks for the optimistic
+    route instead of going back (and forth) to it."""
+    def planner(world, start, goal):
+        if world.plans[-1].optimistic:
+            if math.hypot(start[0], start[1] + 1.0) < 0.15:  # round the corner: the goal is in sight
+                return direct(world, start, goal)
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 0.0, -1.0), False, "optimistic route")
+        return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False, "most advanced state")
+
+    w = World(planner)
+    nav = Navigator(Goal(1.0, -3.0))
+    out = w.run(nav)
+    assert out.success, out
+    ends = [(round(p.start[0], 1), round(p.start[1], 1), p.optimistic) for p in w.plans]
+    assert ends[0][2] is False
+    # back at the dead end at most once after the first round there, then the way round
+    assert sum(1 for p in w.plans if p.optimistic) >= 2, ends
+    x_dead = [e for e in w.log if math.hypot(e[1][0] - 1.0, e[1][1]) < 0.1]
+    visits = sum(1 for a, b in zip(x_dead, x_dead[1:], strict=False) if b[0] - a[0] > 2 * DT) + bool(x_dead)
+    assert visits == 1, f"went back to the dead end {visits - 1} times: {ends}"

@@ -102,7 +102,7 @@ class FeatureConstraint(_message.Message):
     def __init__(self, min_map_points: _Optional[int] = ...) -> None: ...
 
 class PlanRequest(_message.Message):
-    __slots__ = ("header", "id", "start", "goal", "tolerance_xy", "tolerance_theta", "constraint", "planner", "time_budget", "iteration_budget", "seed", "allow_partial", "min_grid_version", "min_map_points_version")
+    __slots__ = ("header", "id", "start", "goal", "tolerance_xy", "tolerance_theta", "constraint", "planner", "time_budget", "iteration_budget", "seed", "allow_partial", "min_grid_version", "min_map_points_version", "prefer_optimistic_route")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ID_FIELD_NUMBER: _ClassVar[int]
     START_FIELD_NUMBER: _ClassVar[int]
@@ -117,6 +117,7 @@ class PlanRequest(_message.Message):
     ALLOW_PARTIAL_FIELD_NUMBER: _ClassVar[int]
     MIN_GRID_VERSION_FIELD_NUMBER: _ClassVar[int]
     MIN_MAP_POINTS_VERSION_FIELD_NUMBER: _ClassVar[int]
+    PREFER_OPTIMISTIC_ROUTE_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     id: str
     start: _common_pb2.Pose2D
@@ -131,7 +132,8 @@ class PlanRequest(_message.Message):
     allow_partial: bool
     min_grid_version: int
     min_map_points_version: int
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., start: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[FeatureConstraint, _Mapping]] = ..., planner: _Optional[str] = ..., time_budget: _Optional[float] = ..., iteration_budget: _Optional[int] = ..., seed: _Optional[int] = ..., allow_partial: _Optional[bool] = ..., min_grid_version: _Optional[int] = ..., min_map_points_version: _Optional[int] = ...) -> None: ...
+    prefer_optimistic_route: bool
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., start: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[FeatureConstraint, _Mapping]] = ..., planner: _Optional[str] = ..., time_budget: _Optional[float] = ..., iteration_budget: _Optional[int] = ..., seed: _Optional[int] = ..., allow_partial: _Optional[bool] = ..., min_grid_version: _Optional[int] = ..., min_map_points_version: _Optional[int] = ..., prefer_optimistic_route: _Optional[bool] = ...) -> None: ...
 
 class PlanReply(_message.Message):
     __slots__ = ("header", "id", "error", "message", "path", "planning_time", "iterations", "first_solution_time", "map_id", "grid_version", "map_points_version")
