@@ -180,7 +180,8 @@ def test_goal_behind_a_wall_in_unexplored_space_is_approached_the_way_round_it()
 
 def test_the_optimistic_route_when_asked_for_instead_of_the_state_nearest_the_goal():
     """From further back the state nearest the goal in straight line is the dead end against the wall (what the
-    plan gives by default); prefer_optimistic heads for the wall's end straight away."""
+    plan gives by default); prefer_optimistic heads for the wall's end straight away. Without the constraint
+    (lambda 0): from back there the fixture's map points keep lambda for no motion."""
     from planner_helpers import RADIUS, camera
 
     from planner.core import CoreConfig, PlannerCore
@@ -189,9 +190,10 @@ def test_the_optimistic_route_when_asked_for_instead_of_the_state_nearest_the_go
     grid = with_unexplored(g, 2.55)
     core = PlannerCore(CoreConfig(RADIUS, LAMBDA), camera())
     back, goal = (1.2, 0.6, 0.0), (3.5, 0.6, 0.0)
-    plain = core.plan(q(start=back, goal=goal, seed=1), grid, pts, ("test", 1))
+    plain = core.plan(q(start=back, goal=goal, seed=1), grid, pts, ("test", 1), lam=0)
     assert plain.code == PlanCode.PARTIAL and "optimistic" not in plain.message and plain.states[-1].y < 1.0
-    r = core.plan(q(start=back, goal=goal, seed=1, prefer_optimistic=True), grid, pts, ("test", 1))
+    r = core.plan(q(start=back, goal=goal, seed=1, prefer_optimistic=True), grid, pts, ("test", 1),
+                  lam=0)
     assert r.code == PlanCode.PARTIAL and not r.reaches_goal and "optimistic" in r.message, r.message
     assert r.states[-1].y > 1.4, f"ended at ({r.states[-1].x:.2f}, {r.states[-1].y:.2f}): not toward the wall's end"
-    assert violations(r, grid=grid) == []
+    assert violations(r, lam=0, grid=grid) == []
