@@ -3,6 +3,7 @@ autogroup and threads, and reported (never fatal) when the system refuses it."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -159,59 +160,51 @@ def test_the_report_is_one_summary_and_one_line_per_problem():
                          "no autogroups in this kernel"]
 
 
-def test_robotctl_run_applies_and_reports_the_stack_files_nice(tmp_path):
+@contextlib.contextmanager
+def robotctl_run_one_service(tmp_path, nice: int, prefix: tuple[str, ...] = ()):
+    """`robotctl run` of a stack with one demo service at `nice`: yields (process, output lines so far);
+    stopped (SIGINT, then SIGKILL) afterwards."""
     port = free_port()
     stack_file = tmp_path / "stack.yaml"
     stack_file.write_text(f"router: {{port: {port}}}\nservices:\n"
-                          "  - {name: mapper, module: support.demo_node, nice: 3, env: {PYTHONPATH: tests}}\n")
-    run = subprocess.Popen([sys.executable, "-m", "robotctl", "run", "--stack", str(stack_file)], cwd=REPO,
+                          f"  - {{name: mapper, module: support.demo_node, nice: {nice}, env: {{PYTHONPATH: tests}}}}\n")
+    run = subprocess.Popen([*prefix, sys.executable, "-m", "robotctl", "run", "--stack", str(stack_file)], cwd=REPO,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     out: list[str] = []
     threading.Thread(target=lambda: out.extend(run.stdout), daemon=True).start()
     try:
+        yield run, out
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGINT)
+        try:
+            run.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(run.pid, signal.SIGKILL)
+            run.wait(10)
+
+
+def test_robotctl_run_applies_and_reports_the_stack_files_nice(tmp_path):
+    with robotctl_run_one_service(tmp_path, 3) as (_, out):
         line = wait_for(lambda: next((x for x in out if "CPU priority (" in x), None), 30, "the priority line")
         own = os.getpriority(os.PRIO_PROCESS, 0)  # robotctl's process nice (its autogroup: a new session's, 0)
         if HAS_AUTOGROUPS:
             assert f"router 0/{own}, mapper 3/{min(19, own + 3)}" in line, line
         else:
             assert f"/{own}, mapper " in line and line.endswith(f"/{min(19, own + 3)}"), line
-    finally:
-        if run.poll() is None:
-            os.killpg(run.pid, signal.SIGINT)
-        try:
-            run.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(run.pid, signal.SIGKILL)
-            run.wait(10)
 
 
 def test_robotctl_run_says_what_it_could_not_apply_and_the_service_runs(tmp_path):
     """nice -5 without CAP_SYS_NICE: a log line with the reason, and the stack runs on (never fatal)."""
-    port = free_port()
-    stack_file = tmp_path / "stack.yaml"
-    stack_file.write_text(f"router: {{port: {port}}}\nservices:\n"
-                          "  - {name: mapper, module: support.demo_node, nice: -5, env: {PYTHONPATH: tests}}\n")
-    cmd = [sys.executable, "-m", "robotctl", "run", "--stack", str(stack_file)]
+    prefix: tuple[str, ...] = ()
     if os.geteuid() == 0:
         if shutil.which("setpriv") is None:
             pytest.skip("running as root and no setpriv to drop CAP_SYS_NICE")
-        cmd = ["setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice", "--", *cmd]
-    run = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                           start_new_session=True)
-    out: list[str] = []
-    threading.Thread(target=lambda: out.extend(run.stdout), daemon=True).start()
-    try:
+        prefix = ("setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice", "--")
+    with robotctl_run_one_service(tmp_path, -5, prefix) as (run, out):
         line = wait_for(lambda: next((x for x in out if "CPU priority not applied" in x), None), 30,
                         f"the refusal in {out}")
         assert "mapper (nice -5)" in line and "needs CAP_SYS_NICE" in line, line
         wait_for(lambda: any("all started" in x for x in out), 30, "the stack to start")
         assert run.poll() is None, out
-    finally:
-        if run.poll() is None:
-            os.killpg(run.pid, signal.SIGINT)
-        try:
-            run.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(run.pid, signal.SIGKILL)
-            run.wait(10)
     assert not any("exited with code" in x for x in out), out
