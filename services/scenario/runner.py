@@ -29,6 +29,7 @@ def _trial_in_child(cfg: TrialConfig, plot: str | None) -> dict:
 
     res = run_trial(cfg)
     out = res.json()
+    out["world"], out["naive"] = cfg.world, cfg.naive  # what a line of a mixed run (bench-nav) is about
     out["wall_time_s"] = round(res.wall_time, 1)
     if res.ignored_settings:
         out["settings_not_taken"] = res.ignored_settings
@@ -92,7 +93,7 @@ def _collect(f: cf.Future, futs: dict, results: dict[int, dict], total: int,
     try:
         r = f.result()
     except Exception as e:  # noqa: BLE001 - a crashed trial is a failed trial with its reason
-        r = {"seed": c.seed, "success": False, "failure_cause": "crash",
+        r = {"seed": c.seed, "world": c.world, "naive": c.naive, "success": False, "failure_cause": "crash",
              "failure_detail": f"{type(e).__name__}: {e}", "path_length_m": 0.0, "time_s": 0.0,
              "replans": 0, "proximity_explorations": 0, "frames_lost": 0, "max_pose_error_m": None}
     results[i] = r
@@ -114,7 +115,8 @@ def run_trials(base: TrialConfig, trials: int, workers: int = 1, plot: str | Non
 
 def progress_line(r: dict, done: int, total: int) -> str:
     ok = "success" if r["success"] else f"FAILED ({r['failure_cause']}: {r.get('failure_detail') or ''})"
-    return (f"[{done}/{total}] seed {r['seed']}: {ok}; {r['path_length_m']:.2f} m in {r['time_s']:.1f} s, "
+    what = f"{Path(r['world']).stem} {'naive' if r.get('naive') else 'constrained'} " if r.get("world") else ""
+    return (f"[{done}/{total}] {what}seed {r['seed']}: {ok}; {r['path_length_m']:.2f} m in {r['time_s']:.1f} s, "
             f"{r['replans']} replans, {r['proximity_explorations']} proximity explorations, "
             f"{r['frames_lost']} frames lost, wall {r.get('wall_time_s', 0):.0f} s")
 

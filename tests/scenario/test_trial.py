@@ -61,6 +61,7 @@ def test_json_lines_one_per_trial_then_the_summary(cli_run):
                   "proximity_explorations", "frames_lost", "max_pose_error_m"):
             assert k in r, k
         assert r["success"], r
+        assert r["world"].endswith("near.yaml") and r["naive"] is False
         assert 1.0 < r["path_length_m"] < 1.6 and r["frames_lost"] == 0 and r["max_pose_error_m"] < 0.2
         assert Path(r["plot"]).stat().st_size > 10_000
     s = lines[2]
@@ -71,7 +72,7 @@ def test_json_lines_one_per_trial_then_the_summary(cli_run):
               "camera_rate", "mam"):
         assert k in params, k
     assert (params["camera_width"], params["camera_height"], params["camera_rate"]) == (320, 240, 10.0)
-    assert "[2/2] seed" in p.stderr  # progress as it goes
+    assert "[2/2] near constrained seed" in p.stderr  # progress as it goes, saying which world and mode
 
 
 def test_deterministic_per_seed_and_blind_to_ground_truth(cli_run, near_world):
