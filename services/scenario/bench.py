@@ -79,10 +79,11 @@ def main(argv: list[str] | None = None) -> int:
               + ", ".join(f"{w} {'naive' if n else 'constrained'} {len(ran[(w, n)])}" for w in worlds
                           for n in (False, True)))
     print("Table I in simulation (paper's figures in brackets)")
-    print(f"{'':34s}" + "".join(f"{w:>30s}" for w in worlds))
+    width = max([30] + [len(_causes(t)) + 2 for t in table.values()])  # the failure causes can be long
+    print(f"{'':34s}" + "".join(f"{w:>{width}s}" for w in worlds))
 
     def row(name: str, fn) -> None:
-        print(f"{name:34s}" + "".join(f"{fn(w):>30s}" for w in worlds))
+        print(f"{name:34s}" + "".join(f"{fn(w):>{width}s}" for w in worlds))
 
     def rate(w, naive):
         s = table[(w, naive)]
