@@ -495,8 +495,7 @@ def main(argv: list[str] | None = None) -> int:
                  if stack.priority else "CPU priority: --no-priority, every service at nice 0 (not as the product)",
                  None, None))
     for name, p in stack.priorities.items():
-        rows.append((f"  {name} (nice {p.asked:+d})", f"{p.autogroup if p.autogroup is not None else '-'} / "
-                     f"{p.process if p.process is not None else '-'}", ""))
+        rows.append((f"  {name} (nice {p.asked:+d})", p.applied(" / "), ""))
     rows.append(("  motor bridge (in this process, not re-niced)",
                  f"{own[1] if own else '-'} / {os.getpriority(os.PRIO_PROCESS, 0)}", ""))
     problems = [f"{name}: {msg}" for name, p in stack.priorities.items() for msg in p.problems]

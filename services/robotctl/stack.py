@@ -93,8 +93,7 @@ def priority_report(applied: dict[str, Priority]) -> list[str]:
     """Log lines for the priorities given to started services: one summary, then one line per problem."""
     if not applied:
         return []
-    parts = [f"{name} {p.autogroup if p.autogroup is not None else '-'}/{p.process if p.process is not None else '-'}"
-             for name, p in applied.items()]
+    parts = [f"{name} {p.applied()}" for name, p in applied.items()]
     lines = ["CPU priority (nice of autogroup/process; see deploy/stack.yaml): " + ", ".join(parts)]
     by_problem: dict[str, list[str]] = {}  # one line per problem (a kernel without autogroups: all services)
     for name, p in applied.items():

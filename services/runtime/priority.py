@@ -65,10 +65,9 @@ class Priority:
     process: int | None = None
     problems: list[str] = field(default_factory=list)
 
-    def summary(self) -> str:
-        ag = "-" if self.autogroup is None else str(self.autogroup)
-        pr = "-" if self.process is None else str(self.process)
-        return f"nice {self.asked:+d}: autogroup nice {ag}, process nice {pr}"
+    def applied(self, sep: str = "/") -> str:
+        """The values in effect, "autogroup/process" ("-" for one that is not known)."""
+        return sep.join("-" if v is None else str(v) for v in (self.autogroup, self.process))
 
     def as_dict(self) -> dict:
         return {"nice": self.asked, "autogroup": self.autogroup, "process": self.process,
