@@ -90,10 +90,12 @@ class TrialConfig:
         d["services"] = list(self.services)
         d["deviations"] = dict(self.deviations)
         # the rest of the planner's MAM (its defaults; alpha_max above): the constraint counts with these
+        from planner.node import PlannerSettings
+
         m = mam.DEFAULT_CONFIG
         d["mam"] = {"scale_near": m.scale_near, "scale_far": m.scale_far, "border_px": m.border_px,
                     "feature_width": m.feature_width, "ratio_prior": [m.ratio_prior_found, m.ratio_prior_visible],
-                    "occlusion": False}
+                    "occlusion": PlannerSettings.model_fields["occlusion"].default}  # the trial does not set it
         return d
 
 
