@@ -165,7 +165,10 @@ class Supervisor:
                                 stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True,
                                 preexec_fn=die_with_parent)
         self.procs[name] = proc
-        self.priorities[name] = apply_nice(proc.pid, nice)
+        try:
+            self.priorities[name] = apply_nice(proc.pid, nice)
+        except Exception as e:  # noqa: BLE001 - a priority is an optimisation: never the supervisor's end
+            self.priorities[name] = Priority(proc.pid, nice, problems=[f"priority not applied: {e!r}"])
         threading.Thread(target=self._pump, args=(name, proc, colour), daemon=True).start()
 
     def stop_all(self) -> None:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -74,13 +75,23 @@ class Priority:
                 "problems": list(self.problems)}
 
 
+_AUTOGROUP_LINE = re.compile(r"(\S+)\s+nice\s+(-?\d+)")
+
+
+def parse_autogroup(text: str) -> tuple[str, int] | None:
+    """(autogroup id, its nice) from the text of /proc/<pid>/autogroup ("/autogroup-778 nice 0"); None for any
+    other text: some kernels and sandboxes (gVisor, some container runtimes) give an empty or different file."""
+    m = _AUTOGROUP_LINE.fullmatch(text.strip())
+    return (m.group(1), int(m.group(2))) if m else None
+
+
 def autogroup_of(pid: int | str = "self") -> tuple[str, int] | None:
-    """(autogroup id, its nice) of a process, None where the kernel has no autogroups (or the process is gone)."""
+    """(autogroup id, its nice) of a process, None where the kernel has no autogroups it tells of in the usual
+    form (or the process is gone)."""
     try:
-        text = Path(f"/proc/{pid}/autogroup").read_text().split()  # "/autogroup-778 nice 0"
-    except OSError:
+        return parse_autogroup(Path(f"/proc/{pid}/autogroup").read_text())
+    except (OSError, UnicodeDecodeError):
         return None
-    return text[0], int(text[2])
 
 
 def autogroups_enabled() -> bool:

@@ -15,7 +15,8 @@ import threading
 import pytest
 
 from robotctl.stack import DEFAULT_STACK, StackError, load_stack, priority_report
-from runtime.priority import Priority, apply_nice, autogroup_of, autogroups_enabled, cpu_weight, parse_nice
+from runtime.priority import (Priority, apply_nice, autogroup_of, autogroups_enabled, cpu_weight, parse_autogroup,
+                              parse_nice)
 from support.paths import REPO, free_port
 from support.wait import wait_for
 
@@ -55,6 +56,17 @@ def test_anything_else_is_refused_naming_where(value):
 def test_the_weights_are_the_kernels():
     assert cpu_weight(0) == 1024 and cpu_weight(5) == 335 and cpu_weight(10) == 110 and cpu_weight(-20) == 88761
     assert all(cpu_weight(n) > cpu_weight(n + 1) for n in range(-20, 19))
+
+
+@pytest.mark.parametrize("text,parsed", [("/autogroup-778 nice 0\n", ("/autogroup-778", 0)),
+                                         ("/autogroup-5 nice -3", ("/autogroup-5", -3)),
+                                         ("", None), ("\n", None), ("/autogroup-5", None),
+                                         ("/autogroup-5 nice", None), ("/autogroup-5 nice x", None),
+                                         ("something else entirely here", None)])
+def test_an_autogroup_file_in_any_other_form_means_no_autogroups(text, parsed):
+    """CI's sandbox gave a /proc/self/autogroup that was not "<id> nice <n>": that is "no autogroups", not a crash
+    of `robotctl run` (it crashed the supervisor and every test that started one)."""
+    assert parse_autogroup(text) == parsed
 
 
 def test_stack_file_nice_default_and_errors(tmp_path):
