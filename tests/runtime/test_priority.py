@@ -15,8 +15,15 @@ import threading
 import pytest
 
 from robotctl.stack import DEFAULT_STACK, StackError, load_stack, priority_report
-from runtime.priority import (Priority, apply_nice, autogroup_of, autogroups_enabled, cpu_weight, parse_autogroup,
-                              parse_nice)
+from runtime.priority import (
+    Priority,
+    apply_nice,
+    autogroup_of,
+    autogroups_enabled,
+    cpu_weight,
+    parse_autogroup,
+    parse_nice,
+)
 from support.paths import REPO, free_port
 from support.wait import wait_for
 
