@@ -1,7 +1,7 @@
 """`robotctl scenario run`: the paper's experiment (Table I) in the lockstep simulator, scored from ground truth.
 
     robotctl scenario run --world W [--goal NAME] --trials N --seed S [--naive] [--workers K] [--json]
-                          [--plot FILE.png]
+                          [--plot FILE.png] [--log-level info]
 
 Trial i uses seed S+i and runs in a process of its own: the stack's nodes (camera ingest, VSLAM, mapper,
 planner, motor bridge, executive) on the in-process lockstep bus with the simulator, deterministic for its
@@ -39,6 +39,9 @@ def register(sub) -> None:
     r.add_argument("--services", default=None, metavar="LIST",
                    help="comma-separated services of a trial (default: camera_ingest,vslam,mapper,planner,"
                         "motor_bridge,executive); NAME=MODULE:NODE:SETTINGS runs another implementation of NAME")
+    r.add_argument("--log-level", default="error", choices=("error", "warning", "info", "debug"),
+                   help="the services' log records at or above this level to stderr, each with the seed and the "
+                        "simulated time (info: phases, plans, explorations; default: error)")
     r.set_defaults(func=cmd_run)
 
 
@@ -67,7 +70,8 @@ def cmd_run(args) -> int:
     print(f"scenario: {args.trials} trial(s) of {w.name} -> {args.goal}, {'naive' if args.naive else 'constrained'}, "
           f"seeds {args.seed}..{args.seed + args.trials - 1}, {args.workers} worker(s)", file=sys.stderr)
     results, summary = run_trials(cfg, args.trials, args.workers, args.plot,
-                                  on_result=lambda r, i, n: print(progress_line(r, i, n), file=sys.stderr, flush=True))
+                                  on_result=lambda r, i, n: print(progress_line(r, i, n), file=sys.stderr, flush=True),
+                                  log_level=args.log_level)
     if args.json:
         print_json_lines(results, summary)
     else:

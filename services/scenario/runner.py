@@ -20,11 +20,17 @@ from runtime.threads import single_threaded_math
 from scenario.score import summary
 from scenario.trial import TrialConfig
 
+LOG_LEVELS = ("error", "warning", "info", "debug")
 
-def _trial_in_child(cfg: TrialConfig, plot: str | None) -> dict:
+
+def _trial_in_child(cfg: TrialConfig, plot: str | None, log_level: str = "error") -> dict:
     import logging
 
-    logging.basicConfig(level=logging.ERROR, format="%(name)s: %(message)s")
+    handler = logging.StreamHandler(sys.stderr)
+    # sim_time: the trial's simulated time, stamped by run_trial (a record from before it has none)
+    handler.setFormatter(logging.Formatter(f"seed {cfg.seed} t=%(sim_time)s %(name)s %(levelname)s: %(message)s",
+                                           defaults={"sim_time": "-"}))
+    logging.basicConfig(level=log_level.upper(), handlers=[handler], force=True)
     from scenario.trial import run_trial
 
     res = run_trial(cfg)
@@ -63,17 +69,20 @@ def route_length(world: str, goal: str) -> float | None:
 
 def run_configs(cfgs: list[TrialConfig], workers: int = 1, plots: list[str | None] | None = None,
                 on_result: Callable[[dict, int, int], None] | None = None,
-                start_before: float | None = None) -> list[dict | None]:
+                start_before: float | None = None, log_level: str = "error") -> list[dict | None]:
     """Each configuration as a trial in a fresh process, `workers` at a time; records in the given order.
 
     `start_before` (time.monotonic()): no trial starts after it; the running ones finish, and the record of
-    each configuration that did not run is None (without `start_before` every record is there)."""
+    each configuration that did not run is None (without `start_before` every record is there). `log_level`:
+    the services' log records at or above it go to stderr, stamped with the seed and the simulated time."""
+    if log_level not in LOG_LEVELS:
+        raise ValueError(f"log level must be one of {', '.join(LOG_LEVELS)}, not {log_level!r}")
     results: dict[int, dict] = {}
     plots = plots or [None] * len(cfgs)
     ctx = mp.get_context("spawn")
     single_threaded_math()  # the spawned trials inherit it: numpy loads there with one BLAS thread
     with cf.ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx, max_tasks_per_child=1) as pool:
-        futs = {pool.submit(_trial_in_child, c, pl): (i, c) for i, (c, pl) in enumerate(zip(cfgs, plots, strict=True))}
+        futs = {pool.submit(_trial_in_child, c, pl, log_level): (i, c) for i, (c, pl) in enumerate(zip(cfgs, plots, strict=True))}
         pending = set(futs)
         while pending:
             timeout = None if start_before is None else max(0.0, start_before - time.monotonic())
@@ -102,11 +111,13 @@ def _collect(f: cf.Future, futs: dict, results: dict[int, dict], total: int,
 
 
 def run_trials(base: TrialConfig, trials: int, workers: int = 1, plot: str | None = None,
-               on_result: Callable[[dict, int, int], None] | None = None) -> tuple[list[dict], dict]:
+               on_result: Callable[[dict, int, int], None] | None = None,
+               log_level: str = "error") -> tuple[list[dict], dict]:
     """Run `trials` trials (seeds base.seed + i); returns (per-trial records in seed order, summary)."""
     cfgs = [dataclasses.replace(base, seed=base.seed + i) for i in range(trials)]
     t0 = time.monotonic()
-    ordered = run_configs(cfgs, workers, [plot_name(plot, c.seed, trials) for c in cfgs], on_result)
+    ordered = run_configs(cfgs, workers, [plot_name(plot, c.seed, trials) for c in cfgs], on_result,
+                          log_level=log_level)
     s = summary(ordered, route_length(base.world, base.goal))
     s.update({"world": base.world, "goal": base.goal, "naive": base.naive, "seed": base.seed,
               "wall_time_s": round(time.monotonic() - t0, 1), "workers": workers, "parameters": base.params()})

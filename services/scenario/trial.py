@@ -195,6 +195,18 @@ def jittered_start(world, seed: int, cfg: TrialConfig) -> tuple[float, float, fl
     return x + dx, y + dy, math.remainder(th + dth, 2 * math.pi)
 
 
+class _SimTimeStamp(logging.Filter):
+    """Stamps every log record with the trial's simulated time (`%(sim_time)s` in the runner's format)."""
+
+    def __init__(self, clock: ManualClock):
+        super().__init__()
+        self.clock = clock
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        record.sim_time = f"{self.clock.now():.2f}"
+        return True
+
+
 def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None,
               attach: Callable[[LockstepHub], None] | None = None) -> TrialResult:
     """Run one trial in this process and score it. `attach(hub)`, when given, runs once the nodes are up
@@ -235,6 +247,9 @@ def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None,
 
     hub = LockstepHub(0.0)
     clock = ManualClock(0.0)
+    stamp = _SimTimeStamp(clock)
+    for h in logging.getLogger().handlers:
+        h.addFilter(stamp)
     replay_bus = LockstepBus("replay", hub)
     pub_raw = replay_bus.publisher("hw/camera/raw", _raw_type())
     truth_pubs = None
@@ -340,6 +355,8 @@ def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None,
     link.close()
     standin.close()
     core.close()
+    for h in logging.getLogger().handlers:
+        h.removeFilter(stamp)
     return TrialResult(cfg.seed, fields, rec, time.monotonic() - wall0, world, ignored)
 
 

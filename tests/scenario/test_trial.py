@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -46,7 +47,8 @@ def cli_run(near_world, tmp_path_factory):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
     p = subprocess.run([str(Path(sys.executable).with_name("robotctl")), "scenario", "run", "--world", str(near_world),
                         "--goal", "near", "--trials", "2", "--seed", "5", "--workers", "2", "--json",
-                        "--time-limit", "25", "--services", ",".join(SERVICES), "--plot", str(out / "trial.png")],
+                        "--time-limit", "25", "--services", ",".join(SERVICES), "--plot", str(out / "trial.png"),
+                        "--log-level", "info"],
                        capture_output=True, text=True, timeout=600, cwd=REPO, env=env)
     assert p.returncode == 0, p.stderr
     return p, out
@@ -73,6 +75,10 @@ def test_json_lines_one_per_trial_then_the_summary(cli_run):
         assert k in params, k
     assert (params["camera_width"], params["camera_height"], params["camera_rate"]) == (320, 240, 10.0)
     assert "[2/2] near constrained seed" in p.stderr  # progress as it goes, saying which world and mode
+    # --log-level info: the services' records, each with its trial's seed and simulated time
+    started = re.search(r"^seed 6 t=(\d+\.\d\d) scenario\.executive INFO: mission \S+ started", p.stderr, re.M)
+    assert started and 0.0 <= float(started.group(1)) < 5.0, p.stderr[-3000:]
+    assert not re.search(r" DEBUG: ", p.stderr)
 
 
 def test_deterministic_per_seed_and_blind_to_ground_truth(cli_run, near_world):
