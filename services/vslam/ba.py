@@ -17,6 +17,7 @@ of its own (`BundleAdjuster`), never stalling tracking; `inline` mode solves in 
 
 from __future__ import annotations
 
+import math
 import pickle
 import select
 import subprocess
@@ -51,6 +52,8 @@ class BaProblem:
     bf: float
     max_iterations: int = 10
     tag: int = 0
+    plane: np.ndarray | None = None  # (h, info_z, info_tilt) of the planar-motion prior on free poses (None: off)
+    up_c: np.ndarray | None = None  # (3,) base_link's z axis in the camera frame
 
 
 @dataclass
@@ -103,6 +106,15 @@ def solve(prob: BaProblem) -> BaResult:
     fx, fy, cx, cy = prob.camera
     bf = prob.bf
     x0 = np.concatenate([np.zeros(6 * nf), prob.points.ravel()])
+    # the planar-motion prior: 4 rows per free pose (camera height, the map's z axis in the camera frame)
+    plane = prob.plane is not None and nf > 0 and (prob.plane[1] > 0 or prob.plane[2] > 0)
+    sq_z = math.sqrt(prob.plane[1]) if plane else 0.0
+    sq_t = math.sqrt(prob.plane[2]) if plane else 0.0
+
+    def plane_res(R, t):
+        g = R[free_idx, :, 2]  # (nf, 3): R e_z
+        cz = -np.einsum("ki,ki->k", g, t[free_idx])
+        return np.concatenate([(sq_z * (cz - prob.plane[0]))[:, None], sq_t * (g - prob.up_c)], 1).ravel()
 
     def fun(x):
         R, t, P, _ = _unpack(x, prob, free_idx)
@@ -111,6 +123,8 @@ def solve(prob: BaProblem) -> BaResult:
         r[:, 0] = (u - prob.obs[:, 0]) * sq
         r[:, 1] = (v - prob.obs[:, 1]) * sq
         r[:, 2] = np.where(has, (u - bf / z - np.nan_to_num(prob.obs[:, 2])) * sq, 0.0)
+        if plane:
+            return np.concatenate([r.ravel(), plane_res(R, t)])
         return r.ravel()
 
     # sparsity: each edge's 3 rows touch 6 pose columns (if free) and 3 point columns
@@ -119,7 +133,7 @@ def solve(prob: BaProblem) -> BaResult:
     pose_cols = (6 * np.maximum(es, 0))[:, None] + np.tile(np.arange(6), 3)[None, :]
     pt_cols = (6 * nf + 3 * prob.e_point)[:, None] + np.tile(np.arange(3), 3)[None, :]
     rows_x = np.repeat(np.arange(3 * E).reshape(E, 3), 3, axis=1).reshape(E, 9)
-    shape = (3 * E, 6 * nf + 3 * len(prob.points))
+    shape = (3 * E + (4 * nf if plane else 0), 6 * nf + 3 * len(prob.points))
 
     def jac(x):
         R, t, P, _ = _unpack(x, prob, free_idx)
@@ -144,10 +158,28 @@ def solve(prob: BaProblem) -> BaResult:
         Jp = np.concatenate([A, A @ S], axis=2)  # (E, 3, 6)
         Jx = A @ R[prob.e_pose]  # (E, 3, 3): dXc/dP = R
         free_e = es >= 0
-        data = np.concatenate([Jp[free_e].reshape(-1), Jx.reshape(-1)])
-        rr = np.concatenate([rows_p[free_e].reshape(-1), rows_x.reshape(-1)])
-        cc = np.concatenate([pose_cols[free_e].reshape(-1), pt_cols.reshape(-1)])
-        return csr_matrix((data, (rr, cc)), shape=shape)
+        data = [Jp[free_e].reshape(-1), Jx.reshape(-1)]
+        rr = [rows_p[free_e].reshape(-1), rows_x.reshape(-1)]
+        cc = [pose_cols[free_e].reshape(-1), pt_cols.reshape(-1)]
+        if plane:
+            # R = exp(phi) R0, t = t0 + rho: c_z = -g.t with g = R e_z; dc_z/drho = -g, dc_z/dphi = -(g x t);
+            # dg/dphi = -[g]x
+            g = R[free_idx, :, 2]
+            tf = t[free_idx]
+            Jz = np.concatenate([-g, -np.cross(g, tf)], 1) * sq_z  # (nf, 6)
+            Jg = np.zeros((nf, 3, 3))
+            Jg[:, 0, 1], Jg[:, 0, 2] = g[:, 2], -g[:, 1]
+            Jg[:, 1, 0], Jg[:, 1, 2] = -g[:, 2], g[:, 0]
+            Jg[:, 2, 0], Jg[:, 2, 1] = g[:, 1], -g[:, 0]
+            Jg *= sq_t
+            row0 = 3 * E + 4 * np.arange(nf)
+            data += [Jz.reshape(-1), Jg.reshape(-1)]
+            rr += [np.repeat(row0, 6), (row0[:, None, None] + 1 + np.arange(3)[None, :, None]
+                                        + np.zeros((1, 1, 3), np.int64)).reshape(-1)]
+            cc += [(6 * np.arange(nf))[:, None].repeat(6, 1).reshape(-1) + np.tile(np.arange(6), nf),
+                   (6 * np.arange(nf) + 3)[:, None, None].repeat(3, 1).repeat(3, 2).reshape(-1)
+                   + np.tile(np.arange(3), 3 * nf)]
+        return csr_matrix((np.concatenate(data), (np.concatenate(rr), np.concatenate(cc))), shape=shape)
 
     f0 = fun(x0)
     cost0 = 0.5 * float(f0 @ f0)
@@ -156,7 +188,7 @@ def solve(prob: BaProblem) -> BaResult:
     R, t, P, K = _unpack(res.x, prob, free_idx)
     poses = prob.poses.copy()
     poses[:, :3, :3], poses[:, :3, 3] = R, t
-    r = fun(res.x).reshape(E, 3)
+    r = fun(res.x)[: 3 * E].reshape(E, 3)
     chi2 = (r**2).sum(1)
     outlier = np.where(has, chi2 > CHI2_STEREO, chi2 > CHI2_MONO)
     _, z, _, _ = _project(prob, R, t, P)

@@ -25,6 +25,11 @@ class VslamConfig:
     ref_ratio: new keyframe when the inliers fall below this fraction of the reference keyframe's tracked points (0.75).
     keyframe_min_inliers: no keyframe from a frame with fewer inliers (ORB-SLAM: more than 15). Raising it (75) keeps
         loose poses at the edge of a featureless view out of the map, but made the maze loop lose tracking: kept at 16.
+    keyframe_peak: the keyframe test's reference count is at least this times the most inliers a frame has had
+        since the last keyframe (0: ORB-SLAM's count alone, the reference keyframe's points seen by 2 keyframes).
+        Without local mapping's fusion a new keyframe's own points keep one observation until the next keyframe,
+        so in an in-place turn into unseen space that count was the few old points (153 of a 944-point keyframe
+        in paper_env2) and the next keyframe came only when the inliers fell below 100 (tracked close points).
     cull_min_ratio, cull_min_obs: map-point culling (found / visible < 0.25, or fewer than 3 keyframes two keyframes on).
     ba_window, ba_fixed_max, ba_iterations: local BA over the newest keyframe and up to ba_window - 1 covisible
         ones (free), the other keyframes observing their points (fixed, at most ba_fixed_max), that many iterations.
@@ -42,6 +47,10 @@ class VslamConfig:
     reloc_max_speed, reloc_max_turn_rate: without odometry, a relocalised pose must lie within reloc_max_dist +
         reloc_max_speed * t [m] and reloc_max_angle + reloc_max_turn_rate * t [rad] of the last tracked pose, t the
         seconds since it (the robot's limits, 0.3 m/s and 1 rad/s, with a margin).
+    planar_prior_weight, planar_sigma_z, planar_sigma_tilt: the absolute planar-motion prior of the pose
+        optimisation and the local BA (the robot drives on a flat floor: the camera's height in `map` [m] and its
+        roll and pitch [rad] are the robot description's, within these sigmas; weight 0: off). Without it a map
+        tilts and sinks (0.45 m, 9 deg after the corners of paper_env1's detour).
     """
 
     n_features: int = 1000
@@ -64,6 +73,7 @@ class VslamConfig:
     keyframe_max_frames: int = 20
     ref_ratio: float = 0.75
     keyframe_min_inliers: int = 16
+    keyframe_peak: float = 1.0
     cull_min_ratio: float = 0.25
     cull_min_obs: int = 3
     max_time_gap: float = 1.0
@@ -89,6 +99,9 @@ class VslamConfig:
     odom_sigma_yaw_per_m: float = 0.01
     odom_sigma_z: float = 0.005
     odom_sigma_tilt: float = 0.01
+    planar_prior_weight: float = 0.0
+    planar_sigma_z: float = 0.02
+    planar_sigma_tilt: float = 0.01
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -167,7 +167,47 @@ def _rodrigues(w0, w1, w2, out):
 
 
 @nb.njit(cache=True, nogil=True)
-def pose_optimize(R0, t0, X, obs, has_depth, inv_sigma2, cam, bf, rounds, iters, prior_R, prior_t, prior_info):
+def _plane_term(R, t, plane, up_c, H, g):
+    """Adds the planar-motion prior's normal equations (upper triangle of H, and g) for the left perturbation
+    R <- exp(phi) R, t <- exp(phi) t + rho: the camera centre c = -R^T t moves by -R^T rho (height: -ez^T R^T rho),
+    R e_z by phi x (R e_z)."""
+    g0, g1, g2 = R[0, 2], R[1, 2], R[2, 2]  # the map's z axis in the camera frame
+    cz = -(g0 * t[0] + g1 * t[1] + g2 * t[2])
+    if plane[1] > 0:
+        rz = cz - plane[0]
+        w = plane[1]
+        e2 = rz * rz * w
+        if e2 > 4.0:
+            w *= math.sqrt(4.0 / e2)
+        gv = (g0, g1, g2)
+        for p in range(3):
+            g[p] += w * (-gv[p]) * rz
+            for q in range(p, 3):
+                H[p, q] += w * gv[p] * gv[q]
+    if plane[2] > 0:
+        r = (g0 - up_c[0], g1 - up_c[1], g2 - up_c[2])
+        w = plane[2]
+        e2 = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) * w
+        if e2 > 4.0:
+            w *= math.sqrt(4.0 / e2)
+        # d(R e_z)/d phi = -[R e_z]x
+        J = np.empty((3, 3))
+        J[0, 0], J[0, 1], J[0, 2] = 0.0, g2, -g1
+        J[1, 0], J[1, 1], J[1, 2] = -g2, 0.0, g0
+        J[2, 0], J[2, 1], J[2, 2] = g1, -g0, 0.0
+        for p in range(3):
+            for a in range(3):
+                g[3 + p] += w * J[a, p] * r[a]
+            for q in range(p, 3):
+                s = 0.0
+                for a in range(3):
+                    s += J[a, p] * J[a, q]
+                H[3 + p, 3 + q] += w * s
+
+
+@nb.njit(cache=True, nogil=True)
+def pose_optimize(R0, t0, X, obs, has_depth, inv_sigma2, cam, bf, rounds, iters, prior_R, prior_t, prior_info,
+                  plane, up_c):
     """Robust pose-only optimisation (ORB-SLAM's PoseOptimization for RGB-D) with an optional pose prior.
 
     X (n, 3) map points; obs (n, 3) = (u, v, u_r) measured (u_r = u - bf / depth, ignored without depth);
@@ -176,6 +216,10 @@ def pose_optimize(R0, t0, X, obs, has_depth, inv_sigma2, cam, bf, rounds, iters,
     every edge by its chi-square (5.991 without depth, 7.815 with). prior_info (6, 6) information of a
     prior on the pose: the error log(T T_prior^-1) as (rho, phi) in the camera frame (small-angle), about
     prior_R, prior_t (wheel odometry's motion since the last frame); all zero: no prior.
+    plane (3,) = (h, info_z, info_tilt) and up_c (3,): an absolute planar-motion prior (a robot on a flat floor):
+    the camera centre's height in the map is h, and the map's z axis seen from the camera, R e_z, is up_c (the
+    base's up axis in the camera frame, from the robot description); info 0: none. Its residuals are weighed
+    by a Huber kernel at 2 sigma (a braking robot tilts, and a map that drifted before must not be torn).
 
     Returns (R, t, inlier (n,) bool, chi2 (n,)).
     """
@@ -250,6 +294,8 @@ def pose_optimize(R0, t0, X, obs, has_depth, inv_sigma2, cam, bf, rounds, iters,
                         g[p] += prior_info[p, q] * pr[q]
                     for q in range(p, 6):
                         H[p, q] += prior_info[p, q]
+            if plane[1] > 0 or plane[2] > 0:
+                _plane_term(R, t, plane, up_c, H, g)
             for p in range(6):
                 for q in range(p):
                     H[p, q] = H[q, p]

@@ -110,6 +110,12 @@ class Tracker:
         self.area = camera.width * camera.height / (640.0 * 480.0)
         self.T_bc = np.asarray(camera.T_base_camera, np.float64)
         self.T_cb = inv(self.T_bc)
+        # the planar-motion prior: over a flat floor the camera's height in `map` and its tilt are the robot
+        # description's (map = base_link at the first frame, z up); (h, info_z, info_tilt), info 0: off
+        self.up_c = self.T_bc[2, :3].copy()  # base_link's z axis in the camera frame
+        w = c.planar_prior_weight
+        self.plane = np.array([self.T_bc[2, 3], w / c.planar_sigma_z**2 if w > 0 else 0.0,
+                               w / c.planar_sigma_tilt**2 if w > 0 else 0.0])
         self.state = State.NOT_INITIALIZED
         self.counters: Counter[str] = Counter()
         self.frames_lost = 0
@@ -126,6 +132,7 @@ class Tracker:
         self._reloc_cursor = 0
         self._in_view = 0
         self.last_inliers = 0  # associated map points of the last tracked frame
+        self.peak_inliers = 0  # the most associated map points of a frame since the last keyframe
         self.ba = BundleAdjuster(local_ba)
         if self.map.keyframes:  # a loaded map: relocalise into it
             self.state = State.LOST
@@ -280,7 +287,8 @@ class Tracker:
             prior, prior_info = np.eye(4), np.zeros((6, 6))
         R, t, inl, _ = kernels.pose_optimize(T_cw[:3, :3].copy(), T_cw[:3, 3].copy(), m.pos[pids], obs, has,
                                              self.inv_sigma2[feats.octave[kps]], self.camvec, self.bf, 4, 10,
-                                             prior[:3, :3].copy(), prior[:3, 3].copy(), prior_info)
+                                             prior[:3, :3].copy(), prior[:3, 3].copy(), prior_info,
+                                             self.plane, self.up_c)
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = R, t
         return orthonormalize(T), inl
@@ -435,11 +443,14 @@ class Tracker:
         self.last = _Frame(f.stamp, feats, T, pids, f.odom)
         self.state = ok_state
         kf = False
+        # the frame making a keyframe is not counted: the peak is what the keyframe's own points gave
         if "no_valid_depth" not in problems and self._need_keyframe(feats, pids, n_inl):
             self._insert_keyframe(f, feats, T, pids)
+            self.peak_inliers = 0
             kf = True
         else:
             self.frames_since_kf += 1
+            self.peak_inliers = max(self.peak_inliers, n_inl)
         return self._result(f.stamp, inv(T), t0, associated=n_inl, matches=n_match, features=len(feats),
                             problems=problems, kf=kf, associated_ids=assoc)
 
@@ -449,6 +460,7 @@ class Tracker:
         self.state = State.LOST
         self.frames_lost += 1
         self.velocity = None
+        self.peak_inliers = 0
 
     # ---- keyframes -------------------------------------------------------------------------
     def _need_keyframe(self, feats: Features, pids: np.ndarray, n_inl: int) -> bool:
@@ -457,6 +469,8 @@ class Tracker:
         n_kf = len(m.keyframes)
         ref = self.ref_kf or self.last_kf
         n_ref = m.tracked_points(ref, 3 if n_kf > 2 else 2)  # ORB-SLAM's nMinObs, in its weighted count
+        # and what tracking has shown the map holds here: the most inliers of a frame since the last keyframe
+        n_ref = max(n_ref, c.keyframe_peak * self.peak_inliers)
         close = (feats.depth > 0) & (feats.depth < c.th_depth)
         tracked_close = int(np.count_nonzero(close & (pids >= 0)))
         non_tracked_close = int(np.count_nonzero(close & (pids < 0)))
@@ -562,7 +576,8 @@ class Tracker:
         self._ba_tag = getattr(self, "_ba_tag", 0) + 1
         return BaProblem(kf_ids, np.array([m.keyframes[k].T_cw for k in kf_ids.tolist()]), free, pids,
                          m.pos[pids].copy(), e_pose, np.array(e_point, np.int64), obs, info,
-                         self.camvec[:4].copy(), self.bf, c.ba_iterations, self._ba_tag)
+                         self.camvec[:4].copy(), self.bf, c.ba_iterations, self._ba_tag,
+                         self.plane.copy() if c.planar_prior_weight > 0 else None, self.up_c.copy())
 
     def _apply_ba(self, r: BaResult) -> None:
         """Take a finished local BA into the map (keyframes and points that still exist; outlier observations go)."""

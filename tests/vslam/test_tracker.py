@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import vslam_helpers as H  # noqa: I001  (tests/vslam on sys.path via conftest)
 
+from vslam.config import VslamConfig
 from vslam.persist import load_map, save_map
 from vslam.tracker import FrameInput, State, Tracker
 
@@ -219,3 +220,22 @@ def test_a_sudden_turn_the_motion_model_did_not_predict_is_recovered_not_trusted
         dist, ang = H.pose_error(r.T_map_camera, seq.true_map_camera(i))
         assert dist < 0.05 and ang < 1.5, (i, dist, ang)
     assert tr.counters["recovered"] >= 1
+
+
+def test_an_in_place_turn_into_unseen_space_gets_keyframes_before_the_count_falls_low():
+    """Turning in place at the start of paper_env1 (0.6 rad/s, 20 Hz: 1.7 deg a frame, as the robot explores at
+    10 Hz). A new keyframe's own points have one observation, so ORB-SLAM's reference count alone asked for the
+    next keyframe only when the inliers fell to 30 % of the first frame's (in paper_env2's closed-loop trials:
+    91 of a 944-point keyframe, under the executive's proximity floor of 100); the count of the frames since
+    the last keyframe keeps it above half."""
+    seq = H.render("paper_env1", H.turn(0.8, 0.8, 0.0, 1.4, rate=0.6))
+    low = {}
+    for peak in (1.0, 0.0):
+        tr = Tracker(seq.camera, VslamConfig(keyframe_peak=peak), local_ba="inline")
+        rs = [tr.track(seq.frame(i)) for i in range(len(seq))]
+        assert all(r.state == State.OK for r in rs)
+        for i, r in enumerate(rs):
+            assert H.pose_error(r.T_map_camera, seq.true_map_camera(i))[0] < 0.05
+        a = np.array([r.associated for r in rs])
+        low[peak] = a[12:].min() / a[0]
+    assert low[1.0] > 0.45 and low[0.0] < 0.35, low
