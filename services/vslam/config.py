@@ -30,6 +30,7 @@ class VslamConfig:
         Without local mapping's fusion a new keyframe's own points keep one observation until the next keyframe,
         so in an in-place turn into unseen space that count was the few old points (153 of a 944-point keyframe
         in paper_env2) and the next keyframe came only when the inliers fell below 100 (tracked close points).
+        1 keeps a turn's count above about half (twice the keyframes); off until bench-vslam has judged it.
     cull_min_ratio, cull_min_obs: map-point culling (found / visible < 0.25, or fewer than 3 keyframes two keyframes on).
     ba_window, ba_fixed_max, ba_iterations: local BA over the newest keyframe and up to ba_window - 1 covisible
         ones (free), the other keyframes observing their points (fixed, at most ba_fixed_max), that many iterations.
@@ -73,7 +74,7 @@ class VslamConfig:
     keyframe_max_frames: int = 20
     ref_ratio: float = 0.75
     keyframe_min_inliers: int = 16
-    keyframe_peak: float = 1.0
+    keyframe_peak: float = 0.0
     cull_min_ratio: float = 0.25
     cull_min_obs: int = 3
     max_time_gap: float = 1.0
