@@ -104,7 +104,9 @@ class PlannerCore:
         rrt = FeatureRrtStar(ch, self.config.rrt, self.config.workspace)
         if planner == "astar":
             return self._plan_astar(rrt, q)
-        optimistic = self.config.optimistic and q.allow_partial and not ch.grid_valid(np.array([q.goal], np.float64))[0]
+        # a goal not in valid space but with valid positions within its tolerance is planned to them (not optimistic)
+        optimistic = (self.config.optimistic and q.allow_partial and not ch.grid_valid(np.array([q.goal], np.float64))[0]
+                      and not rrt.goal_region_valid(q))
         sub = self._subgoal(grid, q) if optimistic and q.prefer_optimistic else None
         if sub is None:
             try:
@@ -179,15 +181,16 @@ class PlannerCore:
         rrt.validate(q)
         t0 = time.perf_counter()
         gs = gridsearch.GridSearch(rrt.checker.grid, self.config.occupied_radius, self.config.cost_weight)
+        target = rrt.goal_target(q)  # the goal, or the valid position within tolerance_xy nearest it
         try:
-            r = gs.search(q.start[:2], q.goal[:2])
+            r = gs.search(q.start[:2], target[:2])
         except gridsearch.RouteError as e:
             raise NoValidPath(str(e)) from None
         pts = r.points.copy()
         pts[0] = q.start[:2]
-        pts[-1] = q.goal[:2]
+        pts[-1] = target[:2]
         nodes = [(q.start[0], q.start[1], q.start[2])] + [(x, y, 0.0) for x, y in pts[1:]]
-        nodes[-1] = (q.goal[0], q.goal[1], q.goal[2])
+        nodes[-1] = target
         states, cut = rrt._build_path(nodes, q)
         last = states[-1]
         dist = math.hypot(last.x - q.goal[0], last.y - q.goal[1])

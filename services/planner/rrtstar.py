@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import IntEnum
 
 import numpy as np
@@ -209,6 +209,19 @@ def _finite(v) -> bool:
 
 
 GOAL_MARGIN = 20.0  # [m] beyond the grid a goal may lie by default (see FeatureRrtStar)
+GOAL_SPACING = 0.02  # [m] lattice of the candidate goal positions within tolerance_xy (a goal not in valid space)
+GOAL_SLACK = 0.03  # [m] a path to such a goal ends at most this much farther from it than the nearest valid position
+START_ESCAPE = 0.06  # [m] longest straight move that leaves an obstacle a start is too close to (see _escape)
+ESCAPE_DIRECTIONS = 24  # directions tried for that move (the robot's axis, forward and backward, first)
+
+
+def _box_distance(xy: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(N,) distance [m] from each point of xy (N, 2) to the nearest box (M, 4: x0, x1, y0, y1); inf if none."""
+    if len(boxes) == 0:
+        return np.full(len(xy), math.inf)
+    dx = np.maximum(np.maximum(boxes[None, :, 0] - xy[:, None, 0], 0.0), xy[:, None, 0] - boxes[None, :, 1])
+    dy = np.maximum(np.maximum(boxes[None, :, 2] - xy[:, None, 1], 0.0), xy[:, None, 1] - boxes[None, :, 3])
+    return np.sqrt(np.min(dx * dx + dy * dy, axis=1))
 
 
 class FeatureRrtStar:
@@ -227,6 +240,9 @@ class FeatureRrtStar:
         self.config = config
         self.motion_checks = 0
         self.exempt: tuple[float, float] | None = None  # the start's position when its own heading is below lambda
+        # positions within tolerance_xy of a goal not in valid space, nearest first (set by validate; None: the goal)
+        self.goal_xy: np.ndarray | None = None
+        self.goal_threshold = 0.0  # [m] OMPL's goal region: tolerance_xy, or less for a goal not in valid space
         if workspace is None:
             x0, y0, x1, y1 = checker.grid.extent
             workspace = (x0 - GOAL_MARGIN, y0 - GOAL_MARGIN, x1 + GOAL_MARGIN, y1 + GOAL_MARGIN)
@@ -259,6 +275,11 @@ class FeatureRrtStar:
     # ---- the request ---------------------------------------------------------------------------
     def validate(self, q: PlanQuery) -> None:
         """Raise InvalidRequest, StartOccupied, StartLowFeatures or GoalOccupied; else return."""
+        self._validate_request(q)
+        self._validate_states(q)
+
+    def _validate_request(self, q: PlanQuery) -> None:
+        """InvalidRequest: not finite, tolerances not > 0, no budget, the goal outside the workspace."""
         if not (_finite(q.start) and _finite(q.goal)):
             raise InvalidRequest(f"start and goal must be finite, got start {q.start}, goal {q.goal}")
         for name in ("tolerance_xy", "tolerance_theta"):
@@ -271,6 +292,9 @@ class FeatureRrtStar:
         gx, gy, _ = q.goal
         if not (x0 <= gx <= x1 and y0 <= gy <= y1):
             raise InvalidRequest(f"goal ({gx:.3f}, {gy:.3f}) is outside the workspace [{x0}, {x1}] x [{y0}, {y1}]")
+
+    def _validate_states(self, q: PlanQuery) -> None:
+        gx, gy, _ = q.goal
         ch = self.checker
         s = np.array([q.start], np.float64)
         if not ch.occupied_clear(s)[0]:
@@ -293,11 +317,185 @@ class FeatureRrtStar:
                     raise StartLowFeatures(f"start predicts {m} associated map points, at most {best} at any "
                                            f"heading, below lambda = {lam}")
                 self.exempt = (float(q.start[0]), float(q.start[1]))
-        if not ch.occupied_clear(np.array([q.goal], np.float64))[0]:
-            raise GoalOccupied(f"goal ({gx:.3f}, {gy:.3f}) is within {ch.config.occupied_radius:.3f} m of an occupied cell")
+        self.goal_xy, self.goal_threshold = None, float(q.tolerance_xy)
+        cand = self.goal_candidates(q)
+        if cand is not None and len(cand):
+            # the goal itself is not in valid space: a valid position within tolerance_xy, near the nearest one (not
+            # anywhere within tolerance: a path ending on its edge would leave no room for the follower's error)
+            if ch.constrained and not q.goal_heading_free:
+                poses = np.column_stack([cand, np.full(len(cand), float(q.goal[2]))])
+                keeps = np.array([ch.valid(p[None]) for p in poses])
+                if keeps.any():
+                    cand = cand[keeps]
+            near = float(math.hypot(cand[0, 0] - gx, cand[0, 1] - gy))
+            self.goal_threshold = min(float(q.tolerance_xy), near + GOAL_SLACK)
+            d = np.hypot(cand[:, 0] - gx, cand[:, 1] - gy)
+            self.goal_xy = cand[d <= self.goal_threshold + 1e-12]
+        elif not ch.occupied_clear(np.array([q.goal], np.float64))[0]:
+            R, tol = ch.config.occupied_radius, float(q.tolerance_xy)
+            d = self._occupied_distance(np.array([q.goal[:2]], np.float64), R + tol)[0]
+            ring = self._goal_lattice(q)
+            clear = int(ch.occupied_clear(ring).sum())
+            why = (f"so is every position within tolerance_xy = {tol:.3f} m of it" if clear == 0 else
+                   f"the {clear} positions within tolerance_xy = {tol:.3f} m of it that are clear of occupied cells "
+                   f"are unexplored or frontier")
+            raise GoalOccupied(f"goal ({gx:.3f}, {gy:.3f}) is {d:.3f} m from an occupied cell, within footprint "
+                               f"radius + clearance ({R:.3f} m), and {why} (checked every "
+                               f"{self._goal_spacing(q):.3f} m)")
+
+    # ---- a goal not in valid space: the positions within its tolerance ---------------------------
+    @staticmethod
+    def _goal_spacing(q: PlanQuery) -> float:
+        n = min(100, max(1, math.ceil(q.tolerance_xy / GOAL_SPACING)))
+        return float(q.tolerance_xy) / n
+
+    def _goal_lattice(self, q: PlanQuery) -> np.ndarray:
+        """Poses (K, 3) on a square lattice (spacing <= GOAL_SPACING) within tolerance_xy of the goal, at the
+        goal's heading, nearest the goal first (ties by angle: deterministic)."""
+        h = self._goal_spacing(q)
+        n = int(round(q.tolerance_xy / h))
+        k = np.arange(-n, n + 1) * h
+        X, Y = np.meshgrid(k, k)
+        X, Y = X.ravel(), Y.ravel()
+        d = np.hypot(X, Y)
+        keep = d <= q.tolerance_xy * (1.0 + 1e-9)
+        X, Y, d = X[keep], Y[keep], d[keep]
+        order = np.lexsort((np.arctan2(Y, X), np.round(d, 9)))
+        out = np.empty((len(order), 3))
+        out[:, 0] = q.goal[0] + X[order]
+        out[:, 1] = q.goal[1] + Y[order]
+        out[:, 2] = q.goal[2]
+        return out
+
+    def goal_candidates(self, q: PlanQuery) -> np.ndarray | None:
+        """None when the goal's position is valid on the grid for the search (clear of occupied cells by
+        footprint radius + clearance + the search margin, not unexplored); else the positions (K, 2) within
+        tolerance_xy of it that are, nearest the goal first (K may be 0). Any of them ends a path that reaches
+        the goal (OMPL's goal region is every state within tolerance_xy); the planner samples them as goals
+        and the grid seed routes to the nearest (as nav2's planners do with their goal `tolerance`)."""
+        ch = self.checker
+        if ch.grid_valid(np.array([q.goal], np.float64), search=True)[0]:
+            return None
+        lat = self._goal_lattice(q)
+        return lat[ch.grid_valid(lat, search=True), :2]
+
+    def goal_region_valid(self, q: PlanQuery) -> bool:
+        """Whether the goal, or a position within tolerance_xy of it, is valid on the grid for the search."""
+        c = self.goal_candidates(q)
+        return c is None or len(c) > 0
+
+    def _occupied_distance(self, xy: np.ndarray, reach: float) -> np.ndarray:
+        """(N,) distance [m] from each point to the nearest occupied cell (a closed box), inf beyond reach [m]."""
+        g = self.checker.grid
+        res = g.resolution
+        lo, hi = xy.min(axis=0) - reach - res, xy.max(axis=0) + reach + res
+        r0, c0 = (int(v) for v in g.cell_of(lo[0], lo[1]))
+        r1, c1 = (int(v) for v in g.cell_of(hi[0], hi[1]))
+        rows, cols = g.shape
+        r0, c0, r1, c1 = max(r0, 0), max(c0, 0), min(r1 + 1, rows), min(c1 + 1, cols)
+        if r0 >= r1 or c0 >= c1:
+            return np.full(len(xy), math.inf)
+        rr, cc = np.nonzero(g.occupied[r0:r1, c0:c1])
+        rr, cc = rr + r0, cc + c0
+        ox, oy = g.origin
+        boxes = np.column_stack([ox + cc * res, ox + (cc + 1) * res, oy + rr * res, oy + (rr + 1) * res])
+        return _box_distance(xy, boxes)
+
+    # ---- a start too close to an obstacle: a first straight move that leaves it ----------------
+    def _escape(self, q: PlanQuery) -> tuple[list[PathState], tuple[float, float, float], str] | None:
+        """None when the start is clear of occupied cells (after _validate_request). Else the
+        shortest straight move, at most START_ESCAPE long, from the start to a position valid for the search
+        (clear by footprint radius + clearance + the search margin, explored, MAM >= lambda along it), along
+        which the robot never gets nearer an occupied cell than it is at the start (the robot's axis, forward
+        or backward, preferred: no turn, the camera keeps its view; else a turn in place first): (its states
+        after the start, the pose it ends at, a sentence saying so). StartOccupied with the distances when there
+        is none (deeper than START_ESCAPE, or every way out is blocked, unexplored or below lambda)."""
+        ch = self.checker
+        s = np.array([q.start], np.float64)
+        if ch.occupied_clear(s)[0]:
+            return None
+        x, y, th = (float(v) for v in q.start)
+        R = ch.config.occupied_radius
+        d0 = float(self._occupied_distance(s[:, :2], R + START_ESCAPE)[0])
+        deficit = R - d0
+        where = (f"start ({x:.3f}, {y:.3f}) is {d0:.3f} m from an occupied cell, {deficit:.3f} m within footprint "
+                 f"radius + clearance ({R:.3f} m)")
+        if deficit > START_ESCAPE:
+            raise StartOccupied(f"{where}: more than the {START_ESCAPE:.3f} m a start is moved out by")
+        c = self.config
+        lam = ch.config.min_map_points
+        start_m = int(ch.mam(s)[0]) if ch.model is not None else -1
+        turn_exempt = not ch.constrained or start_m < lam  # turning at the start: the rule of validate
+        n = max(1, math.ceil(START_ESCAPE / c.certify_step - 1e-9))
+        steps = np.arange(1, n + 1) * (START_ESCAPE / n)
+        best = None  # (length, |turn|, k, phi, heading, backward, turn)
+        for j in range(ESCAPE_DIRECTIONS):
+            phi = th + 2.0 * math.pi * j / ESCAPE_DIRECTIONS
+            t_fwd = wrap(phi - th)
+            backward = abs(t_fwd) > math.pi / 2
+            turn = wrap(phi + math.pi - th) if backward else t_fwd
+            head = th + turn
+            ray = np.column_stack([x + steps * math.cos(phi), y + steps * math.sin(phi), np.full(n, head)])
+            near = self._occupied_distance(ray[:, :2], R + START_ESCAPE) < d0 - 1e-9
+            ok = ch.grid_valid(ray, search=True)
+            if not ok.any():
+                continue
+            k = int(np.argmax(ok))
+            if near[: k + 1].any() or not ch.unknown_clear(ray[: k + 1]).all():
+                continue
+            if best is not None and (steps[k], abs(turn)) >= best[:2]:
+                continue
+            if ch.constrained:
+                if (ch.mam(ray[: k + 1]) < lam).any():
+                    continue
+                if abs(turn) > 1e-9 and not turn_exempt:
+                    ring = np.array([(x, y, th + turn * a) for a in np.linspace(0, 1, max(2, math.ceil(
+                        abs(turn) / c.certify_angle_step) + 1))])
+                    if (ch.mam(ring) < lam).any():
+                        continue
+            best = (float(steps[k]), abs(turn), k, phi, head, backward, turn)
+        if best is None:
+            raise StartOccupied(f"{where}, and no straight move of up to {START_ESCAPE:.3f} m reaches valid space "
+                                f"without getting nearer the obstacle (every way out is blocked, unexplored"
+                                f"{' or below lambda' if ch.constrained else ''})")
+        L, _, k, phi, head, backward, turn = best
+        ex, ey = x + L * math.cos(phi), y + L * math.sin(phi)
+        states = []
+        if abs(turn) > 1e-9:
+            states.append(PathState(x, y, wrap(head), Motion.TURN, turn, start_m, start_m))
+        line = np.array([(x + a * math.cos(phi), y + a * math.sin(phi), head) for a in steps[: k + 1]])
+        m = ch.mam(line) if ch.model is not None else np.full(len(line), -1)
+        states.append(PathState(ex, ey, wrap(head), Motion.BACKWARD if backward else Motion.FORWARD, 0.0,
+                                int(m[-1]), int(m.min())))
+        msg = (f"{where}: the path first drives {L:.3f} m {'backward' if backward else 'forward'}"
+               f"{f' after a turn of {math.degrees(turn):.0f} deg' if abs(turn) > 1e-9 else ''} to "
+               f"({ex:.3f}, {ey:.3f}), clear of it, never nearer it than the start")
+        return states, (ex, ey, wrap(head)), msg
 
     def plan(self, q: PlanQuery) -> PlanResult:
-        """Plan from q.start to q.goal; PlanResult (OK or PARTIAL) or a PlanFailure raised."""
+        """Plan from q.start to q.goal; PlanResult (OK or PARTIAL) or a PlanFailure raised.
+
+        A start too close to an obstacle (by at most START_ESCAPE) is planned from: the path begins with the
+        straight move out of it (`_escape`), and the reply's message says so."""
+        self._validate_request(q)
+        esc = self._escape(q)
+        if esc is None:
+            return self._plan(q)
+        prefix, pose, msg = esc
+        try:
+            res = self._plan(replace(q, start=pose))
+        except PlanFailure as e:
+            raise type(e)(f"{e} (planned from ({pose[0]:.3f}, {pose[1]:.3f}): {msg})", e.iterations,
+                          e.planning_time) from None
+        v = int(self.checker.mam(np.array([q.start], np.float64))[0]) if self.checker.model is not None else -1
+        head = PathState(float(q.start[0]), float(q.start[1]), float(q.start[2]), Motion.START, 0.0, v, v)
+        res.states = [head, *prefix, *res.states[1:]]
+        res.length, res.rotation = path_length(res.states), path_rotation(res.states)
+        res.message = f"{msg}; {res.message}" if res.message else msg
+        res.stats["start_escape"] = path_length([head, *prefix])
+        return res
+
+    def _plan(self, q: PlanQuery) -> PlanResult:
         from ompl import base as ob
         from ompl import geometric as og
         from ompl import util as ou
@@ -322,6 +520,7 @@ class FeatureRrtStar:
         gx, gy, gth = (float(v) for v in q.goal)
         free_goal = q.goal_heading_free
         planner_self = self
+        ends = self._goal_ends(q)  # the positions a goal sample has (the goal, or the valid ones within tolerance)
 
         def state_valid(s) -> bool:
             return bool(planner_self.checker.valid(np.array([[s.getX(), s.getY(), s.getYaw()]]),
@@ -331,7 +530,7 @@ class FeatureRrtStar:
             def checkMotion(self, s1, s2, *args):  # noqa: N802 (OMPL's name)
                 a = (s1.getX(), s1.getY(), s1.getYaw())
                 bb = (s2.getX(), s2.getY(), s2.getYaw())
-                free = free_goal and bb[0] == gx and bb[1] == gy
+                free = free_goal and (bb[0], bb[1]) in ends
                 return planner_self._edge_valid(a, bb, free)
 
         si.setStateValidityChecker(state_valid)
@@ -344,14 +543,18 @@ class FeatureRrtStar:
         st.setY(float(q.start[1]))
         st.setYaw(float(q.start[2]))
         ss.setStartState(st)
-        tol_xy, tol_th = float(q.tolerance_xy), float(q.tolerance_theta)
+        tol_xy, tol_th = self.goal_threshold, float(q.tolerance_theta)
+
+        samples = [(gx, gy)] if self.goal_xy is None else [(float(a), float(b)) for a, b in self.goal_xy]
 
         class _Goal(ob.GoalSampleableRegion):
-            """Within tol_xy of the goal position and (unless free) tol_theta of its heading."""
+            """Within tol_xy of the goal position and (unless free) tol_theta of its heading. Samples: the goal,
+            or (a goal not in valid space) the valid positions within tol_xy of it, nearest first, in turn."""
 
             def __init__(self, si_):
                 super().__init__(si_)
                 self.setThreshold(tol_xy)
+                self.next = 0
 
             def distanceGoal(self, s):  # noqa: N802 (OMPL's names)
                 d = math.hypot(s.getX() - gx, s.getY() - gy)
@@ -360,12 +563,14 @@ class FeatureRrtStar:
                 return d
 
             def sampleGoal(self, s):  # noqa: N802
-                s.setX(gx)
-                s.setY(gy)
+                px, py = samples[self.next % len(samples)]
+                self.next += 1
+                s.setX(px)
+                s.setY(py)
                 s.setYaw(gth)
 
             def maxSampleCount(self):  # noqa: N802
-                return 1
+                return len(samples)
 
         goal_region = _Goal(si)
         ss.setGoal(goal_region)
@@ -476,6 +681,10 @@ class FeatureRrtStar:
             stats=stats,
         )
         if reaches:
+            if self.goal_xy is not None:
+                res.message = (f"goal ({gx:.3f}, {gy:.3f}) is not in valid space ({self._goal_why(q)}): the path ends "
+                               f"at ({last.x:.3f}, {last.y:.3f}), {dist:.3f} m from it, within tolerance_xy "
+                               f"({q.tolerance_xy:.3f} m)")
             return res
         d0 = math.hypot(q.start[0] - gx, q.start[1] - gy)
         if len(states) <= 1 or dist >= d0 - 1e-6:
@@ -498,15 +707,16 @@ class FeatureRrtStar:
         if gs is None:
             gs = GridSearch(ch.grid, ch.config.occupied_radius, self.config.seed_cost_weight)
             ch._seed_search = gs  # one per checker: the checker belongs to one grid version
+        tx, ty, tth = self.goal_target(q)
         try:
-            r = gs.search(q.start[:2], q.goal[:2])
+            r = gs.search(q.start[:2], (tx, ty))
         except RouteError:
             return None
         pts = r.points.copy()
         pts[0] = q.start[:2]
-        pts[-1] = q.goal[:2]
+        pts[-1] = (tx, ty)
         nodes = [tuple(float(v) for v in q.start)] + [(float(x), float(y), 0.0) for x, y in pts[1:]]
-        nodes[-1] = tuple(float(v) for v in q.goal)
+        nodes[-1] = (tx, ty, tth)
         states, _cut = self._build_path(nodes, q)
         last = states[-1]
         if math.hypot(last.x - q.goal[0], last.y - q.goal[1]) > q.tolerance_xy:
@@ -514,6 +724,30 @@ class FeatureRrtStar:
         if not q.goal_heading_free and abs(wrap(last.theta - q.goal[2])) > q.tolerance_theta:
             return None
         return states
+
+    def goal_target(self, q: PlanQuery) -> tuple[float, float, float]:
+        """Where a grid route to the goal ends: the goal, or (not in valid space) the valid position within
+        tolerance_xy nearest it (after validate)."""
+        if self.goal_xy is None:
+            return float(q.goal[0]), float(q.goal[1]), float(q.goal[2])
+        return float(self.goal_xy[0, 0]), float(self.goal_xy[0, 1]), float(q.goal[2])
+
+    def _goal_ends(self, q: PlanQuery) -> set[tuple[float, float]]:
+        out = {(float(q.goal[0]), float(q.goal[1]))}
+        if self.goal_xy is not None:
+            out.update((float(a), float(b)) for a, b in self.goal_xy)
+        return out
+
+    def _goal_why(self, q: PlanQuery) -> str:
+        ch = self.checker
+        g = np.array([q.goal], np.float64)
+        if not ch.occupied_clear(g)[0]:
+            d = self._occupied_distance(g[:, :2], ch.config.occupied_radius)[0]
+            return (f"{d:.3f} m from an occupied cell, within footprint radius + clearance "
+                    f"({ch.config.occupied_radius:.3f} m)")
+        if not ch.unknown_clear(g)[0]:
+            return "unexplored or frontier"
+        return "within the search margin of an occupied cell"
 
     def _goal_state_valid(self, q: PlanQuery) -> bool:
         return bool(self.checker.valid(np.array([q.goal], np.float64)))
@@ -525,6 +759,7 @@ class FeatureRrtStar:
         start_mam = int(self.checker.mam(np.array([q.start], np.float64))[0]) if self.checker.model is not None else -1
         out = [PathState(float(q.start[0]), float(q.start[1]), float(q.start[2]), Motion.START, 0.0, start_mam, start_mam)]
         gx, gy = float(q.goal[0]), float(q.goal[1])
+        ends = self._goal_ends(q)
         n = len(nodes)
         begin = [0] * n  # begin[i]: index in out of the first state of edge i (vertex i-1 -> i)
         arrived_free = [False] * n  # edge i keeps its arrival heading at vertex i
@@ -533,7 +768,7 @@ class FeatureRrtStar:
         while i < n:
             target = nodes[i]
             last = i == n - 1
-            at_goal = last and target[0] == gx and target[1] == gy
+            at_goal = last and (target[0], target[1]) in ends
             if last and at_goal:
                 choices = [q.goal_heading_free]
             elif last:

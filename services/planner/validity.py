@@ -99,6 +99,13 @@ class StateChecker:
             ok &= unk.clear(poses[:, 0], poses[:, 1])
         return ok
 
+    def unknown_clear(self, poses: np.ndarray) -> np.ndarray:
+        """(N,) bool: condition 2 alone (all True when unexplored space is not blocked)."""
+        poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
+        if self._unk is None:
+            return np.ones(len(poses), bool)
+        return self._unk.clear(poses[:, 0], poses[:, 1])
+
     def occupied_clear(self, poses: np.ndarray) -> np.ndarray:
         poses = np.asarray(poses, dtype=np.float64).reshape(-1, 3)
         return self._occ.clear(poses[:, 0], poses[:, 1])

@@ -98,8 +98,8 @@ def test_bad_requests_give_typed_errors():
         p.plan(q(goal=(40.0, 1.0, 0.0)))
     with pytest.raises(StartOccupied, match="occupied"):
         p.plan(q(start=(2.45, 1.0, 0.0)))
-    with pytest.raises(GoalOccupied):
-        p.plan(q(goal=(2.3, 1.0, 0.0)))
+    with pytest.raises(GoalOccupied):  # on the partial wall: nothing within tolerance_xy is clear of it
+        p.plan(q(goal=(2.45, 1.0, 0.0)))
     with pytest.raises(InvalidRequest, match="budget"):
         p.plan(q(time_budget=0.0, iteration_budget=0))
     # a start whose camera faces a wall without points (lambda far above what it sees)
