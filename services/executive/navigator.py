@@ -22,10 +22,14 @@ nearest a goal behind a wall, in the dead end below it) is asked for again with 
 known place nearest the goal along routes that may cross unexplored space), so the robot does not shuttle between the
 dead end and the way round. Proximity exploration turns slowly (the floor is checked on every frame), faces the
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
-place. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS (that many iterations without getting
-closer to the goal or learning a larger part of the map), TRACKING_LOST (recovery did not bring tracking back), PLAN_FAILED,
-NO_POSE. Frontier clusters that proximity exploration has faced `blacklist_attempts` times without their
-going away are blacklisted (explore_lite style) and published for the mapper to leave out.
+place. A turn that meets the floor first stands still for `floor_wait`: turning into a view never seen, the count
+falls until the VSLAM makes its keyframe there, and the next frame associates the new points; the turn goes on when
+the count is back at the floor. A start or goal refused as occupied is asked again (the start after backing off)
+until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
+(that many iterations without getting closer to the goal or learning a larger part of the map), TRACKING_LOST
+(recovery did not bring tracking back), PLAN_FAILED, NO_POSE. Frontier clusters that proximity exploration has
+faced (the turn toward them completed) `blacklist_attempts` times without their going away are blacklisted
+(explore_lite style) and published for the mapper to leave out.
 """
 
 from __future__ import annotations
@@ -90,6 +94,11 @@ class Goal:
 @dataclass(frozen=True)
 class NavConfig:
     proximity_floor: int = 100  # associated map points below which proximity exploration stops
+    # An exploring turn that meets the floor stops and waits this long [s] (robot time) for the count to come
+    # back to the floor before it gives up and rotates back. Turning into a view never seen, the count falls
+    # until the VSLAM makes a keyframe there, and the frame after that keyframe associates its new points
+    # (measured: 96 -> 528 in paper_env2, 91 -> 690 in paper_env1, one frame apart); 0 stops at once.
+    floor_wait: float = 1.0
     exploration_radius: float = 1.5  # r [m]
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
@@ -99,7 +108,11 @@ class NavConfig:
     progress_known: float = 0.05  # ... and so does a known (explored) part of the grid this much larger than before
     pose_timeout: float = 30.0  # [s] without a trusted VSLAM pose at the start: NO_POSE
     tracking_timeout: float = 1.5  # [s] without a tracking report while moving: treated as lost
-    plan_retries: int = 3  # consecutive failed plan requests before PLAN_FAILED
+    plan_retries: int = 3  # consecutive failed plan requests before PLAN_FAILED (timeouts, errors)
+    # A start or goal refused as occupied (an occupied cell within the footprint of it: often a spurious one the
+    # mapper clears when it sees the place again) is asked again every plan_retry_delay, the start after backing
+    # off; only when no plan came for this long [s] (robot time) does the mission end as PLAN_FAILED.
+    occupied_horizon: float = 20.0
     plan_retry_delay: float = 1.0  # [s]
     well_tracked_points: int = 100  # a pose is "well tracked" with at least this many associated points
     recovery_settle: float = 1.0  # [s] standing still after LOST before moving (VSLAM may relocalise)
@@ -125,6 +138,7 @@ class TrackingInfo:
     state: Tracking
     associated: int  # associated map points of the last frame
     stamp: float  # frame time [s]
+    keyframes: int = 0  # keyframes in the VSLAM's map after this frame (0: not reported)
 
 
 @dataclass(frozen=True)
@@ -199,6 +213,7 @@ class Navigator:
         self._follower: PathFollower | None = None
         self._plan_pending = False
         self._plan_failures = 0
+        self._occupied_since: float | None = None  # first of the start/goal-occupied answers in a row
         self._retry_at = 0.0
         self._best = math.inf
         self._known = 0  # known grid cells at the last progress
@@ -248,6 +263,11 @@ class Navigator:
         self._backing_off = False
         if self.outcome is not None or self.phase is not Phase.PLANNING:
             return
+        occupied = res.status in (PlanStatus.START_OCCUPIED, PlanStatus.GOAL_OCCUPIED)
+        if not occupied:
+            self._occupied_since = None
+        elif self._occupied_since is None:
+            self._occupied_since = obs.now
         if res.status is PlanStatus.START_OCCUPIED and self._backoffs < self.cfg.max_backoffs:
             move = self._backoff(obs)
             if move is not None:
@@ -283,6 +303,15 @@ class Navigator:
         elif res.status is PlanStatus.NO_MAP:
             self._retry_at = obs.now + self.cfg.plan_retry_delay
             self.reason = f"waiting for the map ({res.message})"
+        elif occupied:
+            self._plan_failures = 0
+            which = "start" if res.status is PlanStatus.START_OCCUPIED else "goal"
+            if obs.now - self._occupied_since >= self.cfg.occupied_horizon:
+                self._finish(False, Cause.PLAN_FAILED, f"the {which} was refused as occupied for "
+                             f"{obs.now - self._occupied_since:.1f} s ({res.status.value}: {res.message})")
+                return
+            self._retry_at = obs.now + self.cfg.plan_retry_delay
+            self.reason = f"planner: {res.status.value}: {res.message}; asking again (the map may clear)"
         else:
             self._plan_failures += 1
             if self._plan_failures >= self.cfg.plan_retries:
@@ -380,6 +409,9 @@ class Navigator:
         ex = self._explore
         assert ex is not None and obs.pose is not None
         cmd = ex.step(obs, dt)
+        for c in ex.faced_centroids:  # a frontier counts as tried once a turn has faced it (not when only aimed at)
+            self._count_attempt(c)
+        ex.faced_centroids.clear()
         if cmd is None:
             self._explore = None
             if ex.faced == 0 and not ex.turned:
@@ -429,20 +461,20 @@ class Navigator:
             # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
         fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
-        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg)
+        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait)
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
 
-    def _exploration_targets(self, obs: Observation) -> list[float]:
+    def _exploration_targets(self, obs: Observation) -> list[tuple[float, tuple[float, float]]]:
         """Headings toward the frontier clusters within r that are in line of sight and not blacklisted; when
         there is none, toward the `far_targets` nearest ones in line of sight further away (rotating in place
         costs nothing, and standing with nothing to explore only waits for the maps to change)."""
         near = self._targets(obs, 0.0, self.cfg.exploration_radius)
         return near or self._targets(obs, self.cfg.exploration_radius, math.inf)[: self.cfg.far_targets]
 
-    def _targets(self, obs: Observation, r0: float, r1: float) -> list[float]:
+    def _targets(self, obs: Observation, r0: float, r1: float) -> list[tuple[float, tuple[float, float]]]:
         p = obs.pose.pose
-        out: list[tuple[float, float]] = []
+        out: list[tuple[float, float, tuple[float, float]]] = []
         for fr in sorted(obs.frontiers, key=lambda f: _dist(p, f.centroid)):
             c = fr.centroid
             if not r0 <= _dist(p, c) < r1 or _dist(p, c) < 1e-3:
@@ -454,12 +486,11 @@ class Navigator:
             h = math.atan2(c[1] - p[1], c[0] - p[0])
             if self._beyond_a_floor_stop(p, h):
                 continue
-            self._count_attempt(c)
-            out.append((abs(wrap(h - p[2])), h))
+            out.append((abs(wrap(h - p[2])), h, c))
             if math.isinf(r1) and len(out) >= self.cfg.far_targets:
                 break
-        out.sort()
-        return [h for _, h in out]
+        out.sort(key=lambda o: o[0])
+        return [(h, c) for _, h, c in out]
 
     def _beyond_a_floor_stop(self, p: Pose2, h: float) -> bool:
         """Whether turning (the short way) from p's heading to h passes a heading where an exploring turn from
@@ -475,14 +506,14 @@ class Navigator:
         return False
 
     def _count_attempt(self, c: tuple[float, float]) -> None:
-        for a in self._attempts:
-            if _dist(c, a) < self.cfg.blacklist_radius:
-                a[2] += 1
-                if a[2] >= self.cfg.blacklist_attempts and not any(_dist(c, b) < 1e-6 for b in self.blacklist):
-                    self.blacklist.append((a[0], a[1]))
-                    self.blacklist_changed = True
-                return
-        self._attempts.append([c[0], c[1], 1])
+        a = next((a for a in self._attempts if _dist(c, a) < self.cfg.blacklist_radius), None)
+        if a is None:
+            a = [c[0], c[1], 0]
+            self._attempts.append(a)
+        a[2] += 1
+        if a[2] >= self.cfg.blacklist_attempts and not any(_dist(a, b) < 1e-6 for b in self.blacklist):
+            self.blacklist.append((a[0], a[1]))
+            self.blacklist_changed = True
 
     def _path_blocked(self, obs: Observation, f: PathFollower) -> str:
         if obs.grid is None:
@@ -608,15 +639,24 @@ def _sample_ahead(f: PathFollower, pose: Pose2, skip: float, step: float) -> np.
 
 class _Exploration:
     """Proximity exploration at one pose: face each target heading in turn while the associated map points
-    stay at or above the floor, then rotate back (retracing the rotation) to the heading it started at."""
+    stay at or above the floor, then rotate back (retracing the rotation) to the heading it started at. A turn
+    that meets the floor stops and waits up to `wait` seconds for a frame back at the floor (the VSLAM's keyframe
+    of the new view), then goes on; otherwise it ends the turns there (a floor stop)."""
 
-    def __init__(self, start: Pose2, headings: list[float], floor: int, now: float, fcfg: FollowerConfig):
-        self.start, self.floor, self.fcfg = start, floor, fcfg
-        self.todo = list(headings)
+    def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
+                 fcfg: FollowerConfig, wait: float = 0.0):
+        self.start, self.floor, self.fcfg, self.wait = start, floor, fcfg, wait
+        self.todo = list(targets)  # (heading, frontier centroid)
         self.faced = 0
+        self.faced_centroids: list[tuple[float, float]] = []  # frontiers faced (the navigator counts them)
         self.stopped_by_floor = False
+        self.pauses = 0  # waits at the floor
+        self.resumed = 0  # ... after which the count came back and the turn went on
         self._turn: PathFollower | None = None
+        self._target: tuple[float, tuple[float, float]] | None = None  # of the turn being made
         self._turn_started = now
+        self._paused_since: float | None = None
+        self._paused_stamp = -math.inf
         self._returning = False
         self._net = 0.0  # rotation so far [rad], unwrapped
         self._last_theta = start[2]
@@ -625,7 +665,10 @@ class _Exploration:
         self._turn_from = start[2]
 
     def summary(self) -> str:
-        s = f"faced {self.faced} of {self.faced + len(self.todo) + (1 if self._turn and not self._returning else 0)}"
+        todo = len(self.todo) + (1 if self._target is not None and not self._returning else 0)
+        s = f"faced {self.faced} of {self.faced + todo}"
+        if self.pauses:
+            s += f", waited at the map-point floor {self.pauses} times ({self.resumed} went on)"
         return s + (", stopped at the map-point floor" if self.stopped_by_floor else "")
 
     def step(self, obs: Observation, dt: float) -> Command | None:
@@ -633,15 +676,29 @@ class _Exploration:
         self._net += wrap(pose[2] - self._last_theta)
         self._last_theta = pose[2]
         t = obs.tracking
-        if not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
+        if self._paused_since is not None:
+            if t is not None and t.stamp > self._paused_stamp and t.associated >= self.floor:
+                self._paused_since = None  # the count came back: go on toward the same heading
+                self.resumed += 1
+                self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)
+                self._turn_started = obs.now
+            elif obs.now - self._paused_since >= self.wait:
+                self._paused_since = None
+                self._floor_stop(pose, obs.now)
+            else:
+                return STOP
+        elif not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
                 and t.associated < self.floor:
-            self.stopped_by_floor = True
-            self.floor_stops.append((pose[0], pose[1], self._turn_from, pose[2]))
-            self._begin_return(pose, obs.now)
+            if self.wait > 0:
+                self.pauses += 1
+                self._paused_since, self._paused_stamp = obs.now, t.stamp
+                self._turn = None
+                return STOP
+            self._floor_stop(pose, obs.now)
         if self._turn is None:
             if not self._returning and self.todo:
-                h = self.todo.pop(0)
-                self._turn = _turn_path(pose, wrap(h - pose[2]), self.fcfg)
+                self._target = self.todo.pop(0)
+                self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)
                 self._turn_from = pose[2]
                 self.turned = True
                 self._turn_started = obs.now
@@ -655,8 +712,16 @@ class _Exploration:
             if self._returning:
                 return None
             self.faced += 1
+            if self._target is not None:
+                self.faced_centroids.append(self._target[1])
+            self._target = None
             return self.step(obs, dt)
         return cmd
+
+    def _floor_stop(self, pose: Pose2, now: float) -> None:
+        self.stopped_by_floor = True
+        self.floor_stops.append((pose[0], pose[1], self._turn_from, pose[2]))
+        self._begin_return(pose, now)
 
     def _begin_return(self, pose: Pose2, now: float) -> None:
         self._returning = True

@@ -338,3 +338,110 @@ def test_a_partial_path_back_to_where_a_round_ended_is_asked_for_again_with_the_
     x_dead = [e for e in w.log if math.hypot(e[1][0] - 1.0, e[1][1]) < 0.1]
     visits = sum(1 for a, b in zip(x_dead, x_dead[1:], strict=False) if b[0] - a[0] > 2 * DT) + bool(x_dead)
     assert visits == 1, f"went back to the dead end {visits - 1} times: {ends}"
+
+
+def _lagging_keyframe_world(wait_frames: int) -> tuple[World, dict]:
+    """One partial path, then nothing; a frontier at +90 degrees. Beyond +40 degrees the view is new: the count
+    falls under the floor (the VSLAM has no map points there yet) and comes back `wait_frames` frames later (its
+    keyframe of the new view), whether the robot turns or stands still."""
+    calls = {"n": 0}
+    st = {"dipped_at": None, "faced": False}
+
+    def planner(world, start, goal):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
+        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
+
+    def points(p):
+        if abs(wrap(p[2] - math.pi / 2)) < 0.1:
+            st["faced"] = True
+        if wrap(p[2]) <= math.radians(40):
+            return 400
+        if st["dipped_at"] is None:
+            st["dipped_at"] = w.t
+        return 80 if w.t < st["dipped_at"] + wait_frames * DT - 1e-9 else 500
+
+    w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    return w, st
+
+
+def test_an_exploring_turn_waits_at_the_floor_for_the_new_view_and_goes_on():
+    w, st = _lagging_keyframe_world(wait_frames=4)
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, floor_wait=1.0))
+    w.run(nav)
+    assert st["faced"], "the turn gave up at the floor instead of waiting for the count to come back"
+    stops = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] == 0.0 and wrap(e[1][2]) > math.radians(40)]
+    assert stops, "it did not stop turning while the count was under the floor"
+    end = [e for e in w.log if e[4] is Phase.EXPLORING][-1][1]
+    assert abs(wrap(end[2])) < 0.1  # then rotated back
+
+
+def test_without_a_floor_wait_the_same_turn_stops_at_the_floor():
+    w, st = _lagging_keyframe_world(wait_frames=4)
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, floor_wait=0.0))
+    w.run(nav)
+    assert not st["faced"]
+
+
+def test_a_floor_wait_that_runs_out_stops_the_turn_after_the_wait():
+    w, st = _lagging_keyframe_world(wait_frames=1000)  # the count never comes back
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, floor_wait=0.5))
+    w.run(nav)
+    assert not st["faced"]
+    still = [e for e in w.log if e[4] is Phase.EXPLORING and e[2] == 0.0 and e[3] == 0.0]
+    assert 0.5 - 2 * DT <= len(still) * DT <= 0.5 + 4 * DT  # waited about floor_wait, standing still
+
+
+def test_a_frontier_never_faced_is_not_blacklisted():
+    """The turn toward the frontier always meets the floor (the count never comes back): aiming at it is no
+    attempt, so it stays a candidate for when the robot is elsewhere."""
+    w = _frontier_beyond_the_floor_world()
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=4, blacklist_attempts=1, floor_wait=0.2))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS and nav.proximity_explorations >= 3
+    assert nav.blacklist == [] and nav.take_blacklist() is None
+
+
+def test_a_faced_frontier_counts_once_per_turn_and_a_blacklisted_one_is_not_faced_again():
+    w = World(lambda *a: PlanResult(PlanStatus.NO_VALID_PATH), frontiers=[Frontier((0.0, 1.0), (0.0, 0.5))])
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=5, blacklist_attempts=1))
+    w.run(nav)
+    assert nav.blacklist == [(0.0, 1.0)]
+    turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
+    starts = [i for i, e in enumerate(turning) if i == 0 or turning[i - 1][0] < e[0] - 2 * DT]
+    assert len(starts) == 1, "faced a blacklisted frontier again"
+
+
+def _occupied_then_ok(status: PlanStatus, answers: int):
+    n = {"k": 0}
+
+    def planner(world, start, goal):
+        n["k"] += 1
+        if n["k"] <= answers:
+            return PlanResult(status, message=f"{status.value}: a cell within the footprint")
+        return direct(world, start, goal)
+    return planner
+
+
+def test_a_goal_refused_as_occupied_a_few_times_is_asked_again_until_it_clears():
+    w = World(_occupied_then_ok(PlanStatus.GOAL_OCCUPIED, 6))
+    nav = Navigator(Goal(2.0, 0.0))
+    out = w.run(nav)
+    assert out.success, out
+    assert len(w.plans) == 7
+
+
+def test_a_start_refused_as_occupied_with_no_way_to_back_off_is_asked_again_until_it_clears():
+    w = World(_occupied_then_ok(PlanStatus.START_OCCUPIED, 5))  # no grid: no back-off to compute
+    out = w.run(Navigator(Goal(0.0, -0.6)))
+    assert out.success, out
+    assert len(w.plans) == 6
+
+
+def test_a_goal_occupied_for_longer_than_the_horizon_fails_with_the_cause():
+    w = World(lambda *a: PlanResult(PlanStatus.GOAL_OCCUPIED, message="goal (3, 0) is 0.1 m from an occupied cell"))
+    out = w.run(Navigator(Goal(3.0, 0.0), NavConfig(occupied_horizon=8.0)))
+    assert out.cause is Cause.PLAN_FAILED
+    assert "goal was refused as occupied for 8." in out.reason and "0.1 m from an occupied cell" in out.reason
+    assert 8.0 <= w.t <= 9.5 and len(w.plans) >= 8  # asked again about every plan_retry_delay
