@@ -113,7 +113,8 @@ class RrtConfig:
     returned path's; mam_stride: the search evaluates the MAM on every mam_stride-th pose of a motion (and
     its last) and on every turn pose, the grid tests on all; lambda_margin: the search asks for lambda +
     lambda_margin (certification for lambda), so that fewer paths fail certification; allow_backward: straight parts may be driven in reverse; simplify_time [s]: budget
-    of the shortening after planning (0 = none); rewire_factor: OMPL's k-nearest rewiring factor; stop_at_first:
+    of the shortening after planning (0 = none; a request with an iteration budget alone, deterministic, runs every
+    step of it whatever the time); rewire_factor: OMPL's k-nearest rewiring factor; stop_at_first:
     end the search as soon as an exact solution exists (not the service's setting: the benchmark's solvability run).
     """
 
@@ -639,12 +640,15 @@ class FeatureRrtStar:
         if pdef.hasSolution() and (exact or seed is None):
             path = ss.getSolutionPath()
             if c.simplify_time > 0 and path.getStateCount() > 2:
+                # with an iteration budget alone (a deterministic run) every step runs, whatever the wall time:
+                # a step skipped on a loaded machine gave another path, and another trial, for the same seed
+                timed = q.time_budget > 0
                 ps = og.PathSimplifier(si)
                 t_simp = time.perf_counter() + c.simplify_time
                 ps.reduceVertices(path)
-                if time.perf_counter() < t_simp:
+                if not timed or time.perf_counter() < t_simp:
                     ps.partialShortcutPath(path)
-                if time.perf_counter() < t_simp:
+                if not timed or time.perf_counter() < t_simp:
                     ps.reduceVertices(path)
             nodes = [(path.getState(i).getX(), path.getState(i).getY(), path.getState(i).getYaw())
                      for i in range(path.getStateCount())]

@@ -15,6 +15,7 @@ from planner.rrtstar import (
     NoValidPath,
     PlanCode,
     PlanQuery,
+    RrtConfig,
     StartLowFeatures,
     StartOccupied,
 )
@@ -62,6 +63,14 @@ def test_same_seed_same_path_with_an_iteration_budget():
     b = planner().plan(q(seed=7, iteration_budget=600))
     assert [s.pose for s in a.states] == [s.pose for s in b.states]
     assert a.iterations == b.iterations == 600
+
+
+def test_an_iteration_budget_alone_shortens_the_same_whatever_the_wall_time():
+    # a shortening budget every step overruns (a loaded machine) must not skip steps of a deterministic run
+    a = planner().plan(q(seed=7, iteration_budget=600))
+    b = planner(config=RrtConfig(simplify_time=1e-9)).plan(q(seed=7, iteration_budget=600))
+    assert a.stats["grid_seed"] != "returned" and len(a.states) > 2
+    assert [s.pose for s in a.states] == [s.pose for s in b.states]
 
 
 @pytest.mark.slow
