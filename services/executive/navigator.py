@@ -99,9 +99,16 @@ class NavConfig:
     # until the VSLAM makes a keyframe there, and the frame after that keyframe associates its new points
     # (measured: 96 -> 528 in paper_env2, 91 -> 690 in paper_env1, one frame apart); 0 stops at once.
     floor_wait: float = 1.0
+    # ... but not when the count is already under this many (or lambda, when larger): it rotates back at once
+    # (paper_env2 seed 1: a turn met the floor with 42 points, waited 1 s at 39-48, 30 is LOST)
+    floor_wait_min: int = 60
     exploration_radius: float = 1.5  # r [m]
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
+    # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
+    # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
+    # about (4.2, -0.2) toward the same heading
+    remember_exploring_losses: bool = True
     time_limit: float = 240.0  # [s] of robot time per mission
     no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
     progress_epsilon: float = 0.10  # [m] closer than the best so far by this much counts as progress
@@ -461,7 +468,8 @@ class Navigator:
             # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
         fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
-        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait)
+        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait,
+                                     max(self.cfg.floor_wait_min, self.goal.min_map_points))
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
 
@@ -547,6 +555,10 @@ class Navigator:
             self._finish(False, Cause.TRACKING_LOST, f"{why} at ({here[0]:.2f}, {here[1]:.2f}) for the "
                          f"{self.recoveries + 1}th time in this mission: giving up")
             return
+        ex = self._explore
+        if ex is not None and not ex._returning and ex._target is not None and self.cfg.remember_exploring_losses:
+            # an exploring turn lost tracking: like a floor stop, that turn is not made again from about here
+            self._floor_stops.append((here[0], here[1], ex._turn_from, here[2]))
         self._follower = None
         self._backing_off = False
         self._explore = None
@@ -644,8 +656,8 @@ class _Exploration:
     of the new view), then goes on; otherwise it ends the turns there (a floor stop)."""
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
-                 fcfg: FollowerConfig, wait: float = 0.0):
-        self.start, self.floor, self.fcfg, self.wait = start, floor, fcfg, wait
+                 fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0):
+        self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
         self.todo = list(targets)  # (heading, frontier centroid)
         self.faced = 0
         self.faced_centroids: list[tuple[float, float]] = []  # frontiers faced (the navigator counts them)
@@ -682,14 +694,14 @@ class _Exploration:
                 self.resumed += 1
                 self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)
                 self._turn_started = obs.now
-            elif obs.now - self._paused_since >= self.wait:
+            elif obs.now - self._paused_since >= self.wait or (t is not None and t.associated < self.wait_min):
                 self._paused_since = None
                 self._floor_stop(pose, obs.now)
             else:
                 return STOP
         elif not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
                 and t.associated < self.floor:
-            if self.wait > 0:
+            if self.wait > 0 and t.associated >= self.wait_min:
                 self.pauses += 1
                 self._paused_since, self._paused_stamp = obs.now, t.stamp
                 self._turn = None

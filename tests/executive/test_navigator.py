@@ -340,7 +340,7 @@ def test_a_partial_path_back_to_where_a_round_ended_is_asked_for_again_with_the_
     assert visits == 1, f"went back to the dead end {visits - 1} times: {ends}"
 
 
-def _lagging_keyframe_world(wait_frames: int) -> tuple[World, dict]:
+def _lagging_keyframe_world(wait_frames: int, dip: int = 80) -> tuple[World, dict]:
     """One partial path, then nothing; a frontier at +90 degrees. Beyond +40 degrees the view is new: the count
     falls under the floor (the VSLAM has no map points there yet) and comes back `wait_frames` frames later (its
     keyframe of the new view), whether the robot turns or stands still."""
@@ -360,7 +360,7 @@ def _lagging_keyframe_world(wait_frames: int) -> tuple[World, dict]:
             return 400
         if st["dipped_at"] is None:
             st["dipped_at"] = w.t
-        return 80 if w.t < st["dipped_at"] + wait_frames * DT - 1e-9 else 500
+        return dip if w.t < st["dipped_at"] + wait_frames * DT - 1e-9 else 500
 
     w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
     return w, st
@@ -445,3 +445,36 @@ def test_a_goal_occupied_for_longer_than_the_horizon_fails_with_the_cause():
     assert out.cause is Cause.PLAN_FAILED
     assert "goal was refused as occupied for 8." in out.reason and "0.1 m from an occupied cell" in out.reason
     assert 8.0 <= w.t <= 9.5 and len(w.plans) >= 8  # asked again about every plan_retry_delay
+
+
+def _loses_tracking_turning_north_world() -> World:
+    """Nothing to plan; a frontier at +90 degrees; turning beyond +40 degrees the count falls to 70 (above the
+    floor of 50, not well tracked), beyond +50 degrees tracking is lost (back once turned back), every time."""
+    def points(p):
+        h = wrap(p[2])
+        return 10 if h > math.radians(50) else 70 if h > math.radians(40) else 400
+
+    w = World(lambda *a: PlanResult(PlanStatus.NO_VALID_PATH, message="nothing"), points,
+              frontiers=[Frontier((0.0, 1.0), (0.0, 0.6))])
+    return w
+
+
+@pytest.mark.parametrize("remember", [True, False])
+def test_a_turn_that_lost_tracking_is_not_made_again_from_the_same_place(remember):
+    w = _loses_tracking_turning_north_world()
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=4, blacklist_attempts=10, proximity_floor=50,
+                                               remember_exploring_losses=remember))
+    out = w.run(nav)
+    if remember:
+        assert nav.recoveries == 1 and out.cause is Cause.NO_PROGRESS, out
+    else:
+        assert nav.recoveries >= 2 or out.cause is Cause.TRACKING_LOST, out
+
+
+def test_a_turn_that_meets_the_floor_far_under_it_rotates_back_without_waiting():
+    w, st = _lagging_keyframe_world(wait_frames=4, dip=50)  # under floor_wait_min (60): too close to LOST
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, floor_wait=1.0, floor_wait_min=60))
+    w.run(nav)
+    assert not st["faced"]
+    still = [e for e in w.log if e[4] is Phase.EXPLORING and e[2] == 0.0 and e[3] == 0.0]
+    assert len(still) <= 2
