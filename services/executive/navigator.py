@@ -105,6 +105,13 @@ class NavConfig:
     exploration_radius: float = 1.5  # r [m]
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
+    # When no frontier cluster is in sight, a round's proximity exploration looks back instead: it turns half
+    # round (in two quarter turns, the way whose side has more free space in front of the camera) and back, once
+    # per place (within revisit_radius). The map then holds points seen from the headings the planner needs (the
+    # MAM predicts ~0 for views never taken: in paper_env1 seed 0 the planner found the way back round the corner
+    # only after such a turn; nav-lambda's measurement). Its floor is look_around_floor (or lambda, if larger).
+    look_around: bool = True
+    look_around_floor: int = 80
     # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
     # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
     # about (4.2, -0.2) toward the same heading
@@ -133,6 +140,10 @@ class NavConfig:
     max_blocked_replans: int = 5  # new paths blocked at once, in a row, before BLOCKED
     backoff_distance: float = 0.15  # [m] along its axis, away from the obstacle, when the start is too close
     max_backoffs: int = 3  # back-offs without a plan in between before the start's occupancy counts as a failure
+    # When neither way along the axis gains clearance (the obstacle is beside the robot: paper_env2 seed 1 stood
+    # 0.2 m from the wall it ran along, 21 START_OCCUPIED answers in a row), turn the least to a heading that does
+    # (forward or backward, in steps of 45 degrees) and back off along it
+    backoff_turning: bool = True
     revisit_radius: float = 0.5  # [m] a partial path ending this near where a round ended is asked for again,
     # the optimistic route this time (no shuttling back to a dead end)
     blacklist_attempts: int = 2
@@ -239,7 +250,8 @@ class Navigator:
         self._backing_off = False  # the follower drives a back-off move, not a plan
         self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
-        self._round_ends: list[tuple[float, float]] = []  # where rounds of Algorithm 1 ended short of the goal
+        self._round_ends: list[tuple[float, float]] = []
+        self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)  # where rounds of Algorithm 1 ended short of the goal
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
 
@@ -333,7 +345,8 @@ class Navigator:
 
     def _backoff(self, obs: Observation) -> PathFollower | None:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
-        whichever gains more clearance from the occupied cells; None when neither does."""
+        whichever gains more clearance from the occupied cells; when neither does, a turn and a move that does
+        (backoff_turning); None when nothing does."""
         if obs.grid is None or obs.pose is None:
             return None
         x, y, th = obs.pose.pose
@@ -350,9 +363,34 @@ class Navigator:
             if best is None or cl[-1] > best[0]:
                 best = (cl[-1], pts[-1], motion)
         if best is None:
-            return None
+            return self._turning_backoff(obs) if self.cfg.backoff_turning else None
         _, (tx, ty), motion = best
         f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(tx, ty, th, motion)], self.cfg.follower)
+        return f if f.segments else None
+
+    def _turning_backoff(self, obs: Observation) -> PathFollower | None:
+        x, y, th = obs.pose.pose
+        d = self.cfg.backoff_distance
+        here = obs.grid.clearance(x, y)
+        best = None
+        for k in (1, 2, 3, 5, 6, 7):  # directions of travel other than along the axis
+            phi = th + k * math.pi / 4
+            fwd = abs(wrap(phi - th)) <= math.pi / 2
+            psi = wrap(phi if fwd else phi + math.pi)  # the heading to drive with, the nearer to the current one
+            pts = [(x + f * d * math.cos(phi), y + f * d * math.sin(phi)) for f in (0.25, 0.5, 0.75, 1.0)]
+            cl = [obs.grid.clearance(px, py) for px, py in pts]
+            if min(cl) < min(here, self.cfg.blocked_radius) - 1e-9 or cl[-1] <= here + 0.02:
+                continue
+            if obs.grid.state_at(np.array([pts[-1][0]]), np.array([pts[-1][1]]))[0] != _FREE:
+                continue
+            key = (round(cl[-1], 2), -abs(wrap(psi - th)))
+            if best is None or key > best[0]:
+                best = (key, pts[-1], psi, Motion.FORWARD if fwd else Motion.BACKWARD)
+        if best is None:
+            return None
+        _, (tx, ty), psi, motion = best
+        f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(x, y, psi, Motion.TURN, wrap(psi - th)),
+                          Waypoint(tx, ty, psi, motion)], self.cfg.follower)
         return f if f.segments else None
 
     def take_blacklist(self) -> list[tuple[float, float]] | None:
@@ -464,6 +502,14 @@ class Navigator:
         targets = self._exploration_targets(obs)
         self.proximity_explorations += 1
         floor = self.cfg.proximity_floor
+        what = f"toward {len(targets)} frontier clusters"
+        if not targets and self.cfg.look_around:
+            targets = self._look_around_targets(obs)
+            if targets:
+                floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
+                self._looked_around.append(obs.pose.pose[:2])
+                what = f"looking back {'left' if wrap(targets[0][0] - obs.pose.pose[2]) > 0 else 'right'} " \
+                       "(no frontier cluster in sight)"
         if obs.tracking is not None and obs.tracking.associated < floor:
             # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
@@ -471,7 +517,25 @@ class Navigator:
         self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait,
                                      max(self.cfg.floor_wait_min, self.goal.min_map_points))
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
-        self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
+        self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
+
+    def _look_around_targets(self, obs: Observation) -> list[tuple[float, tuple[float, float] | None]]:
+        """Two quarter turns the same way (half round), toward the side with more free space ahead of the camera
+        (a wall nearer than the camera's range loses tracking); none where a round already looked back, or
+        where both ways already met the floor."""
+        p = obs.pose.pose
+        if any(_dist(p, q) <= self.cfg.revisit_radius for q in self._looked_around):
+            return []
+        sides = []
+        for sgn in (1.0, -1.0):
+            h1, h2 = wrap(p[2] + sgn * math.pi / 2), wrap(p[2] + sgn * math.pi)
+            if self._beyond_a_floor_stop(p, h1):
+                continue
+            sides.append((-_free_ahead(obs.grid, p, h1), sgn, [(h1, None), (h2, None)]))
+        if not sides:
+            return []
+        sides.sort(key=lambda s: (s[0], -s[1]))
+        return sides[0][2]
 
     def _exploration_targets(self, obs: Observation) -> list[tuple[float, tuple[float, float]]]:
         """Headings toward the frontier clusters within r that are in line of sight and not blacklisted; when
@@ -626,6 +690,16 @@ class Navigator:
         return Step(STOP, outcome=self.outcome)
 
 
+def _free_ahead(grid: GridView | None, p: Pose2, h: float, reach: float = 3.0) -> float:
+    """Free distance [m] from p along heading h on the grid, up to `reach` (reach when there is no grid)."""
+    if grid is None:
+        return reach
+    d = np.arange(0.0, reach, 0.5 * grid.resolution)
+    st = grid.state_at(p[0] + d * math.cos(h), p[1] + d * math.sin(h))
+    stop = np.flatnonzero(st != _FREE)
+    return float(d[stop[0]]) if stop.size else reach
+
+
 def _sample_ahead(f: PathFollower, pose: Pose2, skip: float, step: float) -> np.ndarray:
     """Points of the straight motions still to drive, from `skip` metres ahead of the robot on."""
     pts: list[tuple[float, float]] = []
@@ -724,7 +798,7 @@ class _Exploration:
             if self._returning:
                 return None
             self.faced += 1
-            if self._target is not None:
+            if self._target is not None and self._target[1] is not None:
                 self.faced_centroids.append(self._target[1])
             self._target = None
             return self.step(obs, dt)

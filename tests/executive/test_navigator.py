@@ -308,7 +308,7 @@ def test_a_start_too_close_with_no_way_to_back_off_fails_as_a_plan_failure():
 
 def test_a_turn_that_met_the_floor_is_not_tried_again_from_the_same_place():
     w = _frontier_beyond_the_floor_world()
-    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=4, blacklist_attempts=10))
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=4, blacklist_attempts=10, look_around=False))
     out = w.run(nav)
     assert out.cause is Cause.NO_PROGRESS and nav.proximity_explorations >= 3
     turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
@@ -405,7 +405,7 @@ def test_a_frontier_never_faced_is_not_blacklisted():
 
 def test_a_faced_frontier_counts_once_per_turn_and_a_blacklisted_one_is_not_faced_again():
     w = World(lambda *a: PlanResult(PlanStatus.NO_VALID_PATH), frontiers=[Frontier((0.0, 1.0), (0.0, 0.5))])
-    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=5, blacklist_attempts=1))
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=5, blacklist_attempts=1, look_around=False))
     w.run(nav)
     assert nav.blacklist == [(0.0, 1.0)]
     turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
@@ -478,3 +478,71 @@ def test_a_turn_that_meets_the_floor_far_under_it_rotates_back_without_waiting()
     assert not st["faced"]
     still = [e for e in w.log if e[4] is Phase.EXPLORING and e[2] == 0.0 and e[3] == 0.0]
     assert len(still) <= 2
+
+
+def _corridor_world(points=lambda p: 300) -> World:
+    """Nothing to plan, no frontier; a wall 0.3 m to the robot's left (north), open space to its right."""
+    occ = np.full((60, 60), FREE, np.uint8)
+    occ[36, :] = OCCUPIED  # y ~ 0.3
+    return World(lambda *a: PlanResult(PlanStatus.NO_VALID_PATH, message="no valid motion"), points,
+                 grid=GridView(occ, 0.05, (-1.5, -1.5)))
+
+
+def test_with_no_frontier_in_sight_a_round_looks_back_the_open_way_once_per_place():
+    w = _corridor_world()
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=3))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS
+    ex = [e for e in w.log if e[4] is Phase.EXPLORING]
+    assert min(e[1][2] for e in ex) < -1.4  # turned right (clockwise), away from the wall
+    assert max(e[1][2] for e in ex) < 0.1  # never toward the wall
+    assert any(abs(wrap(e[1][2] - math.pi)) < 0.15 for e in ex)  # looked back
+    assert abs(wrap(ex[-1][1][2])) < 0.1  # then turned back
+    turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] < 0]
+    starts = [i for i, e in enumerate(turning) if i == 0 or turning[i - 1][0] < e[0] - 2 * DT]
+    assert len(starts) == 1, "looked back twice from the same place"
+
+
+def test_looking_back_uses_its_own_floor():
+    """Looking back, the count dips to 85 (under the proximity floor, above look_around_floor) at -90 degrees."""
+    pts = lambda p: 85 if abs(wrap(p[2] + math.pi / 2)) < 0.3 else 300  # noqa: E731
+    for floor, looked in ((80, True), (90, False)):
+        w = _corridor_world(pts)
+        nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2, look_around_floor=floor, floor_wait=0.3))
+        w.run(nav)
+        back = any(abs(wrap(e[1][2] - math.pi)) < 0.15 for e in w.log if e[4] is Phase.EXPLORING)
+        assert back is looked, floor
+
+
+def test_no_look_back_when_disabled():
+    w = _corridor_world()
+    w.run(Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2, look_around=False)))
+    assert all(e[3] == 0.0 for e in w.log)
+
+
+def _beside_a_wall_world(backoff_turning: bool):
+    occ = np.full((40, 40), FREE, np.uint8)
+    occ[23, :] = OCCUPIED  # a wall at y ~ 0.15..0.2 along the robot's axis (heading east), on its left
+    grid = GridView(occ, 0.05, (-1.0, -1.0))
+
+    def planner(world, start, goal):
+        if grid.clearance(start[0], start[1]) < 0.213:
+            return PlanResult(PlanStatus.START_OCCUPIED, message="start within 0.213 m of an occupied cell")
+        return direct(world, start, goal)
+
+    return World(planner, grid=grid), Navigator(Goal(0.5, -0.6), NavConfig(backoff_turning=backoff_turning,
+                                                                            occupied_horizon=10.0))
+
+
+def test_a_start_too_close_to_a_wall_beside_it_turns_and_backs_off_away_from_it():
+    w, nav = _beside_a_wall_world(True)
+    out = w.run(nav)
+    assert out.success, out
+    assert w.plans[1].start[1] < -0.05  # moved away from the wall before replanning
+    assert max(e[1][1] for e in w.log) < 0.02  # never toward it
+
+
+def test_a_start_too_close_to_a_wall_beside_it_without_turning_back_off_fails_after_the_horizon():
+    w, nav = _beside_a_wall_world(False)
+    out = w.run(nav)
+    assert out.cause is Cause.PLAN_FAILED and "start was refused as occupied" in out.reason
