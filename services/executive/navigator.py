@@ -102,6 +102,10 @@ class NavConfig:
     # ... but not when the count is already under this many (or lambda, when larger): it rotates back at once
     # (paper_env2 seed 1: a turn met the floor with 42 points, waited 1 s at 39-48, 30 is LOST)
     floor_wait_min: int = 60
+    # ... and goes on only when a frame associates at least this many (or the floor, if larger): the keyframe of
+    # a textured new view gave 440-690 (and 307) in paper_env1/env2 seeds 0-2; the two turns that went on at 283
+    # and 181 lost tracking within 5 frames (paper_env1 seeds 1 and 0)
+    floor_resume: int = 300
     exploration_radius: float = 1.5  # r [m]
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
@@ -515,7 +519,7 @@ class Navigator:
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
         fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
         self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait,
-                                     max(self.cfg.floor_wait_min, self.goal.min_map_points))
+                                     max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume)
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
 
@@ -730,8 +734,9 @@ class _Exploration:
     of the new view), then goes on; otherwise it ends the turns there (a floor stop)."""
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
-                 fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0):
+                 fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0):
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
+        self.resume = max(resume, floor)
         self.todo = list(targets)  # (heading, frontier centroid)
         self.faced = 0
         self.faced_centroids: list[tuple[float, float]] = []  # frontiers faced (the navigator counts them)
@@ -763,7 +768,7 @@ class _Exploration:
         self._last_theta = pose[2]
         t = obs.tracking
         if self._paused_since is not None:
-            if t is not None and t.stamp > self._paused_stamp and t.associated >= self.floor:
+            if t is not None and t.stamp > self._paused_stamp and t.associated >= self.resume:
                 self._paused_since = None  # the count came back: go on toward the same heading
                 self.resumed += 1
                 self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)

@@ -546,3 +546,29 @@ def test_a_start_too_close_to_a_wall_beside_it_without_turning_back_off_fails_af
     w, nav = _beside_a_wall_world(False)
     out = w.run(nav)
     assert out.cause is Cause.PLAN_FAILED and "start was refused as occupied" in out.reason
+
+
+@pytest.mark.parametrize("resume, faced", [(300, False), (150, True)])
+def test_a_turn_goes_on_after_a_floor_wait_only_when_the_count_is_back_well_above_the_floor(resume, faced):
+    """After the wait the new view associates 200 only (a poor view): under floor_resume the turn rotates back."""
+    calls = {"n": 0}
+    st = {"dipped_at": None, "faced": False}
+
+    def planner(world, start, goal):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
+        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
+
+    def points(p):
+        if abs(wrap(p[2] - math.pi / 2)) < 0.1:
+            st["faced"] = True
+        if wrap(p[2]) <= math.radians(40):
+            return 400
+        if st["dipped_at"] is None:
+            st["dipped_at"] = w.t
+        return 80 if w.t < st["dipped_at"] + 4 * DT - 1e-9 else 200
+
+    w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    w.run(Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, floor_resume=resume, look_around=False)))
+    assert st["faced"] is faced
