@@ -99,9 +99,27 @@ class NavConfig:
     # until the VSLAM makes a keyframe there, and the frame after that keyframe associates its new points
     # (measured: 96 -> 528 in paper_env2, 91 -> 690 in paper_env1, one frame apart); 0 stops at once.
     floor_wait: float = 1.0
+    # ... but not when the count is already under this many (or lambda, when larger): it rotates back at once
+    # (paper_env2 seed 1: a turn met the floor with 42 points, waited 1 s at 39-48, 30 is LOST)
+    floor_wait_min: int = 60
+    # ... and goes on only when a frame associates at least this many (or the floor, if larger): the keyframe of
+    # a textured new view gave 440-690 (and 307) in paper_env1/env2 seeds 0-2; the two turns that went on at 283
+    # and 181 lost tracking within 5 frames (paper_env1 seeds 1 and 0)
+    floor_resume: int = 300
     exploration_radius: float = 1.5  # r [m]
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
+    # When no frontier cluster is in sight, a round's proximity exploration looks back instead: it turns half
+    # round (in two quarter turns, the way whose side has more free space in front of the camera) and back, once
+    # per place (within revisit_radius). The map then holds points seen from the headings the planner needs (the
+    # MAM predicts ~0 for views never taken: in paper_env1 seed 0 the planner found the way back round the corner
+    # only after such a turn; nav-lambda's measurement). Its floor is look_around_floor (or lambda, if larger).
+    look_around: bool = True
+    look_around_floor: int = 80
+    # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
+    # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
+    # about (4.2, -0.2) toward the same heading
+    remember_exploring_losses: bool = True
     time_limit: float = 240.0  # [s] of robot time per mission
     no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
     progress_epsilon: float = 0.10  # [m] closer than the best so far by this much counts as progress
@@ -126,6 +144,10 @@ class NavConfig:
     max_blocked_replans: int = 5  # new paths blocked at once, in a row, before BLOCKED
     backoff_distance: float = 0.15  # [m] along its axis, away from the obstacle, when the start is too close
     max_backoffs: int = 3  # back-offs without a plan in between before the start's occupancy counts as a failure
+    # When neither way along the axis gains clearance (the obstacle is beside the robot: paper_env2 seed 1 stood
+    # 0.2 m from the wall it ran along, 21 START_OCCUPIED answers in a row), turn the least to a heading that does
+    # (forward or backward, in steps of 45 degrees) and back off along it
+    backoff_turning: bool = True
     revisit_radius: float = 0.5  # [m] a partial path ending this near where a round ended is asked for again,
     # the optimistic route this time (no shuttling back to a dead end)
     blacklist_attempts: int = 2
@@ -232,7 +254,8 @@ class Navigator:
         self._backing_off = False  # the follower drives a back-off move, not a plan
         self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
-        self._round_ends: list[tuple[float, float]] = []  # where rounds of Algorithm 1 ended short of the goal
+        self._round_ends: list[tuple[float, float]] = []
+        self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)  # where rounds of Algorithm 1 ended short of the goal
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
 
@@ -326,7 +349,8 @@ class Navigator:
 
     def _backoff(self, obs: Observation) -> PathFollower | None:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
-        whichever gains more clearance from the occupied cells; None when neither does."""
+        whichever gains more clearance from the occupied cells; when neither does, a turn and a move that does
+        (backoff_turning); None when nothing does."""
         if obs.grid is None or obs.pose is None:
             return None
         x, y, th = obs.pose.pose
@@ -343,9 +367,34 @@ class Navigator:
             if best is None or cl[-1] > best[0]:
                 best = (cl[-1], pts[-1], motion)
         if best is None:
-            return None
+            return self._turning_backoff(obs) if self.cfg.backoff_turning else None
         _, (tx, ty), motion = best
         f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(tx, ty, th, motion)], self.cfg.follower)
+        return f if f.segments else None
+
+    def _turning_backoff(self, obs: Observation) -> PathFollower | None:
+        x, y, th = obs.pose.pose
+        d = self.cfg.backoff_distance
+        here = obs.grid.clearance(x, y)
+        best = None
+        for k in (1, 2, 3, 5, 6, 7):  # directions of travel other than along the axis
+            phi = th + k * math.pi / 4
+            fwd = abs(wrap(phi - th)) <= math.pi / 2
+            psi = wrap(phi if fwd else phi + math.pi)  # the heading to drive with, the nearer to the current one
+            pts = [(x + f * d * math.cos(phi), y + f * d * math.sin(phi)) for f in (0.25, 0.5, 0.75, 1.0)]
+            cl = [obs.grid.clearance(px, py) for px, py in pts]
+            if min(cl) < min(here, self.cfg.blocked_radius) - 1e-9 or cl[-1] <= here + 0.02:
+                continue
+            if obs.grid.state_at(np.array([pts[-1][0]]), np.array([pts[-1][1]]))[0] != _FREE:
+                continue
+            key = (round(cl[-1], 2), -abs(wrap(psi - th)))
+            if best is None or key > best[0]:
+                best = (key, pts[-1], psi, Motion.FORWARD if fwd else Motion.BACKWARD)
+        if best is None:
+            return None
+        _, (tx, ty), psi, motion = best
+        f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(x, y, psi, Motion.TURN, wrap(psi - th)),
+                          Waypoint(tx, ty, psi, motion)], self.cfg.follower)
         return f if f.segments else None
 
     def take_blacklist(self) -> list[tuple[float, float]] | None:
@@ -457,13 +506,40 @@ class Navigator:
         targets = self._exploration_targets(obs)
         self.proximity_explorations += 1
         floor = self.cfg.proximity_floor
+        what = f"toward {len(targets)} frontier clusters"
+        if not targets and self.cfg.look_around:
+            targets = self._look_around_targets(obs)
+            if targets:
+                floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
+                self._looked_around.append(obs.pose.pose[:2])
+                what = f"looking back {'left' if wrap(targets[0][0] - obs.pose.pose[2]) > 0 else 'right'} " \
+                       "(no frontier cluster in sight)"
         if obs.tracking is not None and obs.tracking.associated < floor:
             # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
         fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
-        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait)
+        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait,
+                                     max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume)
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
-        self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
+        self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
+
+    def _look_around_targets(self, obs: Observation) -> list[tuple[float, tuple[float, float] | None]]:
+        """Two quarter turns the same way (half round), toward the side with more free space ahead of the camera
+        (a wall nearer than the camera's range loses tracking); none where a round already looked back, or
+        where both ways already met the floor."""
+        p = obs.pose.pose
+        if any(_dist(p, q) <= self.cfg.revisit_radius for q in self._looked_around):
+            return []
+        sides = []
+        for sgn in (1.0, -1.0):
+            h1, h2 = wrap(p[2] + sgn * math.pi / 2), wrap(p[2] + sgn * math.pi)
+            if self._beyond_a_floor_stop(p, h1):
+                continue
+            sides.append((-_free_ahead(obs.grid, p, h1), sgn, [(h1, None), (h2, None)]))
+        if not sides:
+            return []
+        sides.sort(key=lambda s: (s[0], -s[1]))
+        return sides[0][2]
 
     def _exploration_targets(self, obs: Observation) -> list[tuple[float, tuple[float, float]]]:
         """Headings toward the frontier clusters within r that are in line of sight and not blacklisted; when
@@ -547,6 +623,10 @@ class Navigator:
             self._finish(False, Cause.TRACKING_LOST, f"{why} at ({here[0]:.2f}, {here[1]:.2f}) for the "
                          f"{self.recoveries + 1}th time in this mission: giving up")
             return
+        ex = self._explore
+        if ex is not None and not ex._returning and ex._target is not None and self.cfg.remember_exploring_losses:
+            # an exploring turn lost tracking: like a floor stop, that turn is not made again from about here
+            self._floor_stops.append((here[0], here[1], ex._turn_from, here[2]))
         self._follower = None
         self._backing_off = False
         self._explore = None
@@ -614,6 +694,16 @@ class Navigator:
         return Step(STOP, outcome=self.outcome)
 
 
+def _free_ahead(grid: GridView | None, p: Pose2, h: float, reach: float = 3.0) -> float:
+    """Free distance [m] from p along heading h on the grid, up to `reach` (reach when there is no grid)."""
+    if grid is None:
+        return reach
+    d = np.arange(0.0, reach, 0.5 * grid.resolution)
+    st = grid.state_at(p[0] + d * math.cos(h), p[1] + d * math.sin(h))
+    stop = np.flatnonzero(st != _FREE)
+    return float(d[stop[0]]) if stop.size else reach
+
+
 def _sample_ahead(f: PathFollower, pose: Pose2, skip: float, step: float) -> np.ndarray:
     """Points of the straight motions still to drive, from `skip` metres ahead of the robot on."""
     pts: list[tuple[float, float]] = []
@@ -644,8 +734,9 @@ class _Exploration:
     of the new view), then goes on; otherwise it ends the turns there (a floor stop)."""
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
-                 fcfg: FollowerConfig, wait: float = 0.0):
-        self.start, self.floor, self.fcfg, self.wait = start, floor, fcfg, wait
+                 fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0):
+        self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
+        self.resume = max(resume, floor)
         self.todo = list(targets)  # (heading, frontier centroid)
         self.faced = 0
         self.faced_centroids: list[tuple[float, float]] = []  # frontiers faced (the navigator counts them)
@@ -677,19 +768,19 @@ class _Exploration:
         self._last_theta = pose[2]
         t = obs.tracking
         if self._paused_since is not None:
-            if t is not None and t.stamp > self._paused_stamp and t.associated >= self.floor:
+            if t is not None and t.stamp > self._paused_stamp and t.associated >= self.resume:
                 self._paused_since = None  # the count came back: go on toward the same heading
                 self.resumed += 1
                 self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)
                 self._turn_started = obs.now
-            elif obs.now - self._paused_since >= self.wait:
+            elif obs.now - self._paused_since >= self.wait or (t is not None and t.associated < self.wait_min):
                 self._paused_since = None
                 self._floor_stop(pose, obs.now)
             else:
                 return STOP
         elif not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
                 and t.associated < self.floor:
-            if self.wait > 0:
+            if self.wait > 0 and t.associated >= self.wait_min:
                 self.pauses += 1
                 self._paused_since, self._paused_stamp = obs.now, t.stamp
                 self._turn = None
@@ -712,7 +803,7 @@ class _Exploration:
             if self._returning:
                 return None
             self.faced += 1
-            if self._target is not None:
+            if self._target is not None and self._target[1] is not None:
                 self.faced_centroids.append(self._target[1])
             self._target = None
             return self.step(obs, dt)
