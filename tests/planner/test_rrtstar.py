@@ -15,6 +15,7 @@ from planner.rrtstar import (
     NoValidPath,
     PlanCode,
     PlanQuery,
+    RrtConfig,
     StartLowFeatures,
     StartOccupied,
 )
@@ -64,6 +65,14 @@ def test_same_seed_same_path_with_an_iteration_budget():
     assert a.iterations == b.iterations == 600
 
 
+def test_an_iteration_budget_alone_shortens_the_same_whatever_the_wall_time():
+    # a shortening budget every step overruns (a loaded machine) must not skip steps of a deterministic run
+    a = planner().plan(q(seed=7, iteration_budget=600))
+    b = planner(config=RrtConfig(simplify_time=1e-9)).plan(q(seed=7, iteration_budget=600))
+    assert a.stats["grid_seed"] != "returned" and len(a.states) > 2
+    assert [s.pose for s in a.states] == [s.pose for s in b.states]
+
+
 @pytest.mark.slow
 def test_goal_in_unexplored_space_gives_the_most_advanced_state():
     grid = with_unexplored(world()[0], 3.2)
@@ -98,8 +107,8 @@ def test_bad_requests_give_typed_errors():
         p.plan(q(goal=(40.0, 1.0, 0.0)))
     with pytest.raises(StartOccupied, match="occupied"):
         p.plan(q(start=(2.45, 1.0, 0.0)))
-    with pytest.raises(GoalOccupied):
-        p.plan(q(goal=(2.3, 1.0, 0.0)))
+    with pytest.raises(GoalOccupied):  # on the partial wall: nothing within tolerance_xy is clear of it
+        p.plan(q(goal=(2.45, 1.0, 0.0)))
     with pytest.raises(InvalidRequest, match="budget"):
         p.plan(q(time_budget=0.0, iteration_budget=0))
     # a start whose camera faces a wall without points (lambda far above what it sees)
