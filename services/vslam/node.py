@@ -41,6 +41,12 @@ class VslamSettings(ServiceSettings):
     odom_prior_weight: float = Field(1.0, ge=0, description="weight of the wheel odometry's motion since the last "
                                                             "frame as a prior term of the pose optimisation (its "
                                                             "information times this; 0: odometry only predicts)")
+    keyframe_peak: float = Field(0.0, ge=0, description="the keyframe test's reference count is at least this "
+                                                         "times the most inliers of a frame since the last keyframe "
+                                                         "(0: ORB-SLAM's count alone)")
+    planar_prior_weight: float = Field(0.0, ge=0, description="weight of the absolute planar-motion prior (camera "
+                                                              "height, roll, pitch over the flat floor) in pose "
+                                                              "optimisation and local BA (0: off)")
     map_period: float = Field(1.0, gt=0, le=10, description="seconds between map-point deltas")
     load_map: Path | None = Field(None, description="a folder saved by `robotctl vslam save` to continue in")
     stale_after: float = Field(3.0, gt=0, description="degraded when no frame came for this long [s]")
@@ -57,7 +63,8 @@ class VslamNode(Node):
         self.camera = CameraModel.from_robot(self.robot.camera, s.width)
         self.config = VslamConfig(n_features=s.n_features, lost_threshold=s.lost_threshold,
                                   depth_min=self.camera.depth_min, depth_max=self.camera.depth_max,
-                                  odom_prior_weight=s.odom_prior_weight)
+                                  odom_prior_weight=s.odom_prior_weight, keyframe_peak=s.keyframe_peak,
+                                  planar_prior_weight=s.planar_prior_weight)
         m = None
         if s.load_map is not None:
             m, meta = load_map(s.load_map)
