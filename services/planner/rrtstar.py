@@ -212,6 +212,8 @@ def _finite(v) -> bool:
 GOAL_MARGIN = 20.0  # [m] beyond the grid a goal may lie by default (see FeatureRrtStar)
 GOAL_SPACING = 0.02  # [m] lattice of the candidate goal positions within tolerance_xy (a goal not in valid space)
 GOAL_SLACK = 0.03  # [m] a path to such a goal ends at most this much farther from it than the nearest valid position
+STRAIGHT_DIRECTIONS = 72  # directions of the straight move toward the goal when the tree has nothing nearer it
+STRAIGHT_GAIN = 0.05  # [m] ... which must end at least this much nearer the goal than the start
 START_ESCAPE = 0.06  # [m] longest straight move that leaves an obstacle a start is too close to (see _escape)
 ESCAPE_DIRECTIONS = 24  # directions tried for that move (the robot's axis, forward and backward, first)
 
@@ -629,15 +631,21 @@ class FeatureRrtStar:
         n_iter = total()
         pdef = ss.getProblemDefinition()
         exact = bool(pdef.hasExactSolution())
+        d0 = math.hypot(q.start[0] - gx, q.start[1] - gy)
+        straight = None  # the straight move toward the goal, when the tree has nothing nearer it
         if not pdef.hasSolution() and seed is None:
-            raise NoValidPath("no valid motion from the start", n_iter, time.perf_counter() - t_start)
+            straight = self._straight_toward(q, d0)
+            if straight is None:
+                raise NoValidPath("no valid motion from the start", n_iter, time.perf_counter() - t_start)
 
         def reaches_goal(sts: list[PathState]) -> bool:
             e = sts[-1]
             return (math.hypot(e.x - gx, e.y - gy) <= q.tolerance_xy
                     and (free_goal or abs(wrap(e.theta - gth)) <= q.tolerance_theta))
 
-        if pdef.hasSolution() and (exact or seed is None):
+        if straight is not None:
+            states, cut, seeded = straight, False, False
+        elif pdef.hasSolution() and (exact or seed is None):
             path = ss.getSolutionPath()
             if c.simplify_time > 0 and path.getStateCount() > 2:
                 # with an iteration budget alone (a deterministic run) every step runs, whatever the wall time:
@@ -658,6 +666,12 @@ class FeatureRrtStar:
             seeded = True
         if seeded:
             states, cut, exact = seed, False, True
+        last = states[-1]
+        if (straight is None and not reaches_goal(states)
+                and (len(states) <= 1 or math.hypot(last.x - gx, last.y - gy) >= d0 - 1e-6)):
+            straight = self._straight_toward(q, d0)
+            if straight is not None:
+                states, cut, exact = straight, False, False
         t_plan = time.perf_counter() - t_start
         last = states[-1]
         dist = math.hypot(last.x - gx, last.y - gy)
@@ -667,6 +681,7 @@ class FeatureRrtStar:
         stats["first_solution_iteration"] = first_iter[0]
         stats["restarts"] = restarts
         stats["grid_seed"] = "returned" if seeded else ("found" if seed is not None else "none")
+        stats["straight_toward_goal"] = straight is not None
         res = PlanResult(
             code=PlanCode.OK if reaches else PlanCode.PARTIAL,
             states=states,
@@ -690,11 +705,12 @@ class FeatureRrtStar:
                                f"at ({last.x:.3f}, {last.y:.3f}), {dist:.3f} m from it, within tolerance_xy "
                                f"({q.tolerance_xy:.3f} m)")
             return res
-        d0 = math.hypot(q.start[0] - gx, q.start[1] - gy)
         if len(states) <= 1 or dist >= d0 - 1e-6:
             raise NoValidPath(f"no valid motion brings the robot closer to the goal ({d0:.2f} m away)", n_iter, t_plan)
         res.message = (f"goal not reached: path ends {dist:.2f} m from it"
-                       + (" (the goal is not in valid space)" if not self._goal_state_valid(q) else ""))
+                       + (" (the goal is not in valid space)" if not self._goal_state_valid(q) else "")
+                       + (f"; the tree had no state nearer it than the start ({d0:.2f} m): the straight move from the "
+                          f"start that ends nearest it" if straight is not None else ""))
         if q.allow_partial:
             return res
         if self._goal_state_valid(q):
@@ -726,6 +742,55 @@ class FeatureRrtStar:
         if math.hypot(last.x - q.goal[0], last.y - q.goal[1]) > q.tolerance_xy:
             return None
         if not q.goal_heading_free and abs(wrap(last.theta - q.goal[2])) > q.tolerance_theta:
+            return None
+        return states
+
+    def _straight_toward(self, q: PlanQuery, d0: float) -> list[PathState] | None:
+        """The one straight move from the start (a turn in place first; forward or backward; the arrival heading
+        kept) under every constraint that ends nearest the goal, at least STRAIGHT_GAIN nearer than the start;
+        certified like every path; None when there is none. The tree's fallback: a valid region that only short
+        moves at a few headings reach (a corridor whose walls have map points only at some headings) is almost
+        never hit by samples steered a full `range` away with a random heading, so RRT* reports no state nearer
+        the goal while a few cm at the right heading are valid (env1 seed 1: 0.48 m from the goal, 30 cm at 60..80
+        deg keep 130..180 points, the tree's best state was farther than the start)."""
+        c, ch = self.config, self.checker
+        x, y, th = (float(v) for v in q.start)
+        gx, gy = float(q.goal[0]), float(q.goal[1])
+        n = max(1, math.ceil(c.range / c.check_step))
+        steps = np.arange(1, n + 1) * (c.range / n)
+        ring_h = th + np.arange(0.0, 2 * math.pi, c.check_angle_step)
+        ring = np.column_stack([np.full(len(ring_h), x), np.full(len(ring_h), y), ring_h])
+        lam = ch.config.min_map_points
+        ring_ok = (ch.mam(ring) >= lam) if ch.constrained and self.exempt is None else np.ones(len(ring), bool)
+        na = len(ring_h)
+        best = None  # (distance to the goal, |turn|, end pose)
+        for j in range(STRAIGHT_DIRECTIONS):
+            phi = th + 2.0 * math.pi * j / STRAIGHT_DIRECTIONS
+            for backward in ((False, True) if c.allow_backward else (False,)):
+                head = phi + math.pi if backward else phi
+                turn = wrap(head - th)
+                k = int(round(abs(turn) / c.check_angle_step))
+                arc = (np.arange(0, k + 1) if turn >= 0 else -np.arange(0, k + 1)) % na
+                if not ring_ok[arc].all():
+                    continue
+                ray = np.column_stack([x + steps * math.cos(phi), y + steps * math.sin(phi), np.full(n, head)])
+                ok = ch.grid_valid(ray, search=True)
+                m = int(np.argmin(ok)) if not ok.all() else n  # poses before the first invalid one
+                if m and ch.constrained:
+                    v = ch.mam(ray[:m]) >= lam + c.lambda_margin
+                    m = int(np.argmin(v)) if not v.all() else m
+                if m == 0:
+                    continue
+                dg = np.hypot(ray[:m, 0] - gx, ray[:m, 1] - gy)
+                i = int(np.argmin(dg))
+                cand = (float(dg[i]), abs(turn), (float(ray[i, 0]), float(ray[i, 1]), float(head)))
+                if best is None or cand[:2] < best[:2]:
+                    best = cand
+        if best is None or best[0] > d0 - STRAIGHT_GAIN:
+            return None
+        states, cut = self._build_path([(x, y, th), best[2]], q)
+        last = states[-1]
+        if len(states) <= 1 or math.hypot(last.x - gx, last.y - gy) > d0 - STRAIGHT_GAIN:
             return None
         return states
 

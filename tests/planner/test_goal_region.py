@@ -14,7 +14,17 @@ from planner_helpers import RADIUS, planner, violations, world
 
 from planner.grid import CELL_OCCUPIED, PlanningGrid
 from planner.motion import Motion, path_length
-from planner.rrtstar import GOAL_SLACK, START_ESCAPE, GoalOccupied, PlanCode, PlanQuery, StartOccupied
+from planner.rrtstar import (
+    GOAL_SLACK,
+    START_ESCAPE,
+    STRAIGHT_GAIN,
+    GoalOccupied,
+    NoValidPath,
+    PlanCode,
+    PlanQuery,
+    RrtConfig,
+    StartOccupied,
+)
 
 START = (1.0, 0.8, 0.0)
 GOAL = (2.0, 1.5, 0.0)  # left of the partial wall (x 2.4 .. 2.5, y 0 .. 1.9), reached by the grid seed
@@ -102,3 +112,19 @@ def test_start_too_deep_or_without_a_way_out_is_start_occupied_with_the_distance
 
 def wrap_deg(a: float) -> float:
     return math.degrees(math.remainder(a, 2 * math.pi))
+
+
+def test_a_tree_with_nothing_nearer_the_goal_falls_back_on_the_best_straight_move():
+    # one iteration and no grid seed: the tree holds only the start (as a tree that never hits the few valid
+    # short moves toward the goal does); the answer is the valid straight move from the start ending nearest it
+    cfg = RrtConfig(grid_seed=False)
+    r = planner(config=cfg).plan(q(goal=(4.0, 2.5, 0.0), iteration_budget=1))
+    d0 = math.hypot(4.0 - START[0], 2.5 - START[1])
+    assert r.code == PlanCode.PARTIAL and r.stats["straight_toward_goal"]
+    assert r.distance_to_goal <= d0 - STRAIGHT_GAIN and "straight move from the start" in r.message
+    assert [s.motion for s in r.states[1:]] in ([Motion.TURN, Motion.FORWARD], [Motion.TURN, Motion.BACKWARD],
+                                                [Motion.FORWARD], [Motion.BACKWARD])
+    assert violations(r) == []
+    # no straight move gains 5 cm: next to the partial wall with the goal right behind it -> still refused
+    with pytest.raises(NoValidPath, match="closer to the goal|from the start"):
+        planner(config=cfg).plan(q(start=(2.15, 1.0, 0.0), goal=(2.8, 1.0, 0.0), iteration_budget=1))
