@@ -76,12 +76,13 @@ class PlannerCore:
             self._model_key = key
         return self._model
 
-    def checker(self, grid: PlanningGrid, points: mam.MapPointSet | None, points_key, lam: int) -> StateChecker:
-        key = (grid.map_id, grid.version, points_key, lam)
+    def checker(self, grid: PlanningGrid, points: mam.MapPointSet | None, points_key, lam: int,
+                unknown_radius: float | None = None) -> StateChecker:
+        unknown_radius = self.config.unknown_radius if unknown_radius is None else unknown_radius
+        key = (grid.map_id, grid.version, points_key, lam, unknown_radius)
         if key != self._checker_key:
             model = self._model_for(points, points_key, grid) if points is not None else None
-            vc = ValidityConfig(self.config.occupied_radius, self.config.unknown_radius,
-                                self.config.unknown_blocked, lam)
+            vc = ValidityConfig(self.config.occupied_radius, unknown_radius, self.config.unknown_blocked, lam)
             self._checker = StateChecker(grid, vc, model, cache=self.config.cache,
                                          search_margin=search_margin_for(self.config.rrt))
             self._checker_key = key
@@ -100,7 +101,12 @@ class PlannerCore:
             lam = 0
         if lam > 0 and (points is None or len(points) == 0):
             raise NoMap("the feature constraint needs map points and none were received")
-        ch = self.checker(grid, points if points is not None and len(points) else None, points_key, lam)
+        pts = points if points is not None and len(points) else None
+        ch = self.checker(grid, pts, points_key, lam)
+        if ch.config.unknown_blocked and ch.config.unknown_radius > 0 and not ch.unknown_clear(np.array([q.start]))[0]:
+            # the robot stands within unknown_radius of unexplored space (its own cell explored): it must be able to
+            # leave, so this request keeps only the centre out of unexplored cells (the rule of unknown_radius 0)
+            ch = self.checker(grid, pts, points_key, lam, 0.0)
         rrt = FeatureRrtStar(ch, self.config.rrt, self.config.workspace)
         if planner == "astar":
             return self._plan_astar(rrt, q)

@@ -34,7 +34,8 @@ class PlannerSettings(ServiceSettings):
     min_map_points: int = Field(60, ge=0, description="default lambda: predicted associated map points on every state")
     time_budget: float = Field(1.0, gt=0, description="default RRT* wall-time budget per request [s]")
     unknown_blocked: bool = Field(True, description="states may not be in unexplored or frontier cells")
-    unknown_radius: float = Field(0.0, ge=0, description="keep the centre this far from unexplored/frontier cells [m]")
+    unknown_radius: float | None = Field(None, ge=0, description="keep the centre this far from unexplored/frontier "
+                                         "cells [m] (default: the footprint's radius: a wall not mapped yet may be there)")
     rrt_range: float = Field(1.0, gt=0, description="longest RRT* edge [m]")
     check_step: float = Field(0.02, gt=0, description="search motion-check step [m]")
     check_angle_step_deg: float = Field(2.0, gt=0, description="search motion-check step [deg]")
@@ -69,7 +70,7 @@ class PlannerNode(Node):
                         certify_step=s.certify_step, certify_angle_step=math.radians(s.certify_angle_step_deg),
                         allow_backward=s.allow_backward)
         cfg = CoreConfig(occupied_radius=fp.radius + fp.clearance, lambda_default=s.min_map_points,
-                         unknown_blocked=s.unknown_blocked, unknown_radius=s.unknown_radius, rrt=rrt,
+                         unknown_blocked=s.unknown_blocked, unknown_radius=fp.radius if s.unknown_radius is None else s.unknown_radius, rrt=rrt,
                          mam=mam.MamConfig(alpha_max=math.radians(s.alpha_max_deg), occlusion=s.occlusion),
                          cache=s.mam_cache, cost_weight=s.cost_weight,
                          workspace=tuple(s.workspace) if s.workspace else None)

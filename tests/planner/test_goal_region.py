@@ -128,3 +128,27 @@ def test_a_tree_with_nothing_nearer_the_goal_falls_back_on_the_best_straight_mov
     # no straight move gains 5 cm: next to the partial wall with the goal right behind it -> still refused
     with pytest.raises(NoValidPath, match="closer to the goal|from the start"):
         planner(config=cfg).plan(q(start=(2.15, 1.0, 0.0), goal=(2.8, 1.0, 0.0), iteration_budget=1))
+
+
+def test_the_footprint_keeps_off_unexplored_space_where_a_wall_may_not_be_mapped_yet():
+    from planner_helpers import LAMBDA, MAM, camera, with_unexplored
+
+    from planner.core import CoreConfig, PlannerCore
+    from planner.recheck import recheck
+
+    grid = with_unexplored(world()[0], 3.0)  # everything at x >= 3.0 unexplored (walls not mapped there, say)
+    pts = world()[1]
+    goal = (2.9, 2.5, 0.0)  # 0.1 m from the unexplored part: the footprint would reach 6 cm into it
+    core = PlannerCore(CoreConfig(occupied_radius=RADIUS, lambda_default=LAMBDA, unknown_radius=0.163, mam=MAM),
+                       camera())
+    r = core.plan(q(goal=goal), grid, pts, "k", 0, "rrtstar")
+    assert r.code == PlanCode.OK and r.reaches_goal and r.distance_to_goal >= 0.073 - 1e-9
+    kept = recheck(r.states, grid, RADIUS, 0, None, unknown_radius=0.163)
+    assert kept == []
+    # (the grid rule alone: the naive planner) the centre-only rule (unknown_radius 0) ends where the footprint overlaps the unexplored cells
+    old = PlannerCore(CoreConfig(occupied_radius=RADIUS, lambda_default=LAMBDA, unknown_radius=0.0, mam=MAM), camera())
+    r0 = old.plan(q(goal=goal), grid, pts, "k", 0, "rrtstar")
+    assert recheck(r0.states, grid, RADIUS, 0, None, unknown_radius=0.163) != []
+    # a robot standing within the radius of unexplored space (its own cell explored) still gets a path away
+    back = core.plan(q(start=(2.9, 2.5, math.pi), goal=(1.0, 2.5, math.pi)), grid, pts, "k", 0, "rrtstar")
+    assert back.code in (PlanCode.OK, PlanCode.PARTIAL) and len(back.states) > 1

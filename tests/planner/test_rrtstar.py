@@ -218,6 +218,6 @@ def test_warm_up_leaves_the_maps_alone_and_plans_the_same_afterwards():
     before = core.plan(q(seed=4, iteration_budget=100), g, pts, ("test", 1))
     checker = core._checker
     assert core.warm_up() > 0
-    assert core._checker is checker and core._checker_key == (g.map_id, g.version, ("test", 1), LAMBDA)
+    assert core._checker is checker and core._checker_key == (g.map_id, g.version, ("test", 1), LAMBDA, 0.0)
     after = core.plan(q(seed=4, iteration_budget=100), g, pts, ("test", 1))
     assert [(s.x, s.y, s.theta) for s in after.states] == [(s.x, s.y, s.theta) for s in before.states]
