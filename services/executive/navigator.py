@@ -24,8 +24,10 @@ dead end and the way round. Proximity exploration turns slowly (the floor is che
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. A turn that meets the floor first stands still for `floor_wait`: turning into a view never seen, the count
 falls until the VSLAM makes its keyframe there, and the next frame associates the new points; the turn goes on when
-the count is back at the floor. A start or goal refused as occupied is asked again (the start after backing off)
-until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
+the count is back well above the floor (`floor_resume`). A round with no frontier cluster in sight looks back (half
+a turn the open way and back, once per place), and a turn that lost tracking is not made again from about there.
+A start or goal refused as occupied is asked again (the start after backing off, along the axis or, beside a wall,
+after a turn) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
 (that many iterations without getting closer to the goal or learning a larger part of the map), TRACKING_LOST
 (recovery did not bring tracking back), PLAN_FAILED, NO_POSE. Frontier clusters that proximity exploration has
 faced (the turn toward them completed) `blacklist_attempts` times without their going away are blacklisted
@@ -254,8 +256,8 @@ class Navigator:
         self._backing_off = False  # the follower drives a back-off move, not a plan
         self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
-        self._round_ends: list[tuple[float, float]] = []
-        self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)  # where rounds of Algorithm 1 ended short of the goal
+        self._round_ends: list[tuple[float, float]] = []  # where rounds of Algorithm 1 ended short of the goal
+        self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
 
@@ -624,7 +626,7 @@ class Navigator:
                          f"{self.recoveries + 1}th time in this mission: giving up")
             return
         ex = self._explore
-        if ex is not None and not ex._returning and ex._target is not None and self.cfg.remember_exploring_losses:
+        if ex is not None and ex.turning_out() and self.cfg.remember_exploring_losses:
             # an exploring turn lost tracking: like a floor stop, that turn is not made again from about here
             self._floor_stops.append((here[0], here[1], ex._turn_from, here[2]))
         self._follower = None
@@ -754,6 +756,10 @@ class _Exploration:
         self.turned = False  # a turn was started
         self.floor_stops: list[tuple[float, float, float, float]] = []  # (x, y, turned from, stopped at)
         self._turn_from = start[2]
+
+    def turning_out(self) -> bool:
+        """Turning (or waiting at the floor) toward a target, not rotating back."""
+        return not self._returning and self._target is not None
 
     def summary(self) -> str:
         todo = len(self.todo) + (1 if self._target is not None and not self._returning else 0)
