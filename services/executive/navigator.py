@@ -152,6 +152,9 @@ class NavConfig:
     backoff_turning: bool = True
     revisit_radius: float = 0.5  # [m] a partial path ending this near where a round ended is asked for again,
     # the optimistic route this time (no shuttling back to a dead end)
+    # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
+    # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)
+    no_shuttle: bool = True
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -311,6 +314,13 @@ class Navigator:
                 self._optimistic_next = True
                 self.reason = ("the partial path ends where a round already ended; asking for the optimistic route "
                                "instead")
+                return
+            if not res.reaches_goal and self._asked_optimistic and res.path and self._revisits(res.path[-1]) \
+                    and self.cfg.no_shuttle:
+                # the optimistic route leads back to where a round ended too: following either would shuttle
+                # between the two; this round ends here (exploration, progress count)
+                self._iteration_end(obs, "both the partial path and the optimistic route end where a round already "
+                                         "ended")
                 return
             self.path = list(res.path)
             self.planned_paths.append(self.path)

@@ -572,3 +572,23 @@ def test_a_turn_goes_on_after_a_floor_wait_only_when_the_count_is_back_well_abov
     w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
     w.run(Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, floor_resume=resume, look_around=False)))
     assert st["faced"] is faced
+
+
+@pytest.mark.parametrize("no_shuttle", [True, False])
+def test_no_shuttling_when_the_optimistic_route_also_leads_back_to_where_a_round_ended(no_shuttle):
+    """Both the plain partial path and the optimistic route lead to the other of A = (1, 0) and B = (-1, 0)
+    (to A from the start): each end of the corridor looks like the way on from the other."""
+    def planner(world, start, goal):
+        x = -1.0 if start[0] > 0.5 else 1.0
+        return PlanResult(PlanStatus.PARTIAL, tft(start, x, 0.0), False, "partial")
+
+    w = World(planner)
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=6, no_shuttle=no_shuttle, look_around=False,
+                                               time_limit=150.0))
+    out = w.run(nav)
+    xs = [e[1][0] for e in w.log]
+    crossings = sum(1 for a, b in zip(xs, xs[1:], strict=False) if (a - 0.0) * (b - 0.0) < 0)
+    if no_shuttle:
+        assert out.cause is Cause.NO_PROGRESS and crossings <= 2, (out, crossings)
+    else:
+        assert crossings > 2
