@@ -24,8 +24,10 @@ dead end and the way round. Proximity exploration turns slowly (the floor is che
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. A turn that meets the floor first stands still for `floor_wait`: turning into a view never seen, the count
 falls until the VSLAM makes its keyframe there, and the next frame associates the new points; the turn goes on when
-the count is back at the floor. A start or goal refused as occupied is asked again (the start after backing off)
-until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
+the count is back well above the floor (`floor_resume`). A round with no frontier cluster in sight looks back (half
+a turn the open way and back, once per place), and a turn that lost tracking is not made again from about there.
+A start or goal refused as occupied is asked again (the start after backing off, along the axis or, beside a wall,
+after a turn) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
 (that many iterations without getting closer to the goal or learning a larger part of the map), TRACKING_LOST
 (recovery did not bring tracking back), PLAN_FAILED, NO_POSE. Frontier clusters that proximity exploration has
 faced (the turn toward them completed) `blacklist_attempts` times without their going away are blacklisted
@@ -150,6 +152,9 @@ class NavConfig:
     backoff_turning: bool = True
     revisit_radius: float = 0.5  # [m] a partial path ending this near where a round ended is asked for again,
     # the optimistic route this time (no shuttling back to a dead end)
+    # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
+    # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)
+    no_shuttle: bool = True
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -254,8 +259,8 @@ class Navigator:
         self._backing_off = False  # the follower drives a back-off move, not a plan
         self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
-        self._round_ends: list[tuple[float, float]] = []
-        self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)  # where rounds of Algorithm 1 ended short of the goal
+        self._round_ends: list[tuple[float, float]] = []  # where rounds of Algorithm 1 ended short of the goal
+        self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
 
@@ -309,6 +314,13 @@ class Navigator:
                 self._optimistic_next = True
                 self.reason = ("the partial path ends where a round already ended; asking for the optimistic route "
                                "instead")
+                return
+            if not res.reaches_goal and self._asked_optimistic and res.path and self._revisits(res.path[-1]) \
+                    and self.cfg.no_shuttle:
+                # the optimistic route leads back to where a round ended too: following either would shuttle
+                # between the two; this round ends here (exploration, progress count)
+                self._iteration_end(obs, "both the partial path and the optimistic route end where a round already "
+                                         "ended")
                 return
             self.path = list(res.path)
             self.planned_paths.append(self.path)
@@ -624,7 +636,7 @@ class Navigator:
                          f"{self.recoveries + 1}th time in this mission: giving up")
             return
         ex = self._explore
-        if ex is not None and not ex._returning and ex._target is not None and self.cfg.remember_exploring_losses:
+        if ex is not None and ex.turning_out() and self.cfg.remember_exploring_losses:
             # an exploring turn lost tracking: like a floor stop, that turn is not made again from about here
             self._floor_stops.append((here[0], here[1], ex._turn_from, here[2]))
         self._follower = None
@@ -754,6 +766,10 @@ class _Exploration:
         self.turned = False  # a turn was started
         self.floor_stops: list[tuple[float, float, float, float]] = []  # (x, y, turned from, stopped at)
         self._turn_from = start[2]
+
+    def turning_out(self) -> bool:
+        """Turning (or waiting at the floor) toward a target, not rotating back."""
+        return not self._returning and self._target is not None
 
     def summary(self) -> str:
         todo = len(self.todo) + (1 if self._target is not None and not self._returning else 0)
