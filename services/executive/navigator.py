@@ -24,7 +24,8 @@ dead end and the way round. Proximity exploration turns slowly (the floor is che
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. A turn that meets the floor first stands still for `floor_wait`: turning into a view never seen, the count
 falls until the VSLAM makes its keyframe there, and the next frame associates the new points; the turn goes on when
-the count is back well above the floor (`floor_resume`). A round with no frontier cluster in sight looks back (half
+the count is back well above the floor (`floor_resume`). A count falling fast enough for the next frame to be under the
+floor (a turn onto a plain wall: it halves per frame) counts as at the floor one frame early (`floor_anticipate`). A round with no frontier cluster in sight looks back (half
 a turn the open way and back, once per place), and a turn that lost tracking is not made again from about there.
 A start or goal refused as occupied is asked again (the start after backing off, along the axis or, beside a wall,
 after a turn) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
@@ -108,6 +109,13 @@ class NavConfig:
     # a textured new view gave 440-690 (and 307) in paper_env1/env2 seeds 0-2; the two turns that went on at 283
     # and 181 lost tracking within 5 frames (paper_env1 seeds 1 and 0)
     floor_resume: int = 300
+    # An exploring turn also counts as at the floor one frame early when the count falls fast (a frame keeps less
+    # than this fraction of the last one's) and the same fall once more (a_k * a_k / a_k-1) goes under the floor:
+    # turning onto a plain wall the count halves per frame (paper_env2 seeds 0/3/5: 241 -> 126 -> 69 -> 23 = LOST;
+    # 258 -> 127 -> 63; 181 -> 133 -> 70), so the floor alone stops the turn with the next frame already lost. A
+    # slow decay into an unseen textured view (0.9 per frame; the keyframe brings it back) is not stopped earlier.
+    # 0: off.
+    floor_anticipate: float = 0.75
     exploration_radius: float = 1.5  # r [m]
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
@@ -531,7 +539,8 @@ class Navigator:
             floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
         fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
         self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait,
-                                     max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume)
+                                     max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
+                                     self.cfg.floor_anticipate)
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
 
@@ -746,8 +755,11 @@ class _Exploration:
     of the new view), then goes on; otherwise it ends the turns there (a floor stop)."""
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
-                 fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0):
+                 fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
+                 anticipate: float = 0.0):
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
+        self.anticipate = anticipate
+        self._last_count: tuple[float, int] | None = None  # (stamp, associated) of the last new tracking frame
         self.resume = max(resume, floor)
         self.todo = list(targets)  # (heading, frontier centroid)
         self.faced = 0
@@ -795,7 +807,7 @@ class _Exploration:
             else:
                 return STOP
         elif not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
-                and t.associated < self.floor:
+                and (t.associated < self.floor or self._next_under_floor(t)):
             if self.wait > 0 and t.associated >= self.wait_min:
                 self.pauses += 1
                 self._paused_since, self._paused_stamp = obs.now, t.stamp
@@ -824,6 +836,14 @@ class _Exploration:
             self._target = None
             return self.step(obs, dt)
         return cmd
+
+    def _next_under_floor(self, t: TrackingInfo) -> bool:
+        """Whether the count falls fast (under `anticipate` of the last frame's) and that fall, once more, goes
+        under the floor."""
+        last, self._last_count = self._last_count, (t.stamp, t.associated)
+        if last is None or last[0] >= t.stamp or t.associated >= self.anticipate * last[1]:
+            return False
+        return t.associated * t.associated / last[1] < self.floor
 
     def _floor_stop(self, pose: Pose2, now: float) -> None:
         self.stopped_by_floor = True

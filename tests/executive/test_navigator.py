@@ -462,8 +462,9 @@ def _loses_tracking_turning_north_world() -> World:
 @pytest.mark.parametrize("remember", [True, False])
 def test_a_turn_that_lost_tracking_is_not_made_again_from_the_same_place(remember):
     w = _loses_tracking_turning_north_world()
+    # floor_anticipate off: it would stop the turn at the fall 400 -> 70 and never lose tracking (this is about a loss)
     nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=4, blacklist_attempts=10, proximity_floor=50,
-                                               remember_exploring_losses=remember))
+                                               remember_exploring_losses=remember, floor_anticipate=0.0))
     out = w.run(nav)
     if remember:
         assert nav.recoveries == 1 and out.cause is Cause.NO_PROGRESS, out
@@ -478,6 +479,39 @@ def test_a_turn_that_meets_the_floor_far_under_it_rotates_back_without_waiting()
     assert not st["faced"]
     still = [e for e in w.log if e[4] is Phase.EXPLORING and e[2] == 0.0 and e[3] == 0.0]
     assert len(still) <= 2
+
+
+def _plain_wall_world() -> tuple[World, dict]:
+    """As the lagging-keyframe world, but beyond +20 degrees the camera turns onto a plain wall: the count halves
+    with every frame of the exploring turn (0.015 rad at 0.3 rad/s), and standing there it never comes back."""
+    st = {"min": 10**6}
+    calls = {"n": 0}
+
+    def planner(world, start, goal):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
+        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
+
+    def points(p):
+        over = wrap(p[2]) - math.radians(20.0)
+        n = 400 if over <= 0 else int(400 * 0.5 ** (over / 0.015))
+        st["min"] = min(st["min"], n)
+        return n
+
+    return World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))]), st
+
+
+@pytest.mark.parametrize("anticipate", [0.75, 0.0])
+def test_a_count_falling_fast_stops_the_turn_a_frame_before_the_floor(anticipate):
+    w, st = _plain_wall_world()
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, floor_anticipate=anticipate))
+    w.run(nav)
+    if anticipate:
+        assert st["min"] >= 100, f"the turn went on to {st['min']} points (floor 100)"
+    else:  # the floor alone lets the turn run a frame under it (with a camera's latency: two): what anticipation is for
+        assert st["min"] < 100
+    assert w.lost_pose is None
 
 
 def _corridor_world(points=lambda p: 300) -> World:
@@ -504,8 +538,13 @@ def test_with_no_frontier_in_sight_a_round_looks_back_the_open_way_once_per_plac
 
 
 def test_looking_back_uses_its_own_floor():
-    """Looking back, the count dips to 85 (under the proximity floor, above look_around_floor) at -90 degrees."""
-    pts = lambda p: 85 if abs(wrap(p[2] + math.pi / 2)) < 0.3 else 300  # noqa: E731
+    """Looking back, the count dips to 85 (under the proximity floor, above look_around_floor) at -90 degrees, over
+    a few frames (a step from 300 to 85 in one frame is a fall the turn stops before: floor_anticipate)."""
+
+    def pts(p):
+        d = abs(wrap(p[2] + math.pi / 2))
+        return 85 if d < 0.3 else int(85 + 215 * min(1.0, (d - 0.3) / 0.3))
+
     for floor, looked in ((80, True), (90, False)):
         w = _corridor_world(pts)
         nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2, look_around_floor=floor, floor_wait=0.3))
