@@ -117,9 +117,8 @@ def test_partial_paths_proximity_exploration_and_replanning_until_success():
     assert Phase.EXPLORING in phases and phases.index(Phase.EXPLORING) > phases.index(Phase.FOLLOWING)
 
 
-def _frontier_beyond_the_floor_world() -> World:
-    """One partial path 1 m ahead, then nothing known; a frontier at +90 degrees, but the associated points
-    drop under 100 beyond +40 degrees."""
+def _one_partial_path_then_nothing():
+    """A planner: one partial path 1 m ahead, then nothing known."""
     calls = {"n": 0}
 
     def planner(world, start, goal):
@@ -128,8 +127,14 @@ def _frontier_beyond_the_floor_world() -> World:
             return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
         return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
 
+    return planner
+
+
+def _frontier_beyond_the_floor_world() -> World:
+    """One partial path 1 m ahead, then nothing known; a frontier at +90 degrees, but the associated points
+    drop under 100 beyond +40 degrees."""
     points = lambda p: 80 if wrap(p[2]) > math.radians(40) else 400  # noqa: E731
-    return World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    return World(_one_partial_path_then_nothing(), points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
 
 
 def test_proximity_exploration_stops_at_the_floor_and_rotates_back():
@@ -340,18 +345,11 @@ def test_a_partial_path_back_to_where_a_round_ended_is_asked_for_again_with_the_
     assert visits == 1, f"went back to the dead end {visits - 1} times: {ends}"
 
 
-def _lagging_keyframe_world(wait_frames: int, dip: int = 80) -> tuple[World, dict]:
+def _lagging_keyframe_world(wait_frames: int, dip: int = 80, back: int = 500) -> tuple[World, dict]:
     """One partial path, then nothing; a frontier at +90 degrees. Beyond +40 degrees the view is new: the count
-    falls under the floor (the VSLAM has no map points there yet) and comes back `wait_frames` frames later (its
-    keyframe of the new view), whether the robot turns or stands still."""
-    calls = {"n": 0}
+    falls under the floor (the VSLAM has no map points there yet) and comes back to `back` `wait_frames` frames
+    later (its keyframe of the new view), whether the robot turns or stands still."""
     st = {"dipped_at": None, "faced": False}
-
-    def planner(world, start, goal):
-        calls["n"] += 1
-        if calls["n"] == 1:
-            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
-        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
 
     def points(p):
         if abs(wrap(p[2] - math.pi / 2)) < 0.1:
@@ -360,9 +358,9 @@ def _lagging_keyframe_world(wait_frames: int, dip: int = 80) -> tuple[World, dic
             return 400
         if st["dipped_at"] is None:
             st["dipped_at"] = w.t
-        return dip if w.t < st["dipped_at"] + wait_frames * DT - 1e-9 else 500
+        return dip if w.t < st["dipped_at"] + wait_frames * DT - 1e-9 else back
 
-    w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    w = World(_one_partial_path_then_nothing(), points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
     return w, st
 
 
@@ -485,13 +483,6 @@ def _plain_wall_world() -> tuple[World, dict]:
     """As the lagging-keyframe world, but beyond +20 degrees the camera turns onto a plain wall: the count halves
     with every frame of the exploring turn (0.015 rad at 0.3 rad/s), and standing there it never comes back."""
     st = {"min": 10**6}
-    calls = {"n": 0}
-
-    def planner(world, start, goal):
-        calls["n"] += 1
-        if calls["n"] == 1:
-            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
-        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
 
     def points(p):
         over = wrap(p[2]) - math.radians(20.0)
@@ -499,7 +490,7 @@ def _plain_wall_world() -> tuple[World, dict]:
         st["min"] = min(st["min"], n)
         return n
 
-    return World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))]), st
+    return World(_one_partial_path_then_nothing(), points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))]), st
 
 
 @pytest.mark.parametrize("anticipate", [0.75, 0.0])
@@ -590,25 +581,7 @@ def test_a_start_too_close_to_a_wall_beside_it_without_turning_back_off_fails_af
 @pytest.mark.parametrize("resume, faced", [(300, False), (150, True)])
 def test_a_turn_goes_on_after_a_floor_wait_only_when_the_count_is_back_well_above_the_floor(resume, faced):
     """After the wait the new view associates 200 only (a poor view): under floor_resume the turn rotates back."""
-    calls = {"n": 0}
-    st = {"dipped_at": None, "faced": False}
-
-    def planner(world, start, goal):
-        calls["n"] += 1
-        if calls["n"] == 1:
-            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
-        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
-
-    def points(p):
-        if abs(wrap(p[2] - math.pi / 2)) < 0.1:
-            st["faced"] = True
-        if wrap(p[2]) <= math.radians(40):
-            return 400
-        if st["dipped_at"] is None:
-            st["dipped_at"] = w.t
-        return 80 if w.t < st["dipped_at"] + 4 * DT - 1e-9 else 200
-
-    w = World(planner, points, frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    w, st = _lagging_keyframe_world(wait_frames=4, back=200)
     w.run(Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, floor_resume=resume, look_around=False)))
     assert st["faced"] is faced
 
