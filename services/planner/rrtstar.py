@@ -327,7 +327,7 @@ class FeatureRrtStar:
             # anywhere within tolerance: a path ending on its edge would leave no room for the follower's error)
             if ch.constrained and not q.goal_heading_free:
                 poses = np.column_stack([cand, np.full(len(cand), float(q.goal[2]))])
-                keeps = np.array([ch.valid(p[None]) for p in poses])
+                keeps = ch.valid_each(poses)[0]  # every candidate is grid-valid already: this is their MAM
                 if keeps.any():
                     cand = cand[keeps]
             near = float(math.hypot(cand[0, 0] - gx, cand[0, 1] - gy))
