@@ -173,7 +173,6 @@ class TrackingInfo:
     state: Tracking
     associated: int  # associated map points of the last frame
     stamp: float  # frame time [s]
-    keyframes: int = 0  # keyframes in the VSLAM's map after this frame (0: not reported)
 
 
 @dataclass(frozen=True)
