@@ -205,7 +205,7 @@ def robotctl_run_one_service(tmp_path, nice: int, prefix: tuple[str, ...] = ()):
 
 def test_robotctl_run_applies_and_reports_the_stack_files_nice(tmp_path):
     with robotctl_run_one_service(tmp_path, 3) as (_, out):
-        line = wait_for(lambda: next((x for x in out if "CPU priority (" in x), None), 30, "the priority line")
+        line = wait_for(lambda: next((x for x in out if "CPU priority (" in x), None), 30, "the priority line").rstrip()
         own = os.getpriority(os.PRIO_PROCESS, 0)  # robotctl's process nice (its autogroup: a new session's, 0)
         if HAS_AUTOGROUPS:
             assert f"router 0/{own}, mapper 3/{min(19, own + 3)}" in line, line
@@ -221,8 +221,9 @@ def test_robotctl_run_says_what_it_could_not_apply_and_the_service_runs(tmp_path
             pytest.skip("running as root and no setpriv to drop CAP_SYS_NICE")
         prefix = ("setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice", "--")
     with robotctl_run_one_service(tmp_path, -5, prefix) as (run, out):
-        line = wait_for(lambda: next((x for x in out if "CPU priority not applied" in x), None), 30,
-                        f"the refusal in {out}")
+        # one line per problem: a kernel with autogroups off adds a line of its own (about every service)
+        line = wait_for(lambda: next((x for x in out if "CPU priority not applied" in x and "CAP_SYS_NICE" in x),
+                                     None), 30, f"the refusal in {out}")
         assert "mapper (nice -5)" in line and "needs CAP_SYS_NICE" in line, line
         wait_for(lambda: any("all started" in x for x in out), 30, "the stack to start")
         assert run.poll() is None, out
