@@ -289,6 +289,14 @@ class GatewayNode(Node):
                 if self.executive_reachable:
                     try:
                         rep = self._command(convert.submit_command(g))
+                        deadline = time.monotonic() + self.settings.executive_timeout
+                        while (not rep.accepted and convert.refusal(rep.error) is Refusal.ESTOP_ENGAGED
+                               and not self.estop.engaged and time.monotonic() < deadline):
+                            # released here, not yet at the executive (the bus orders no two keys, and a release
+                            # just made races the goal that follows it): tell it again, ask again
+                            self.publish_estop()
+                            time.sleep(0.02)
+                            rep = self._command(convert.submit_command(g))
                     except QueryError as e:
                         self.log.warning("executive did not answer the submit of %s (%s): keeping it for the "
                                          "hand-over", g.id, e)

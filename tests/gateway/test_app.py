@@ -232,6 +232,16 @@ def test_estop_latched_engage_from_any_operator_release_only_through_the_api(rig
     assert Store(rig.settings.db_path).estop().engaged
 
 
+def test_a_goal_right_after_a_release_waits_for_the_executive_to_see_the_release(rig):
+    """The bus orders no two keys: a goal sent just after DELETE /estop can reach the executive before the release.
+    Here the executive has not seen it (still engaged): the gateway tells it again and the goal is accepted."""
+    rig.executive.queue.estop(True, 0.0, "an engage whose release is still on its way")
+    assert not rig.node.estop.engaged
+    r = rig.post({"x": 1.0, "y": 0.0})
+    assert r.status_code == 202, r.json()
+    assert not rig.executive.queue.estop_engaged
+
+
 def test_an_engage_is_on_the_bus_before_it_is_on_disk_and_a_release_after(rig, monkeypatch):
     import threading
 
