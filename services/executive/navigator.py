@@ -27,6 +27,15 @@ falls until the VSLAM makes its keyframe there, and the next frame associates th
 the count is back well above the floor (`floor_resume`). A count falling fast enough for the next frame to be under the
 floor (a turn onto a plain wall: it halves per frame) counts as at the floor one frame early (`floor_anticipate`). A round with no frontier cluster in sight looks back (half
 a turn the open way and back, once per place), and a turn that lost tracking is not made again from about there.
+A goal with a heading whose position is reached but not its heading (the planner answers PARTIAL with a path to the goal's
+position and a free heading when the goal heading predicts fewer than lambda at every position and heading of the goal
+region: a view never taken, the MAM says ~0 there; or a partial path ends there) is finished by a watched final
+turn rather than a round of exploration: in place, at the exploring turn speed, the floor, `floor_wait`,
+`floor_resume` and `floor_anticipate` as in exploring turns (the VSLAM adds points as it turns, so the count facing
+the new view comes back after its keyframe); it succeeds when the turn completes within the goal's tolerances, and a
+turn that meets the floor for good rotates back, the next attempt going the other way round
+(`final_turn_attempts`, then planning as before). Every state the planner returns keeps lambda; the final turn is the
+one motion not certified by the MAM, and it is watched on the real count instead.
 A start or goal refused as occupied is asked again (the start after backing off, along the axis or, beside a wall,
 after a turn) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
 (that many iterations without getting closer to the goal or learning a larger part of the map), TRACKING_LOST
@@ -163,6 +172,13 @@ class NavConfig:
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
     # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)
     no_shuttle: bool = True
+    # A goal with a heading whose position is reached (within tolerance_xy) but not its heading (the planner
+    # leaves the final turn to the executive when the goal heading predicts fewer than lambda: a view never taken)
+    # is finished by a watched final turn: in place, at the exploring turn speed, stopping at the proximity floor
+    # and waiting there for the VSLAM's keyframe like an exploring turn (floor_wait, floor_resume,
+    # floor_anticipate). A turn that meets the floor for good rotates back; the next attempt goes the other way
+    # round. This many attempts per mission (0: off, the position is planned for with the goal heading only).
+    final_turn_attempts: int = 2
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -270,6 +286,7 @@ class Navigator:
         self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
+        self._final_turns: list[float] = []  # the final turns to the goal heading started (signed) [rad]
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -317,13 +334,15 @@ class Navigator:
             self._plan_failures = 0
             self._backoffs = 0
             self._backing_off = False
-            if not res.reaches_goal and not self._asked_optimistic and res.path and self._revisits(res.path[-1]):
+            at_goal = bool(res.path) and self._at_goal_position((res.path[-1].x, res.path[-1].y))  # the final turn is the executive's
+            if not res.reaches_goal and not at_goal and not self._asked_optimistic and res.path \
+                    and self._revisits(res.path[-1]):
                 self._optimistic_next = True
                 self.reason = ("the partial path ends where a round already ended; asking for the optimistic route "
                                "instead")
                 return
-            if not res.reaches_goal and self._asked_optimistic and res.path and self._revisits(res.path[-1]) \
-                    and self.cfg.no_shuttle:
+            if not res.reaches_goal and not at_goal and self._asked_optimistic and res.path \
+                    and self._revisits(res.path[-1]) and self.cfg.no_shuttle:
                 # the optimistic route leads back to where a round ended too: following either would shuttle
                 # between the two; this round ends here (exploration, progress count)
                 self._iteration_end(obs, "both the partial path and the optimistic route end where a round already "
@@ -480,6 +499,12 @@ class Navigator:
         for c in ex.faced_centroids:  # a frontier counts as tried once a turn has faced it (not when only aimed at)
             self._count_attempt(c)
         ex.faced_centroids.clear()
+        if cmd is None and ex.final:
+            self._explore = None
+            if self._reached(obs):
+                return self._finish(True, Cause.REACHED, self._reached_words(obs) + " after a watched final turn")
+            self._set(Phase.PLANNING, f"replanning after the final turn to the goal heading ({ex.summary()})")
+            return Step(STOP)
         if cmd is None:
             self._explore = None
             if ex.faced == 0 and not ex.turned:
@@ -504,7 +529,10 @@ class Navigator:
 
     # ---- helpers ----------------------------------------------------------------------------------
     def _iteration_end(self, obs: Observation, why: str) -> None:
-        """A round of Algorithm 1 ended short of the goal: check progress, then proximity exploration."""
+        """A round of Algorithm 1 ended short of the goal: check progress, then proximity exploration; at the
+        position of a goal with a heading, the watched final turn first (while attempts are left)."""
+        if self._start_final_turn(obs, why):
+            return
         d = self._goal_distance(obs)
         if obs.pose is not None:
             self._round_ends.append(obs.pose.pose[:2])
@@ -542,6 +570,40 @@ class Navigator:
                                      self.cfg.floor_anticipate)
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
+
+    def _at_goal_position(self, p) -> bool:
+        """Whether p (x, y, ...) is within tolerance_xy of the position of a goal with a heading."""
+        g = self.goal
+        return g.has_theta and self.cfg.final_turn_attempts > 0 and _dist(p, (g.x, g.y)) <= g.tolerance_xy
+
+    def _start_final_turn(self, obs: Observation, why: str) -> bool:
+        """At the goal's position but not its heading: begin the watched final turn (the short way first, then
+        the other way round), unless the attempts are used up or a turn from about here already met the floor
+        that way; False when it does not begin one."""
+        if obs.pose is None or obs.pose.dead_reckoning or not self._at_goal_position(obs.pose.pose):
+            return False
+        if len(self._final_turns) >= self.cfg.final_turn_attempts:
+            return False
+        p = obs.pose.pose
+        short = wrap(self.goal.theta - p[2])
+        ways = [short, short - math.copysign(2.0 * math.pi, short)]
+        tried = {math.copysign(1.0, t) for t in self._final_turns}
+        ways = [t for t in ways if math.copysign(1.0, t) not in tried and not self._beyond_a_floor_stop(p, 0.0, t)]
+        if not ways:
+            return False
+        turn = ways[0]
+        self._final_turns.append(turn)
+        floor = self.cfg.proximity_floor
+        if obs.tracking is not None and obs.tracking.associated < floor:
+            floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
+        fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
+        self._explore = _Exploration(p, [(turn, None)], floor, obs.now, fcfg, self.cfg.floor_wait,
+                                     max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
+                                     self.cfg.floor_anticipate, final=True)
+        self._explore.floor_stops = self._floor_stops
+        self._set(Phase.EXPLORING, f"{why}: watched final turn of {turn:+.2f} rad to the goal heading "
+                  f"{self.goal.theta:+.2f} (attempt {len(self._final_turns)}, floor {floor})")
+        return True
 
     def _look_around_targets(self, obs: Observation) -> list[tuple[float, tuple[float, float] | None]]:
         """Two quarter turns the same way (half round), toward the side with more free space ahead of the camera
@@ -588,10 +650,11 @@ class Navigator:
         out.sort(key=lambda o: o[0])
         return [(h, c) for _, h, c in out]
 
-    def _beyond_a_floor_stop(self, p: Pose2, h: float) -> bool:
-        """Whether turning (the short way) from p's heading to h passes a heading where an exploring turn from
-        about here, the same way round, already met the map-point floor (it would only meet it again)."""
-        turn = wrap(h - p[2])
+    def _beyond_a_floor_stop(self, p: Pose2, h: float, turn: float | None = None) -> bool:
+        """Whether turning (the short way, or by `turn` when given) from p's heading to h passes a heading where an
+        exploring turn from about here, the same way round, already met the map-point floor (it would only meet it
+        again)."""
+        turn = wrap(h - p[2]) if turn is None else turn
         for x, y, th_from, th_stop in self._floor_stops:
             if math.hypot(p[0] - x, p[1] - y) > self.cfg.blacklist_radius:
                 continue
@@ -755,8 +818,11 @@ class _Exploration:
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
-                 anticipate: float = 0.0):
+                 anticipate: float = 0.0, final: bool = False):
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
+        # the final turn to the goal heading: one target, given as a signed turn (either way round); when it
+        # completes the robot stays there (no rotating back); a floor stop rotates back as usual
+        self.final = final
         self.anticipate = anticipate
         self._last_count: tuple[float, int] | None = None  # (stamp, associated) of the last new tracking frame
         self.resume = max(resume, floor)
@@ -798,7 +864,8 @@ class _Exploration:
             if t is not None and t.stamp > self._paused_stamp and t.associated >= self.resume:
                 self._paused_since = None  # the count came back: go on toward the same heading
                 self.resumed += 1
-                self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)
+                left = self._target[0] - self._net if self.final else wrap(self._target[0] - pose[2])
+                self._turn = _turn_path(pose, left, self.fcfg)
                 self._turn_started = obs.now
             elif obs.now - self._paused_since >= self.wait or (t is not None and t.associated < self.wait_min):
                 self._paused_since = None
@@ -816,7 +883,8 @@ class _Exploration:
         if self._turn is None:
             if not self._returning and self.todo:
                 self._target = self.todo.pop(0)
-                self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)
+                turn = self._target[0] if self.final else wrap(self._target[0] - pose[2])
+                self._turn = _turn_path(pose, turn, self.fcfg)
                 self._turn_from = pose[2]
                 self.turned = True
                 self._turn_started = obs.now
@@ -833,6 +901,8 @@ class _Exploration:
             if self._target is not None and self._target[1] is not None:
                 self.faced_centroids.append(self._target[1])
             self._target = None
+            if self.final:
+                return None  # at the goal heading: no rotating back
             return self.step(obs, dt)
         return cmd
 

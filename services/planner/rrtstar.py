@@ -133,6 +133,12 @@ class RrtConfig:
     restart_iterations: int = 0  # a new tree after this many iterations without a solution, then 2x, ... (0: never)
     grid_seed: bool = True  # try the grid A* path first (a first solution when it keeps every constraint)
     seed_cost_weight: float = 1.0  # the seed's grid search step cost 1 + w * cost / 254
+    # A goal whose region (its valid positions, at the headings within tolerance_theta) predicts fewer than lambda
+    # at every pose (a view never taken: no map point was made facing it, so the MAM says ~0 whatever the camera
+    # would see; paper_env1 seed 1: 16 at the goal heading) is planned to with a free final heading: a PARTIAL
+    # path (reaches_goal false) that ends within tolerance_xy of the goal's position, every state certified above
+    # lambda; the turn to the goal heading is the executive's, watched on the real count (FeatureRrtStar.plan).
+    release_goal_heading: bool = True
 
     def __post_init__(self) -> None:
         for name in ("range", "check_step", "check_angle_step", "certify_step", "certify_angle_step"):
@@ -504,6 +510,10 @@ class FeatureRrtStar:
         from ompl import util as ou
 
         self.validate(q)
+        released = self._goal_heading_below_lambda(q)
+        if released is not None:
+            q = replace(q, tolerance_theta=math.pi)
+            self.validate(q)  # the goal's positions for a free heading
         _quiet_ompl()
         c = self.config
         t_start = time.perf_counter()
@@ -699,6 +709,17 @@ class FeatureRrtStar:
             certified_cut=cut,
             stats=stats,
         )
+        if reaches and released is not None:
+            res.code, res.reaches_goal = PlanCode.PARTIAL, False
+            res.stats["goal_heading_released"] = released
+            res.message = (f"goal heading not reached: it predicts at most {released} associated map points within "
+                           f"tolerance_theta at the goal's valid positions, below lambda = "
+                           f"{self.checker.config.min_map_points}; the path ends at the goal's position "
+                           f"({last.x:.3f}, {last.y:.3f}), {dist:.3f} m from it, with a free heading "
+                           f"({last.theta:+.3f} rad): the turn to the goal heading is left to the executive")
+            if q.allow_partial:
+                return res
+            raise NoValidPath(res.message, n_iter, t_plan)
         if reaches:
             if self.goal_xy is not None:
                 res.message = (f"goal ({gx:.3f}, {gy:.3f}) is not in valid space ({self._goal_why(q)}): the path ends "
@@ -716,6 +737,30 @@ class FeatureRrtStar:
         if self._goal_state_valid(q):
             raise Timeout(f"no path to the goal within the budget ({n_iter} iterations); {res.message}", n_iter, t_plan)
         raise NoValidPath(res.message, n_iter, t_plan)
+
+    def _goal_heading_below_lambda(self, q: PlanQuery) -> int | None:
+        """(after validate) The most associated map points the MAM predicts over the goal's region (its valid
+        positions: the goal, or those within tolerance_xy; at the headings within tolerance_theta of the goal's)
+        when that is below lambda, else None (also when the heading is free, the constraint off, the goal's
+        position not valid on the grid, or RrtConfig.release_goal_heading off). Such a goal region holds no valid
+        state: the search could only end short of it."""
+        ch = self.checker
+        if not (self.config.release_goal_heading and ch.constrained and not q.goal_heading_free):
+            return None
+        if self.goal_xy is not None:
+            pos = np.asarray(self.goal_xy, np.float64).reshape(-1, 2)
+        elif ch.grid_valid(np.array([q.goal], np.float64), search=True)[0]:
+            pos = np.array([q.goal[:2]], np.float64)
+        else:
+            return None
+        if len(pos) == 0:
+            return None
+        tol = float(q.tolerance_theta)
+        k = max(1, math.ceil(2.0 * tol / self.config.check_angle_step))
+        heads = float(q.goal[2]) + np.linspace(-tol, tol, k + 1)
+        poses = np.column_stack([np.repeat(pos, len(heads), axis=0), np.tile(heads, len(pos))])
+        best = int(ch.mam(poses).max())
+        return best if best < ch.config.min_map_points else None
 
     def _grid_seed(self, q: PlanQuery) -> list[PathState] | None:
         """The grid A* path (planner.gridsearch, on the cost layer) as the motion the robot drives, certified

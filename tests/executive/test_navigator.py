@@ -604,3 +604,63 @@ def test_no_shuttling_when_the_optimistic_route_also_leads_back_to_where_a_round
         assert out.cause is Cause.NO_PROGRESS and crossings <= 2, (out, crossings)
     else:
         assert crossings > 2
+
+
+def position_only(world, start, goal):
+    """The planner when the goal heading predicts fewer than lambda (a view never taken): a PARTIAL path to the
+    goal's position with a free heading; from there, a path that does not move the robot."""
+    if math.hypot(start[0] - goal.x, start[1] - goal.y) < 0.05:
+        return PlanResult(PlanStatus.PARTIAL, [Waypoint(*start, Motion.START)], False, "goal heading not reached")
+    return PlanResult(PlanStatus.PARTIAL, tft(start, goal.x, goal.y), False, "goal heading not reached")
+
+
+def test_goal_heading_never_seen_is_reached_by_a_watched_final_turn_that_waits_for_the_keyframe():
+    """At the goal's position the turn toward the unseen goal heading sees the count fall under the floor (90):
+    it stops and stands still until the VSLAM's keyframe there associates 400, then turns on to the goal heading
+    and the mission succeeds; no proximity exploration, no frame lost. With the final turn off the robot only
+    explores and replans at the goal's position until NO_PROGRESS."""
+    low = {"frames": 0}
+
+    def points(p):
+        if math.hypot(p[0] - 1.0, p[1]) < 0.2 and wrap(p[2]) > 0.8:
+            if low["frames"] < 6:
+                low["frames"] += 1
+                return 90  # under the floor 100, above floor_wait_min: wait for the keyframe
+            return 400  # the keyframe's new points
+        return 300
+
+    w = World(position_only, points)
+    nav = Navigator(Goal(1.0, 0.0, math.pi / 2, has_theta=True))
+    out = w.run(nav)
+    assert out.success and out.cause is Cause.REACHED and "after a watched final turn" in out.reason, out.reason
+    assert abs(wrap(w.pose[2] - math.pi / 2)) < 0.1 and nav.frames_lost == 0
+    assert nav.proximity_explorations == 0 and nav._final_turns == [pytest.approx(math.pi / 2, abs=0.05)]
+    waits = [e for e in w.log if e[4] is Phase.EXPLORING and e[2] == 0.0 and e[3] == 0.0]
+    assert len(waits) >= 5  # stood still at the floor, several frames
+    turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] != 0.0]
+    assert turning and max(abs(e[3]) for e in turning) <= NavConfig().exploration_turn_speed + 1e-9
+    assert any(e[3] > 0 and wrap(e[1][2]) > 0.9 for e in turning)  # turned on after the wait
+
+    low["frames"] = 0
+    w = World(position_only, points)
+    nav = Navigator(Goal(1.0, 0.0, math.pi / 2, has_theta=True), NavConfig(final_turn_attempts=0))
+    out = w.run(nav, seconds=300.0)
+    assert not out.success and out.cause is Cause.NO_PROGRESS
+
+
+def test_final_turn_meeting_a_plain_wall_rotates_back_and_goes_the_other_way_round():
+    """The short way to the goal heading (2.8 rad, counter-clockwise) passes a plain wall (40 points, under
+    floor_wait_min: no waiting); that turn rotates back and the second attempt turns clockwise, through well-tracked
+    headings, to the goal heading."""
+
+    def points(p):
+        return 40 if 0.6 < wrap(p[2]) < 2.2 else 300
+
+    w = World(position_only, points)
+    nav = Navigator(Goal(1.0, 0.0, 2.8, has_theta=True))
+    out = w.run(nav)
+    assert out.success and "after a watched final turn" in out.reason, out.reason
+    assert abs(wrap(w.pose[2] - 2.8)) < 0.1 and nav.frames_lost == 0
+    assert len(nav._final_turns) == 2 and nav._final_turns[0] > 0 > nav._final_turns[1]
+    assert nav._final_turns[1] == pytest.approx(2.8 - 2 * math.pi, abs=0.1)
+    assert min(points(e[1]) for e in w.log) == 40 and sum(points(e[1]) == 40 for e in w.log) <= 3

@@ -152,3 +152,38 @@ def test_the_footprint_keeps_off_unexplored_space_where_a_wall_may_not_be_mapped
     # a robot standing within the radius of unexplored space (its own cell explored) still gets a path away
     back = core.plan(q(start=(2.9, 2.5, math.pi), goal=(1.0, 2.5, math.pi)), grid, pts, "k", 0, "rrtstar")
     assert back.code in (PlanCode.OK, PlanCode.PARTIAL) and len(back.states) > 1
+
+
+def _without_points_above(y: float):
+    from mam.types import MapPointSet
+
+    pts = world()[1]
+    keep = pts.positions[:, 1] < y
+    return MapPointSet(*(getattr(pts, f)[keep] for f in ("ids", "positions", "normals", "d_min", "d_max",
+                                                          "n_visible", "n_found")))
+
+
+def test_a_goal_heading_never_seen_is_released_the_path_ends_at_the_goal_position_certified():
+    """The room's north wall without map points (a view never taken): facing it from (1.0, 2.2) the MAM predicts 0
+    within tolerance_theta of the goal heading, facing south it predicts 10-16. The goal region holds no valid state;
+    the path goes to the goal's position with a free heading, PARTIAL (the heading is not reached), every state
+    above lambda. Without the release the search ends 1.3 m short of the position."""
+    pts, lam, goal = _without_points_above(2.5), 5, (1.0, 2.2, math.pi / 2)
+    p = planner(lam=lam, points=pts)
+    r = p.plan(q(goal=goal, start=(1.0, 0.8, 0.0)))
+    end = r.states[-1]
+    assert r.code == PlanCode.PARTIAL and not r.reaches_goal
+    assert math.hypot(end.x - goal[0], end.y - goal[1]) <= 0.15 and r.distance_to_goal <= 0.15
+    assert abs(wrap_deg(end.theta - goal[2])) > math.degrees(0.5)  # the heading is the executive's turn
+    assert r.stats["goal_heading_released"] == 0
+    assert "goal heading not reached" in r.message and "left to the executive" in r.message
+    assert violations(r, lam=lam, points=pts) == []
+    assert min(s.segment_min_mam for s in r.states[1:]) >= lam
+    off = planner(lam=lam, points=pts, config=RrtConfig(release_goal_heading=False)).plan(q(goal=goal, start=(1.0, 0.8, 0.0)))
+    assert off.code == PlanCode.PARTIAL and off.distance_to_goal > 1.0 and "goal_heading_released" not in off.stats
+    # facing south there keeps lambda: planned to with its heading, as before
+    south = p.plan(q(goal=(1.0, 2.2, -math.pi / 2), start=(1.0, 0.8, 0.0)))
+    assert south.code == PlanCode.OK and south.reaches_goal and "goal_heading_released" not in south.stats
+    # not without allow_partial: the request wants the goal pose itself
+    with pytest.raises(NoValidPath, match="goal heading not reached"):
+        p.plan(q(goal=goal, start=(1.0, 0.8, 0.0), allow_partial=False))
