@@ -664,3 +664,18 @@ def test_final_turn_meeting_a_plain_wall_rotates_back_and_goes_the_other_way_rou
     assert len(nav._final_turns) == 2 and nav._final_turns[0] > 0 > nav._final_turns[1]
     assert nav._final_turns[1] == pytest.approx(2.8 - 2 * math.pi, abs=0.1)
     assert min(points(e[1]) for e in w.log) == 40 and sum(points(e[1]) == 40 for e in w.log) <= 3
+
+
+def test_final_turns_meeting_the_floor_both_ways_end_in_no_progress_not_a_loop():
+    """Every heading but the arrival one is a plain wall at the goal's position: both final turns rotate back at
+    once, and the mission goes on as before (rounds of exploration, NO_PROGRESS), tracking kept throughout."""
+
+    def points(p):
+        return 300 if abs(wrap(p[2])) < 0.3 or p[0] < 0.8 else 40
+
+    w = World(position_only, points)
+    nav = Navigator(Goal(1.0, 0.0, math.pi / 2, has_theta=True))
+    out = w.run(nav, seconds=300.0)
+    assert not out.success and out.cause is Cause.NO_PROGRESS, out
+    assert len(nav._final_turns) == 2 and nav._final_turns[0] > 0 > nav._final_turns[1]
+    assert nav.frames_lost == 0
