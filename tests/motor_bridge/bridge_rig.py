@@ -108,13 +108,26 @@ class Observer:
         s = self.samples()[-(still + 1):]
         return len(s) == still + 1 and all(o.ticks == s[0].ticks for o in s)
 
-    def stop_time_after(self, t_event: float, still: int = 3) -> float:
-        """Seconds from t_event until the encoders stopped changing (first of `still` equal samples)."""
+    def stop_after(self, t_event: float, still: int = 3) -> OdomSample | None:
+        """The first sample at or after t_event (wall, -50 ms) from which the encoders stayed still for `still`
+        more samples; None while they have not."""
         s = [o for o in self.samples() if o.t >= t_event - 0.05]
         for i in range(len(s) - still):
             if all(s[i + k].ticks == s[i].ticks for k in range(1, still + 1)):
-                return max(0.0, s[i].t - t_event)
-        raise AssertionError("the wheels did not stop")
+                return s[i]
+        return None
+
+    def stop_time_after(self, t_event: float, still: int = 3) -> float:
+        """Seconds (wall) from t_event until the encoders stopped changing (first of `still` equal samples)."""
+        stop = self.stop_after(t_event, still)
+        if stop is None:
+            raise AssertionError("the wheels did not stop")
+        return max(0.0, stop.t - t_event)
+
+    def board_seconds(self, t0: float, t1: float, rate: float) -> float:
+        """Board time between two wall times, counted in telemetry frames (one every 1/rate s of board time):
+        the board's own clock, which lags the wall when simavr is starved of CPU."""
+        return sum(1 for o in self.samples() if t0 < o.t <= t1) / rate
 
 
 def distance(a: OdomSample, b: OdomSample) -> float:
