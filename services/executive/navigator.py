@@ -167,6 +167,11 @@ class NavConfig:
     # 0.2 m from the wall it ran along, 21 START_OCCUPIED answers in a row), turn the least to a heading that does
     # (forward or backward, in steps of 45 degrees) and back off along it
     backoff_turning: bool = True
+    # ... and that turn is watched like an exploring turn (at the exploring turn speed, stopped when the associated
+    # points fall under the proximity floor, or fast enough to be under it at the next frame: floor_anticipate),
+    # then rotated back; the next back-off from about there leaves that heading out (paper_env1 seed 1: the turn
+    # of a back-off beside the inner wall of corridor 2 faced the plain outer wall at 0.6 rad/s, 23 features, LOST)
+    backoff_turn_watched: bool = True
     revisit_radius: float = 0.5  # [m] a partial path ending this near where a round ended is asked for again,
     # the optimistic route this time (no shuttling back to a dead end)
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
@@ -287,6 +292,10 @@ class Navigator:
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
         self._final_turns: list[float] = []  # the final turns to the goal heading started (signed) [rad]
+        # the turn of a turning back-off being watched: [floor, turn started (frame stamp), last count or None,
+        # heading it started from, heading it turns to]
+        self._backoff_watch: list | None = None
+        self._backoff_refused: list[tuple[float, float, float]] = []  # (x, y, heading) of back-off turns stopped
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -389,6 +398,7 @@ class Navigator:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
         whichever gains more clearance from the occupied cells; when neither does, a turn and a move that does
         (backoff_turning); None when nothing does."""
+        self._backoff_watch = None
         if obs.grid is None or obs.pose is None:
             return None
         x, y, th = obs.pose.pose
@@ -419,6 +429,9 @@ class Navigator:
             phi = th + k * math.pi / 4
             fwd = abs(wrap(phi - th)) <= math.pi / 2
             psi = wrap(phi if fwd else phi + math.pi)  # the heading to drive with, the nearer to the current one
+            if any(math.hypot(x - rx, y - ry) <= self.cfg.blacklist_radius and abs(wrap(psi - rh)) < math.pi / 8
+                   for rx, ry, rh in self._backoff_refused):
+                continue  # a back-off turn toward it from about here met the floor
             pts = [(x + f * d * math.cos(phi), y + f * d * math.sin(phi)) for f in (0.25, 0.5, 0.75, 1.0)]
             cl = [obs.grid.clearance(px, py) for px, py in pts]
             if min(cl) < min(here, self.cfg.blocked_radius) - 1e-9 or cl[-1] <= here + 0.02:
@@ -431,9 +444,33 @@ class Navigator:
         if best is None:
             return None
         _, (tx, ty), psi, motion = best
+        fcfg = self.cfg.follower
+        if self.cfg.backoff_turn_watched:
+            fcfg = replace(fcfg, turn_speed=min(fcfg.turn_speed, self.cfg.exploration_turn_speed))
+            floor = self.cfg.proximity_floor
+            if obs.tracking is not None and obs.tracking.associated < floor:
+                floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
+            self._backoff_watch = [floor, obs.tracking.stamp if obs.tracking is not None else -math.inf, None, th,
+                                   psi]
         f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(x, y, psi, Motion.TURN, wrap(psi - th)),
-                          Waypoint(tx, ty, psi, motion)], self.cfg.follower)
+                          Waypoint(tx, ty, psi, motion)], fcfg)
         return f if f.segments else None
+
+    def _backoff_turn_meets_floor(self, obs: Observation, f: PathFollower) -> bool:
+        """While the turn of a turning back-off is being made: whether this frame's count is under the floor, or
+        falls fast enough to be under it at the next frame (as exploring turns judge it)."""
+        w, t = self._backoff_watch, obs.tracking
+        seg = f.current
+        if w is None or t is None or seg is None or seg.motion is not Motion.TURN or t.stamp <= w[1]:
+            if seg is not None and seg.motion is not Motion.TURN:
+                self._backoff_watch = None  # the turn is made: the straight move is the planner-free part
+            return False
+        last, w[2] = w[2], (t.stamp, t.associated)
+        if t.associated < w[0]:
+            return True
+        a = self.cfg.floor_anticipate
+        return (a > 0 and last is not None and last[0] < t.stamp and t.associated < a * last[1]
+                and t.associated * t.associated / last[1] < w[0])
 
     def take_blacklist(self) -> list[tuple[float, float]] | None:
         """The blacklist if it changed since the last call (to publish), else None."""
@@ -476,6 +513,18 @@ class Navigator:
                 return self._finish(False, Cause.BLOCKED, f"{self._blocked_in_a_row} new paths in a row were "
                                     f"blocked at once (last: {blocked})")
             self._set(Phase.PLANNING, f"replanning: {blocked}")
+            return Step(STOP)
+        if self._backing_off and self._backoff_watch is not None and self._backoff_turn_meets_floor(obs, f):
+            _, _, _, th0, psi = self._backoff_watch
+            p = obs.pose.pose
+            self._backoff_watch = None
+            self._backoff_refused.append((p[0], p[1], psi))
+            fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed,
+                                                             self.cfg.exploration_turn_speed))
+            # rotate back the way it came (toward the heading it was tracking at), then replan
+            self._follower = _turn_path(p, wrap(th0 - p[2]), fcfg)
+            self._set(Phase.FOLLOWING, f"the back-off turn toward {psi:+.2f} rad met the map-point floor "
+                      f"({obs.tracking.associated} associated): rotating back to {th0:+.2f} rad, then replanning")
             return Step(STOP)
         cmd = f.step(obs.pose.pose, dt)
         if cmd.off_path:
@@ -712,6 +761,7 @@ class Navigator:
             self._floor_stops.append((here[0], here[1], ex._turn_from, here[2]))
         self._follower = None
         self._backing_off = False
+        self._backoff_watch = None
         self._explore = None
         self._recovery = _Recovery(here, self._well, self._retrace_target(here), obs.now, self.cfg, why, obs.grid)
         self._set(Phase.RECOVERING, f"{why} at ({here[0]:.2f}, {here[1]:.2f}): stopped, recovering")

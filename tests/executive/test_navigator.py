@@ -679,3 +679,30 @@ def test_final_turns_meeting_the_floor_both_ways_end_in_no_progress_not_a_loop()
     assert not out.success and out.cause is Cause.NO_PROGRESS, out
     assert len(nav._final_turns) == 2 and nav._final_turns[0] > 0 > nav._final_turns[1]
     assert nav.frames_lost == 0
+
+
+@pytest.mark.parametrize("watched", [True, False])
+def test_the_turn_of_a_back_off_beside_a_wall_is_watched_stopped_at_the_floor_and_not_made_again(watched):
+    """Beside the wall, the back-off that gains the most clearance turns to face south (-90 degrees): there is a
+    plain wall (under the floor from -0.6 rad, LOST beyond -1.0 rad). Watched, the turn stops at the floor, rotates
+    back and the next back-offs leave that heading out (-45 degrees meets the floor too; +45 degrees, backward, is
+    well tracked): the mission succeeds with no frame lost. Unwatched, the turn runs into the plain wall and loses
+    tracking (paper_env1 seed 1 at t=99.2 s)."""
+    w, _ = _beside_a_wall_world(True)
+
+    def points(p):
+        h = wrap(p[2])
+        return 10 if h < -1.0 else 80 if h < -0.6 else 300
+
+    w.points = points
+    nav = Navigator(Goal(0.5, -0.6), NavConfig(occupied_horizon=10.0, backoff_turn_watched=watched))
+    out = w.run(nav)
+    if not watched:
+        assert nav.frames_lost > 0
+        return
+    assert out.success and nav.frames_lost == 0, out
+    refused = [h for _, _, h in nav._backoff_refused]
+    assert refused == [pytest.approx(-math.pi / 2, abs=0.1), pytest.approx(-math.pi / 4, abs=0.1)]
+    assert min(wrap(e[1][2]) for e in w.log) > -1.0  # never into the plain wall
+    turns = [abs(e[3]) for e in w.log if e[4] is Phase.FOLLOWING and e[2] == 0.0 and e[3] != 0.0]
+    assert turns and max(turns[:10]) <= NavConfig().exploration_turn_speed + 1e-9  # the back-off turn: slowly
