@@ -37,7 +37,8 @@ turn that meets the floor for good rotates back, the next attempt going the othe
 (`final_turn_attempts`, then planning as before). Every state the planner returns keeps lambda; the final turn is the
 one motion not certified by the MAM, and it is watched on the real count instead.
 A start or goal refused as occupied is asked again (the start after backing off, along the axis or, beside a wall,
-after a turn) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
+after a turn; that turn is watched like an exploring turn, `backoff_turn_watched`: slowly, stopped at the floor,
+rotated back, its heading left out of the next back-offs from about there) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
 (that many iterations without getting closer to the goal or learning a larger part of the map), TRACKING_LOST
 (recovery did not bring tracking back), PLAN_FAILED, NO_POSE. Frontier clusters that proximity exploration has
 faced (the turn toward them completed) `blacklist_attempts` times without their going away are blacklisted
