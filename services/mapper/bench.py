@@ -16,10 +16,13 @@ simulator's true grid (`World.occupancy_grid`, 0.05 m, cells aligned with the ma
 - `coverage`: the share of the true free space the camera saw (those same rays, from where the floor
   enters the view out to the first true obstacle or max_range) that the map holds free;
 - `false_free_cells`: cells mapped free that lie inside the true occupied cells eroded by one cell
-  (hollow objects, which return no depth, excluded).
+  (hollow objects, which return no depth, excluded);
+- `false_occupied_cells`: cells mapped occupied further than one cell from any true occupied cell.
+`--tilt DEG --lift M` give the mapper the poses a drifting VSLAM reports (base_link pitched nose-up and
+raised; x, y and heading true), which the mapper levels unless `--no-level`.
 Prints a table, then as the very last line one JSON object.
 
-Run: python -m mapper.bench [--worlds maze paper_env1] [--widths 160 320] [--rate 20]
+Run: python -m mapper.bench [--worlds maze paper_env1] [--widths 160 320] [--rate 20] [--tilt 2 --lift 0.05]
 """
 
 from __future__ import annotations
@@ -39,7 +42,7 @@ import numpy as np  # noqa: E402
 from scipy import ndimage  # noqa: E402
 
 from mapper import convert  # noqa: E402
-from mapper.core import CellState, Mapper  # noqa: E402
+from mapper.core import CellState, Mapper, level_camera_pose  # noqa: E402
 from mapper.frontiers import apply_blacklist  # noqa: E402
 from mapper.laser import SliceConfig, scan, slice_geometry  # noqa: E402
 from mapper.node import MapperSettings, mapper_config  # noqa: E402
@@ -133,7 +136,22 @@ def quality(world, m: Mapper, occ, seen_free, seen_occ, origin) -> dict:
             "mapped_occupied": int(mocc.sum()), "false_occupied": false_occ, "seen_free": int(sf.sum())}
 
 
-def run(world_name: str, width: int, rate: float, settings: MapperSettings, robot, seed: int) -> dict:
+def drifted(T: np.ndarray, T_bc: np.ndarray, tilt_deg: float, lift: float) -> np.ndarray:
+    """The camera pose a drifting VSLAM would report: base_link pitched nose-up by tilt_deg and raised by
+    `lift` [m] (docs/vslam.md: the map's height and roll/pitch drift after corners, x, y and yaw do not).
+    Nose-up puts the floor ahead higher the further it is: it rises into the height band."""
+    if not tilt_deg and not lift:
+        return T
+    a = -math.radians(tilt_deg)  # nose-up: a negative rotation about base_link's y axis (left)
+    D = np.eye(4)
+    D[:3, :3] = [[math.cos(a), 0.0, math.sin(a)], [0.0, 1.0, 0.0], [-math.sin(a), 0.0, math.cos(a)]]
+    D[2, 3] = lift
+    Tb = T @ np.linalg.inv(T_bc)
+    return Tb @ D @ T_bc
+
+
+def run(world_name: str, width: int, rate: float, settings: MapperSettings, robot, seed: int,
+        tilt_deg: float = 0.0, lift: float = 0.0) -> dict:
     from replay.render import RgbdCamera, camera_pose
     from replay.world import load_world
 
@@ -154,7 +172,10 @@ def run(world_name: str, width: int, rate: float, settings: MapperSettings, robo
         T = camera_pose(x, y, th, T_bc)
         _, depth = renderer.capture(T, rng)
         w0, c0 = time.perf_counter(), time.process_time()
-        sc = m.prepare_depth(depth, cam, T)
+        Tm = drifted(T, T_bc, tilt_deg, lift)  # the pose the mapper is given (the node's vslam path)
+        if settings.level_pose:
+            Tm = level_camera_pose(Tm, T_bc)
+        sc = m.prepare_depth(depth, cam, Tm)
         m.insert_scan(sc)
         m.sweep_footprint(x, y, th)
         m.integrate_slice(scan(depth, cam, geo, slice_cfg), (x, y, th))
@@ -185,22 +206,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--widths", nargs="+", type=int, default=[160, 320])
     ap.add_argument("--rate", type=float, default=20.0, help="camera frames per second of the drive")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--tilt", type=float, default=0.0,
+                    help="[deg] the poses given to the mapper pitched nose-up by this (a drifting VSLAM's)")
+    ap.add_argument("--lift", type=float, default=0.0, help="[m] and raised by this")
+    ap.add_argument("--no-level", action="store_true", help="the mapper takes the pose's height, roll, pitch")
     a = ap.parse_args(argv)
     robot = load_robot()
-    settings = MapperSettings()
+    settings = MapperSettings(level_pose=not a.no_level)
     print("mapper benchmark: true poses, noisy simulated depth; per-frame pipeline = check + back-projection, "
           "OctoMap insert, footprint, depth slice, projection + layers, frontier clusters, encoded delta")
     rows = {}
     for w in a.widths:
         for name in a.worlds:
-            rows[(w, name)] = run(name, w, a.rate, settings, robot, a.seed)
+            rows[(w, name)] = run(name, w, a.rate, settings, robot, a.seed, a.tilt, a.lift)
     hdr = f"{'world':<11} {'size':>7} {'frames':>6} {'Hz':>6} {'cpu':>5} {'ms p50':>7} {'ms p95':>7} " \
-          f"{'IoU':>5} {'cover':>5} {'falsefree':>9} {'bytes':>7}"
+          f"{'IoU':>5} {'cover':>5} {'falsefree':>9} {'falseocc':>8} {'bytes':>7}"
     print(hdr)
     for (w, name), r in rows.items():
         print(f"{name:<11} {w}x{w * 3 // 4:<3} {r['frames']:>6} {r['hz']:>6.1f} {r['cpu_share']:>5.2f} "
               f"{r['ms_median']:>7.1f} {r['ms_p95']:>7.1f} {r['occupied_iou']:>5.3f} {r['coverage']:>5.3f} "
-              f"{r['false_free_cells']:>9} {r['bytes_median']:>7.0f}")
+              f"{r['false_free_cells']:>9} {r['false_occupied']:>8} {r['bytes_median']:>7.0f}")
 
     def agg(w: int, key: str, fn=np.mean):
         vals = [r[key] for (ww, _), r in rows.items() if ww == w]
@@ -213,10 +238,12 @@ def main(argv: list[str] | None = None) -> int:
            "frame_ms_median_320": agg(320, "ms_median"), "frame_ms_p95_320": agg(320, "ms_p95", np.max),
            "occupied_iou": agg(w0, "occupied_iou", np.min), "coverage": agg(w0, "coverage", np.min),
            "false_free_cells": int(agg(w0, "false_free_cells", np.sum) or 0),
+           "false_occupied_cells": int(agg(w0, "false_occupied", np.sum) or 0),
            "per_world": {f"{name}_{w}": {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()}
                          for (w, name), r in rows.items()},
            "quality_width": w0, "worlds": a.worlds, "camera_rate_hz": a.rate, "resolution_m": settings.resolution,
            "band_m": [settings.band_min, mapper_config(settings, robot).band_max], "max_range_m": settings.max_range,
+           "pose_drift": {"tilt_deg": a.tilt, "lift_m": a.lift}, "level_pose": settings.level_pose,
            "ray_budget": settings.ray_budget, "free_rule": "any", "thick": [settings.thick_radius, settings.thick_threshold],
            "cost": [settings.cost_model, settings.cost_radius, settings.cost_exponent],
            "load_average_1min": os.getloadavg()[0]}

@@ -173,6 +173,18 @@ def pose_matrix(x: float, y: float, theta: float, z: float = 0.0) -> np.ndarray:
     return T
 
 
+def level_camera_pose(T_map_camera: np.ndarray, T_base_camera: np.ndarray) -> np.ndarray:
+    """The camera's pose with base_link put back on the floor: base_link's x, y and heading (the yaw of its
+    x axis in the xy plane, as `pose2d_map_base`) kept, its height, roll and pitch zero, the camera mounted
+    as T_base_camera says. For a robot on a flat floor whose pose source estimates all six degrees of
+    freedom: a VSLAM map drifts in height and roll/pitch (docs/vslam.md: up to 0.45 m and 9 deg after the
+    corners of the paper_env1 detour, while x, y and yaw stay within centimetres), and a floor tilted by a
+    degree rises through the height band's floor (band_min, 0.05 m) about 3 m ahead: a wall that is not there."""
+    T = check_transform(T_map_camera)
+    Tb = T @ np.linalg.inv(np.asarray(T_base_camera, dtype=np.float64))
+    return pose_matrix(float(Tb[0, 3]), float(Tb[1, 3]), math.atan2(Tb[1, 0], Tb[0, 0])) @ T_base_camera
+
+
 def check_transform(T: np.ndarray) -> np.ndarray:
     """A finite rigid 4x4 transform, else BadInput('bad_pose')."""
     T = np.asarray(T, dtype=np.float64)

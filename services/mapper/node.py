@@ -11,7 +11,8 @@ Each depth frame is matched to the pose of its own instant (interpolated; a fram
 pose (`no_pose`), while tracking is LOST or not initialised (`tracking_lost`), with a pose that
 jumped (`pose_jump`), a malformed pose (`bad_pose`), an unreadable frame (`bad_frame`,
 `bad_depth_size`) or no valid depth at all (`no_valid_depth`); single NaN, zero or out-of-range
-pixels are dropped (`depth_pixels_rejected`).
+pixels are dropped (`depth_pixels_rejected`). A VSLAM pose is levelled (`level_pose`, `core.level_camera_pose`):
+its x, y and heading kept, base_link on the floor, since the VSLAM map's height, roll and pitch drift.
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ class MapperSettings(ServiceSettings):
     resolution: float = Field(0.05, gt=0, le=0.5, description="grid cell and voxel edge [m]")
     band_min: float = Field(0.05, ge=0, description="lowest height projected onto the grid [m] (floor noise below)")
     band_max: float = Field(0.0, ge=0, description="highest height [m]; 0: the robot's height, rounded up to a voxel")
+    level_pose: bool = Field(True, description="vslam: keep the pose's x, y and heading only, base_link on the "
+                                               "floor (the VSLAM map's height, roll and pitch drift)")
     max_range: float = Field(4.0, gt=0, description="rays are cut at this range [m] (free space only beyond)")
     ray_budget: int = Field(4000, ge=0, description="most rays per frame after one-per-voxel reduction (0: all)")
     prob_hit: float = Field(0.7, gt=0.5, lt=1)
@@ -173,6 +176,8 @@ class MapperNode(Node):
         trusted = msg.state in TRUSTED
         try:
             T = convert.vslam_T_map_camera(msg, self.T_bc) if trusted else None
+            if T is not None and self.settings.level_pose:
+                T = core.level_camera_pose(T, self.T_bc)
         except core.BadInput as e:
             self._skip("bad_pose_msg", str(e))
             return

@@ -11,7 +11,7 @@ from mapper_helpers import CAM, T_BC, box_scan, planar  # noqa: I001 (tests/mapp
 
 from mapper import frontiers as fr
 from mapper import layers as ly
-from mapper.core import BadInput, CellState, IrReading, Mapper, MapperConfig, RawFlag
+from mapper.core import BadInput, CellState, IrReading, Mapper, MapperConfig, RawFlag, level_camera_pose
 from mapper.laser import Beams, SliceConfig, scan, slice_geometry
 from mapper.octo import OctoConfig, OctoMap3D, _first_per_key
 from runtime.camera import CameraModel
@@ -322,6 +322,47 @@ def test_bad_depth_and_poses_are_refused_and_change_nothing():
     assert len(m.octo) == nodes
     for k, a in before.items():
         np.testing.assert_array_equal(m.layer(k), a, err_msg=k)
+
+
+def _drifted(x, y, th, pitch, lift):
+    """The camera pose a drifting VSLAM reports: base_link at (x, y, th), pitched nose-up by `pitch` [rad]
+    and raised by `lift` [m]."""
+    c, s = math.cos(-pitch), math.sin(-pitch)  # nose-up: a negative rotation about base_link's y axis (left)
+    D = np.eye(4)
+    D[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+    D[2, 3] = lift
+    return planar(x, y, th) @ D @ T_BC
+
+
+def test_level_camera_pose_keeps_x_y_and_heading_and_puts_base_link_on_the_floor():
+    T = _drifted(1.2, -0.4, 0.7, math.radians(9.0), 0.45)  # the drift docs/vslam.md reports after a corner
+    L = level_camera_pose(T, T_BC)
+    np.testing.assert_allclose(L, planar(1.2, -0.4, 0.7) @ T_BC, atol=1e-12)
+    # a roll too, and a pose that is already level is left as it is
+    R = np.eye(4)
+    R[1:3, 1:3] = [[math.cos(0.1), -math.sin(0.1)], [math.sin(0.1), math.cos(0.1)]]
+    np.testing.assert_allclose(level_camera_pose(planar(3.0, 2.0, -2.5) @ R @ T_BC, T_BC),
+                               planar(3.0, 2.0, -2.5) @ T_BC, atol=1e-12)
+    np.testing.assert_allclose(level_camera_pose(planar(-1.0, 0.5, 3.0) @ T_BC, T_BC), planar(-1.0, 0.5, 3.0) @ T_BC,
+                               atol=1e-12)
+    with pytest.raises(BadInput):
+        level_camera_pose(np.full((4, 4), np.nan), T_BC)
+
+
+def test_a_drifted_pitch_draws_the_open_floor_as_a_wall_unless_the_pose_is_levelled():
+    # open floor only (the wall beyond the depth range) seen from the true pose; the pose given to the mapper
+    # is pitched nose-up by 2 deg and 5 cm high, as a drifting VSLAM's: the far floor rises into the band
+    depth = box_scan(CAM, planar(0.0, 0.0, 0.0) @ T_BC, wall_x=50.0)
+    T = _drifted(0.0, 0.0, 0.0, math.radians(2.0), 0.05)
+    raw = Mapper(MapperConfig())
+    raw.integrate_depth(depth, CAM, T)
+    raw.update()
+    assert (raw.state == CellState.OCCUPIED).sum() > 20  # the phantom wall the drift draws
+    m = Mapper(MapperConfig())
+    m.integrate_depth(depth, CAM, level_camera_pose(T, T_BC))
+    m.update()
+    assert (m.state == CellState.OCCUPIED).sum() == 0
+    assert state_at(m, 2.0, 0.0) == CellState.FREE
 
 
 def test_nan_and_out_of_range_pixels_are_dropped_and_counted():

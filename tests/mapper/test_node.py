@@ -210,6 +210,32 @@ def test_frames_are_skipped_with_a_counted_reason_and_never_mapped(rig):
     assert rig.node.health[0] == system.SERVICE_OK  # the service keeps running
 
 
+def test_a_vslam_pose_drifted_in_height_and_pitch_is_levelled_before_mapping(rig):
+    # open floor only (the wall beyond the depth range) seen from the true pose; the VSLAM pose is the true
+    # x, y and heading, but 3 cm high and pitched 2 deg nose-up (its map drifts so after corners,
+    # docs/vslam.md): taken as it is, the floor from about 1 m ahead on lies in the height band, a wall
+    c, s = math.cos(math.radians(-2.0)), math.sin(math.radians(-2.0))
+    D = np.eye(4)
+    D[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+    D[2, 3] = 0.03
+    for i in range(3):
+        x = 0.02 * i
+        rig.put_frame(rgbd(0.05 * i, box_scan(CAM, planar(x, 0.0, 0.0) @ T_BC, 50.0)))
+        rig.pub_pose.put(vpose(0.05 * i, planar(x, 0.0, 0.0) @ D @ T_BC))
+        wait_for(lambda i=i: rig.counters().get("frames_integrated", 0) == i + 1, what=f"frame {i} integrated")
+
+    def seen_far() -> bool:
+        occ = rig.mirror().layers.get("occupancy")
+        if occ is None:
+            return False
+        r, c = rig.mirror().cell_of(2.5, 0.0)
+        return 0 <= r < occ.shape[0] and 0 <= c < occ.shape[1] and occ[r, c] != CellState.UNEXPLORED
+
+    wait_for(seen_far, what="the floor 2.5 m ahead in the grid")
+    occ = rig.mirror().layers["occupancy"]
+    assert int((occ == CellState.OCCUPIED).sum()) == 0
+
+
 def test_odometry_as_the_pose_source_and_ir_into_the_raw_map():
     r = Rig(pose_source="odom")
     try:
