@@ -13,7 +13,7 @@ from mapper_helpers import CAM, T_BC, box_scan, planar  # noqa: I001 (tests/mapp
 
 from mapper.convert import GridMirror
 from mapper.core import CellState
-from mapper.node import MapperNode, MapperSettings
+from mapper.node import LevelledMapperSettings, MapperNode, MapperSettings
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.clock import to_timestamp
 from runtime.msgs import common, drive, map, sensors, slam, system
@@ -54,9 +54,9 @@ def vpose(t: float, T: np.ndarray, state=slam.TRACKING_STATE_OK) -> slam.VslamPo
 
 
 class Rig:
-    def __init__(self, **settings):
+    def __init__(self, settings_cls=MapperSettings, **settings):
         self.hub = Hub()
-        s = MapperSettings(health_period=0.2, publish_period=0.1, map_id_wait=0.0, **settings)
+        s = settings_cls(health_period=0.2, publish_period=0.1, map_id_wait=0.0, **settings)
         self.node = MapperNode(InProcBus("mapper", self.hub), s, robot=ROBOT)
         self.vslam = InProcBus("vslam", self.hub)
         self.cam = InProcBus("camera_ingest", self.hub)
@@ -210,7 +210,8 @@ def test_frames_are_skipped_with_a_counted_reason_and_never_mapped(rig):
     assert rig.node.health[0] == system.SERVICE_OK  # the service keeps running
 
 
-def test_a_vslam_pose_drifted_in_height_and_pitch_is_levelled_before_mapping(rig):
+@pytest.mark.parametrize("settings", [{"level_pose": True}, {}], ids=["level_pose", "levelled_settings"])
+def test_a_vslam_pose_drifted_in_height_and_pitch_is_levelled_before_mapping(settings):
     # open floor only (the wall beyond the depth range) seen from the true pose; the VSLAM pose is the true
     # x, y and heading, but 3 cm high and pitched 2 deg nose-up (its map drifts so after corners,
     # docs/vslam.md): taken as it is, the floor from about 1 m ahead on lies in the height band, a wall
@@ -218,6 +219,14 @@ def test_a_vslam_pose_drifted_in_height_and_pitch_is_levelled_before_mapping(rig
     D = np.eye(4)
     D[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
     D[2, 3] = 0.03
+    rig = Rig(**settings) if settings else Rig(settings_cls=LevelledMapperSettings)
+    try:
+        _levelled(rig, D)
+    finally:
+        rig.close()
+
+
+def _levelled(rig, D):
     for i in range(3):
         x = 0.02 * i
         rig.put_frame(rgbd(0.05 * i, box_scan(CAM, planar(x, 0.0, 0.0) @ T_BC, 50.0)))
