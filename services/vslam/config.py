@@ -32,6 +32,11 @@ class VslamConfig:
         in paper_env2) and the next keyframe came only when the inliers fell below 100 (tracked close points).
         1 keeps a turn's count above about half (twice the keyframes); off until bench-vslam has judged it.
     cull_min_ratio, cull_min_obs: map-point culling (found / visible < 0.25, or fewer than 3 keyframes two keyframes on).
+    cull_keep_found: a point tracking has found in at least this many frames is not culled for having one keyframe
+        (0: ORB-SLAM's rule alone). Without local mapping's fusion a point gets a second keyframe only when a
+        keyframe's own frame matches it; in a turn the keyframes come after the view has moved on, and ORB-SLAM's
+        rule erased points found in 10 or more frames (276 of 635 at one keyframe of paper_env1 seed 1): seen
+        views the MAM then predicted empty. The found-ratio rule still culls the points tracking fails to find.
     ba_window, ba_fixed_max, ba_iterations: local BA over the newest keyframe and up to ba_window - 1 covisible
         ones (free), the other keyframes observing their points (fixed, at most ba_fixed_max), that many iterations.
     max_time_gap: a larger gap between frames [s] drops the motion model (the prior widens the search).
@@ -77,6 +82,7 @@ class VslamConfig:
     keyframe_peak: float = 0.0
     cull_min_ratio: float = 0.25
     cull_min_obs: int = 3
+    cull_keep_found: int = 3
     max_time_gap: float = 1.0
     depth_tol_abs: float = 0.10
     depth_tol_rel: float = 0.05

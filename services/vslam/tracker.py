@@ -520,7 +520,10 @@ class Tracker:
                 continue
             ratio = m.found_ratio(ids)
             age = kf.id - m.first_kf[ids]
-            bad = (ratio < c.cull_min_ratio) | ((age >= 2) & (m.n_obs_w[ids] <= c.cull_min_obs))
+            lone = (age >= 2) & (m.n_obs_w[ids] <= c.cull_min_obs)
+            if c.cull_keep_found > 0:  # found by tracking often enough: confirmed without a second keyframe
+                lone &= m.n_found[ids] < c.cull_keep_found
+            bad = (ratio < c.cull_min_ratio) | lone
             for pid in ids[bad].tolist():
                 m.erase_point(pid)
             rest = ids[~bad & (age < 3)]
