@@ -36,7 +36,9 @@ class VslamConfig:
         (0: ORB-SLAM's rule alone). Without local mapping's fusion a point gets a second keyframe only when a
         keyframe's own frame matches it; in a turn the keyframes come after the view has moved on, and ORB-SLAM's
         rule erased points found in 10 or more frames (276 of 635 at one keyframe of paper_env1 seed 1): seen
-        views the MAM then predicted empty. The found-ratio rule still culls the points tracking fails to find.
+        views the MAM then predicts empty. 3 doubled the map and brought paper_env1 seed 1 to the goal, but the
+        paper_env2 detour (320 px, no odometry) lost 253 frames (0 with 0): such a point is left out of local BA
+        (one observation) and keeps its keyframe's drift. Off until that is solved and benched.
     ba_window, ba_fixed_max, ba_iterations: local BA over the newest keyframe and up to ba_window - 1 covisible
         ones (free), the other keyframes observing their points (fixed, at most ba_fixed_max), that many iterations.
     max_time_gap: a larger gap between frames [s] drops the motion model (the prior widens the search).
@@ -82,7 +84,7 @@ class VslamConfig:
     keyframe_peak: float = 0.0
     cull_min_ratio: float = 0.25
     cull_min_obs: int = 3
-    cull_keep_found: int = 3
+    cull_keep_found: int = 0
     max_time_gap: float = 1.0
     depth_tol_abs: float = 0.10
     depth_tol_rel: float = 0.05

@@ -33,11 +33,11 @@ def _tracker(cfg: VslamConfig) -> tuple[Tracker, Map, np.ndarray]:
     return tr, m, ids
 
 
-@pytest.mark.parametrize("keep", [None, 0])  # the default; ORB-SLAM's rule alone
+@pytest.mark.parametrize("keep", [3, None])  # the found count; the default: ORB-SLAM's rule alone
 def test_a_point_tracking_keeps_finding_is_not_culled_for_having_one_keyframe(keep):
     """Found in 10 of 12 frames (ratio 0.83) but by no keyframe's frame since it was made (a turn moved on before
-    the next keyframe): ORB-SLAM's "one keyframe two keyframes on" rule alone erased it; with the found count it
-    stays. A point found in too few frames still goes by that rule, one tracking fails to find by the ratio rule."""
+    the next keyframe): ORB-SLAM's "one keyframe two keyframes on" rule alone (the default) erases it; with
+    cull_keep_found it stays. A point found in too few frames still goes by that rule, one tracking fails to find by the ratio rule."""
     tr, m, ids = _tracker(VslamConfig() if keep is None else VslamConfig(cull_keep_found=keep))
     found_often, found_once, unfound, fresh_lone = ids.tolist()
     m.n_visible[found_often], m.n_found[found_often] = 12, 10
@@ -47,4 +47,4 @@ def test_a_point_tracking_keeps_finding_is_not_culled_for_having_one_keyframe(ke
     tr._cull(m.keyframes[2], np.zeros(0, np.int64))
     assert m.bad[found_once] and m.bad[unfound]
     assert not m.bad[fresh_lone]
-    assert m.bad[found_often] == (keep == 0)
+    assert m.bad[found_often] == (keep is None)
