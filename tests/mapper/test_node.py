@@ -13,7 +13,7 @@ from mapper_helpers import CAM, T_BC, box_scan, planar  # noqa: I001 (tests/mapp
 
 from mapper.convert import GridMirror
 from mapper.core import CellState
-from mapper.node import MapperNode, MapperSettings
+from mapper.node import LevelledMapperSettings, MapperNode, MapperSettings
 from runtime.bus import Hub, InProcBus, Qos, Role
 from runtime.clock import to_timestamp
 from runtime.msgs import common, drive, map, sensors, slam, system
@@ -54,9 +54,9 @@ def vpose(t: float, T: np.ndarray, state=slam.TRACKING_STATE_OK) -> slam.VslamPo
 
 
 class Rig:
-    def __init__(self, **settings):
+    def __init__(self, settings_cls=MapperSettings, **settings):
         self.hub = Hub()
-        s = MapperSettings(health_period=0.2, publish_period=0.1, map_id_wait=0.0, **settings)
+        s = settings_cls(health_period=0.2, publish_period=0.1, map_id_wait=0.0, **settings)
         self.node = MapperNode(InProcBus("mapper", self.hub), s, robot=ROBOT)
         self.vslam = InProcBus("vslam", self.hub)
         self.cam = InProcBus("camera_ingest", self.hub)
@@ -208,6 +208,41 @@ def test_frames_are_skipped_with_a_counted_reason_and_never_mapped(rig):
     r, c = g.cell_of(0.92, 0.0)
     assert g.layers["occupancy"][r, c] != CellState.OCCUPIED  # the LOST frames' wall at 0.9 m is not in the map
     assert rig.node.health[0] == system.SERVICE_OK  # the service keeps running
+
+
+@pytest.mark.parametrize("settings", [{"level_pose": True}, {}], ids=["level_pose", "levelled_settings"])
+def test_a_vslam_pose_drifted_in_height_and_pitch_is_levelled_before_mapping(settings):
+    # open floor only (the wall beyond the depth range) seen from the true pose; the VSLAM pose is the true
+    # x, y and heading, but 3 cm high and pitched 2 deg nose-up (its map drifts so after corners,
+    # docs/vslam.md): taken as it is, the floor from about 1 m ahead on lies in the height band, a wall
+    c, s = math.cos(math.radians(-2.0)), math.sin(math.radians(-2.0))
+    D = np.eye(4)
+    D[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+    D[2, 3] = 0.03
+    rig = Rig(**settings) if settings else Rig(settings_cls=LevelledMapperSettings)
+    try:
+        _levelled(rig, D)
+    finally:
+        rig.close()
+
+
+def _levelled(rig, D):
+    for i in range(3):
+        x = 0.02 * i
+        rig.put_frame(rgbd(0.05 * i, box_scan(CAM, planar(x, 0.0, 0.0) @ T_BC, 50.0)))
+        rig.pub_pose.put(vpose(0.05 * i, planar(x, 0.0, 0.0) @ D @ T_BC))
+        wait_for(lambda i=i: rig.counters().get("frames_integrated", 0) == i + 1, what=f"frame {i} integrated")
+
+    def seen_far() -> bool:
+        occ = rig.mirror().layers.get("occupancy")
+        if occ is None:
+            return False
+        r, c = rig.mirror().cell_of(2.5, 0.0)
+        return 0 <= r < occ.shape[0] and 0 <= c < occ.shape[1] and occ[r, c] != CellState.UNEXPLORED
+
+    wait_for(seen_far, what="the floor 2.5 m ahead in the grid")
+    occ = rig.mirror().layers["occupancy"]
+    assert int((occ == CellState.OCCUPIED).sum()) == 0
 
 
 def test_odometry_as_the_pose_source_and_ir_into_the_raw_map():
