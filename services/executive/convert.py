@@ -94,7 +94,8 @@ def vslam_pose(m: slam.VslamPose) -> tuple[float, Pose2, bool]:
 
 
 def tracking(m: slam.TrackingState) -> TrackingInfo:
-    return TrackingInfo(tracking_state(m.state), int(m.associated_map_points), from_timestamp(m.header.stamp))
+    return TrackingInfo(tracking_state(m.state), int(m.associated_map_points), from_timestamp(m.header.stamp),
+                        int(m.features))
 
 
 def odometry(m: drive.Odometry) -> tuple[float, Pose2]:

@@ -126,6 +126,14 @@ class NavConfig:
     # slow decay into an unseen textured view (0.9 per frame; the keyframe brings it back) is not stopped earlier.
     # 0: off.
     floor_anticipate: float = 0.75
+    # Every in-place turn that is watched (exploring, looking back, the final turn, a back-off's turn) also stops
+    # and rotates back at once (no wait for a keyframe: a plain wall brings none) when the frame's ORB features
+    # fall under this many, or fall fast (under floor_anticipate of the last frame's) and the same fall once more
+    # goes under it. The associated count lags the view: while there are features the VSLAM's keyframes keep it
+    # up, so a turn onto a plain wall is seen by the features first (paper_env1 seed 1, a back-off's turn:
+    # features 434 -> 294 -> 130 -> 23 = LOST with 300+ associated two frames before; paper_env2 seed 1 with
+    # more points kept: 217 -> 142 -> 86 -> 47 -> 33 while 128 and 115 were associated). 0: off.
+    feature_floor: int = 100
     exploration_radius: float = 1.5  # r [m]
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
@@ -195,6 +203,7 @@ class TrackingInfo:
     state: Tracking
     associated: int  # associated map points of the last frame
     stamp: float  # frame time [s]
+    features: int = -1  # ORB features extracted from the frame (-1: not known)
 
 
 @dataclass(frozen=True)
@@ -466,10 +475,12 @@ class Navigator:
             if seg is not None and seg.motion is not Motion.TURN:
                 self._backoff_watch = None  # the turn is made: the straight move is the planner-free part
             return False
-        last, w[2] = w[2], (t.stamp, t.associated)
+        last, w[2] = w[2], (t.stamp, t.associated, t.features)
         if t.associated < w[0]:
             return True
         a = self.cfg.floor_anticipate
+        if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a):
+            return True
         return (a > 0 and last is not None and last[0] < t.stamp and t.associated < a * last[1]
                 and t.associated * t.associated / last[1] < w[0])
 
@@ -617,7 +628,7 @@ class Navigator:
         fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
         self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait,
                                      max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
-                                     self.cfg.floor_anticipate)
+                                     self.cfg.floor_anticipate, feature_floor=self.cfg.feature_floor)
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
 
@@ -649,7 +660,7 @@ class Navigator:
         fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
         self._explore = _Exploration(p, [(turn, None)], floor, obs.now, fcfg, self.cfg.floor_wait,
                                      max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
-                                     self.cfg.floor_anticipate, final=True)
+                                     self.cfg.floor_anticipate, final=True, feature_floor=self.cfg.feature_floor)
         self._explore.floor_stops = self._floor_stops
         self._set(Phase.EXPLORING, f"{why}: watched final turn of {turn:+.2f} rad to the goal heading "
                   f"{self.goal.theta:+.2f} (attempt {len(self._final_turns)}, floor {floor})")
@@ -869,13 +880,16 @@ class _Exploration:
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
-                 anticipate: float = 0.0, final: bool = False):
+                 anticipate: float = 0.0, final: bool = False, feature_floor: int = 0):
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
         # the final turn to the goal heading: one target, given as a signed turn (either way round); when it
         # completes the robot stays there (no rotating back); a floor stop rotates back as usual
         self.final = final
         self.anticipate = anticipate
         self._last_count: tuple[float, int] | None = None  # (stamp, associated) of the last new tracking frame
+        self.feature_floor = feature_floor
+        self._last_features: tuple[float, int] | None = None  # (stamp, features) of the last frame looked at
+        self.featureless = 0  # turns stopped by the features (a plain wall ahead)
         self.resume = max(resume, floor)
         self.todo = list(targets)  # (heading, frontier centroid)
         self.faced = 0
@@ -904,6 +918,8 @@ class _Exploration:
         s = f"faced {self.faced} of {self.faced + todo}"
         if self.pauses:
             s += f", waited at the map-point floor {self.pauses} times ({self.resumed} went on)"
+        if self.featureless:
+            return s + ", stopped by the features (a plain view ahead)"
         return s + (", stopped at the map-point floor" if self.stopped_by_floor else "")
 
     def step(self, obs: Observation, dt: float) -> Command | None:
@@ -923,6 +939,10 @@ class _Exploration:
                 self._floor_stop(pose, obs.now)
             else:
                 return STOP
+        elif not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
+                and self._featureless(t):
+            self.featureless += 1  # a plain wall ahead: no keyframe will bring points, rotate back at once
+            self._floor_stop(pose, obs.now)
         elif not self._returning and self._turn is not None and t is not None and t.stamp > self._turn_started \
                 and (t.associated < self.floor or self._next_under_floor(t)):
             if self.wait > 0 and t.associated >= self.wait_min:
@@ -957,6 +977,12 @@ class _Exploration:
             return self.step(obs, dt)
         return cmd
 
+    def _featureless(self, t: TrackingInfo) -> bool:
+        last = self._last_features
+        if last is None or last[0] < t.stamp:
+            self._last_features = (t.stamp, t.features)
+        return features_failing(t, last, self.feature_floor, self.anticipate)
+
     def _next_under_floor(self, t: TrackingInfo) -> bool:
         """Whether the count falls fast (under `anticipate` of the last frame's) and that fall, once more, goes
         under the floor."""
@@ -974,6 +1000,18 @@ class _Exploration:
         self._returning = True
         self._turn = _turn_path(pose, -self._net, self.fcfg) if abs(self._net) > self.fcfg.angle_tolerance else None
         self._turn_started = now
+
+
+def features_failing(t: TrackingInfo, last: tuple[float, int] | None, floor: int, anticipate: float) -> bool:
+    """Whether a turn's frame `t` has fewer ORB features than `floor`, or they fall fast (under `anticipate` of the
+    last frame's, `last` = (stamp, features)) and that fall once more (f_k * f_k / f_k-1) goes under `floor`.
+    False when off (floor 0) or the features are not known (-1)."""
+    if floor <= 0 or t.features < 0:
+        return False
+    if t.features < floor:
+        return True
+    return (anticipate > 0 and last is not None and last[1] > 0 and last[0] < t.stamp
+            and t.features < anticipate * last[1] and t.features * t.features / last[1] < floor)
 
 
 def _turn_path(pose: Pose2, turn: float, fcfg: FollowerConfig) -> PathFollower:

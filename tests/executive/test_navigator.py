@@ -21,6 +21,7 @@ from executive.navigator import (
     PlanStatus,
     Tracking,
     TrackingInfo,
+    features_failing,
 )
 from executive.pose import PoseEstimate, wrap
 
@@ -48,6 +49,7 @@ class World:
         self.log: list[tuple] = []
         self.plans: list = []
         self.lost_pose = None
+        self.features = None  # pose -> ORB features of the frame (None: not known, -1)
 
     def observe(self) -> Observation:
         n = self.points(self.pose)
@@ -58,7 +60,8 @@ class World:
             self.lost_pose = None
         pose = PoseEstimate(self.pose if state is Tracking.OK else self.pose, self.t, self.t,
                             state is Tracking.LOST)
-        return Observation(self.t, pose, TrackingInfo(state, n, self.t), self.frontiers, self.grid)
+        f = self.features(self.pose) if self.features is not None else -1
+        return Observation(self.t, pose, TrackingInfo(state, n, self.t, f), self.frontiers, self.grid)
 
     def run(self, nav: Navigator, seconds=200.0):
         while self.t < seconds:
@@ -706,3 +709,46 @@ def test_the_turn_of_a_back_off_beside_a_wall_is_watched_stopped_at_the_floor_an
     assert min(wrap(e[1][2]) for e in w.log) > -1.0  # never into the plain wall
     turns = [abs(e[3]) for e in w.log if e[4] is Phase.FOLLOWING and e[2] == 0.0 and e[3] != 0.0]
     assert turns and max(turns[:10]) <= NavConfig().exploration_turn_speed + 1e-9  # the back-off turn: slowly
+
+
+# features per frame of two turns onto a plain wall in the trials (VSLAM recordings): the associated count
+# stayed high until the features ran out; and a slow decay into a textured view never seen (keyframes follow)
+_BACKOFF_TURN = [880, 806, 743, 664, 541, 434, 294, 130, 23]  # paper_env1 seed 1, LOST at 23
+_EXPLORING_TURN = [433, 435, 455, 396, 338, 323, 275, 217, 142, 86, 47, 33]  # paper_env2 seed 1, more points kept
+_SLOW_DECAY = [int(400 * 0.9 ** k) for k in range(20)]
+
+
+@pytest.mark.parametrize("trace,stop_at", [(_BACKOFF_TURN, 130), (_EXPLORING_TURN, 142), (_SLOW_DECAY, 91)])
+def test_a_turn_is_stopped_by_features_falling_fast_before_they_run_out(trace, stop_at):
+    last, stopped = None, None
+    for k, f in enumerate(trace):
+        t = TrackingInfo(Tracking.OK, 300, float(k), f)
+        if features_failing(t, last, 100, 0.75):
+            stopped = f
+            break
+        last = (t.stamp, f)
+    assert stopped == stop_at
+
+
+def test_features_not_known_or_floor_off_never_stop_a_turn():
+    assert not features_failing(TrackingInfo(Tracking.OK, 300, 1.0), (0.0, 900), 100, 0.75)
+    assert not features_failing(TrackingInfo(Tracking.OK, 300, 1.0, 10), (0.0, 900), 0, 0.75)
+
+
+@pytest.mark.parametrize("feature_floor", [100, 0])
+def test_an_exploring_turn_onto_a_plain_wall_stops_on_the_features_while_the_count_is_still_high(feature_floor):
+    """A frontier at +90 degrees; past +30 degrees the view's features halve every 3 degrees (a plain wall), while
+    the associated count stays at 300 (the keyframes keep it up) until the features run out (< 40): then LOST. The
+    count alone never warns; the features do, and the turn rotates back with no frame lost."""
+    w = World(_one_partial_path_then_nothing(), frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+    w.features = lambda p: int(600 * 0.5 ** (max(0.0, math.degrees(wrap(p[2])) - 30.0) / 3.0))  # noqa: E731
+    w.points = lambda p: 300 if w.features(p) >= 40 else 10  # noqa: E731
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, feature_floor=feature_floor))
+    w.run(nav)
+    if not feature_floor:
+        assert nav.frames_lost > 0
+        return
+    assert nav.frames_lost == 0 and w.lost_pose is None
+    assert min(w.features(e[1]) for e in w.log) >= 60
+    ex = [e for e in w.log if e[4] is Phase.EXPLORING]
+    assert ex and abs(wrap(ex[-1][1][2])) < 0.1  # rotated back to where it started
