@@ -7,7 +7,7 @@ import math
 from executive.follow import Motion, Waypoint
 from executive.gridview import GridState
 from executive.missions import Cause, CommandError, Mission, MissionKind, MissionQueue, MissionSpec
-from executive.navigator import Frontier, PlanAsk, PlanResult, PlanStatus, Tracking, TrackingInfo
+from executive.navigator import Frontier, PlanAsk, PlanResult, PlanStatus, Route, Tracking, TrackingInfo
 from executive.pose import Pose2
 from runtime import codec
 from runtime.clock import from_timestamp, to_timestamp
@@ -146,8 +146,14 @@ def plan_request(ask: PlanAsk, header, mission_id: str, planner: str, time_budge
     return req
 
 
+def route(r: planning.OptimisticRoute) -> Route:
+    return Route(r.distance_to_goal, (r.entry.x, r.entry.y) if r.HasField("entry") else None)
+
+
 def plan_result(rep: planning.PlanReply) -> PlanResult:
     status = _PLAN_STATUS.get(rep.error, PlanStatus.FAILED)
     name = planning.PlanError.Name(rep.error) if rep.error in planning.PlanError.values() else str(rep.error)
     return PlanResult(status, waypoints(rep.path) if status in (PlanStatus.OK, PlanStatus.PARTIAL) else [],
-                      rep.path.reaches_goal, f"{name}: {rep.message}" if rep.message else name)
+                      rep.path.reaches_goal, f"{name}: {rep.message}" if rep.message else name,
+                      route(rep.route_from_start) if rep.HasField("route_from_start") else None,
+                      route(rep.route_from_end) if rep.HasField("route_from_end") else None)

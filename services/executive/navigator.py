@@ -163,6 +163,14 @@ class NavConfig:
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
     # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)
     no_shuttle: bool = True
+    # Progress and "where a round already ended" judged by the planner's optimistic route to the goal (cost-to-go
+    # through free and unexplored space, walls grown: PlanResult.route_start / route_end) instead of the straight
+    # line, when the planner reports it: in paper_env2 the corridor point under the goal is the nearest place in
+    # straight line (3.9 m through the wall) and a dead end; the way round (east, through the doorway) first leads
+    # away from the goal in straight line. A place's route distance is that of the last plan from it, or to it
+    # (the end of the path followed), within route_match_radius.
+    route_progress: bool = True
+    route_match_radius: float = 0.3  # [m]
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -200,11 +208,22 @@ class PlanAsk:
 
 
 @dataclass(frozen=True)
+class Route:
+    """The planner's optimistic route from a place to the goal (PlanReply.route_from_start / route_from_end):
+    cost-to-go [m] through free and unexplored space, walls grown, and where it first enters unexplored space."""
+
+    distance: float
+    entry: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
 class PlanResult:
     status: PlanStatus
     path: Sequence[Waypoint] = ()
     reaches_goal: bool = False
     message: str = ""
+    route_start: Route | None = None  # from the request's start (a plan short of the goal, or NO_VALID_PATH)
+    route_end: Route | None = None  # from the path's last state
 
 
 @dataclass(frozen=True)
@@ -270,6 +289,9 @@ class Navigator:
         self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
+        self._asked_from: Pose2 | None = None  # the start of the pending plan request
+        self._best_route = math.inf  # the least optimistic route distance to the goal at a round end
+        self._routes: list[tuple[float, float, Route]] = []  # (x, y, route): the last plan's start and path end
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -313,16 +335,22 @@ class Navigator:
                 self._set(Phase.FOLLOWING, f"backing off {self.cfg.backoff_distance:g} m from the obstacle before "
                           f"replanning ({res.message})")
                 return
+        if res.route_start is not None or res.route_end is not None:
+            self._routes = []
+            if res.route_start is not None and self._asked_from is not None:
+                self._routes.append((self._asked_from[0], self._asked_from[1], res.route_start))
+            if res.route_end is not None and res.path:
+                self._routes.append((res.path[-1].x, res.path[-1].y, res.route_end))
         if res.status in (PlanStatus.OK, PlanStatus.PARTIAL):
             self._plan_failures = 0
             self._backoffs = 0
             self._backing_off = False
-            if not res.reaches_goal and not self._asked_optimistic and res.path and self._revisits(res.path[-1]):
+            if not res.reaches_goal and not self._asked_optimistic and res.path and self._revisits(res.path[-1], res):
                 self._optimistic_next = True
                 self.reason = ("the partial path ends where a round already ended; asking for the optimistic route "
                                "instead")
                 return
-            if not res.reaches_goal and self._asked_optimistic and res.path and self._revisits(res.path[-1]) \
+            if not res.reaches_goal and self._asked_optimistic and res.path and self._revisits(res.path[-1], res) \
                     and self.cfg.no_shuttle:
                 # the optimistic route leads back to where a round ended too: following either would shuttle
                 # between the two; this round ends here (exploration, progress count)
@@ -363,8 +391,25 @@ class Navigator:
             self._retry_at = obs.now + self.cfg.plan_retry_delay
             self.reason = f"planner: {res.status.value}: {res.message}; retrying"
 
-    def _revisits(self, end: Waypoint) -> bool:
+    def _revisits(self, end: Waypoint, res: PlanResult | None = None) -> bool:
+        """Whether a partial path leads nowhere new: with the planner's optimistic routes (and route_progress),
+        when its end is no nearer the goal along them than the start (by progress_epsilon; both on the map the plan
+        was made on: the dead end below a goal behind a wall, from the way round it); else when it ends within
+        revisit_radius of where a round already ended."""
+        if self.cfg.route_progress and res is not None and res.route_end is not None \
+                and res.route_start is not None and math.isfinite(res.route_start.distance):
+            return res.route_end.distance > res.route_start.distance - self.cfg.progress_epsilon
         return any(math.hypot(end.x - x, end.y - y) <= self.cfg.revisit_radius for x, y in self._round_ends)
+
+    def _route_here(self, obs: Observation) -> Route | None:
+        """The optimistic route from where the robot stands: the last plan's, from its start or its path's end,
+        whichever lies within route_match_radius (the nearer); None when neither does."""
+        if obs.pose is None:
+            return None
+        p = obs.pose.pose
+        near = [(math.hypot(p[0] - x, p[1] - y), r) for x, y, r in self._routes]
+        near = [(d, r) for d, r in near if d <= self.cfg.route_match_radius and math.isfinite(r.distance)]
+        return min(near, key=lambda o: o[0])[1] if near else None
 
     def _backoff(self, obs: Observation) -> PathFollower | None:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
@@ -444,6 +489,7 @@ class Navigator:
         self._plan_pending = True
         self.plans += 1
         self._asked_optimistic, self._optimistic_next = self._optimistic_next, False
+        self._asked_from = obs.pose.pose
         return Step(STOP, plan=PlanAsk(obs.pose.pose, self.goal, self.plans, self._asked_optimistic))
 
     def _following(self, obs: Observation, dt: float) -> Step:
@@ -512,14 +558,23 @@ class Navigator:
         # a goal behind a wall is approached the way round it, further from it for a while: what the robot
         # learnt of the map counts as progress too
         learnt = known > self._known * (1.0 + self.cfg.progress_known)
-        if d < self._best - self.cfg.progress_epsilon or learnt:
+        route = self._route_here(obs) if self.cfg.route_progress else None
+        if route is not None:  # along the optimistic route, not in straight line
+            closer = route.distance < self._best_route - self.cfg.progress_epsilon
+        else:
+            closer = d < self._best - self.cfg.progress_epsilon
+        if closer or learnt:
             self._best, self._stall = min(d, self._best), 0
+            if route is not None:
+                self._best_route = min(self._best_route, route.distance)
             self._known = max(known, self._known)
         else:
             self._stall += 1
             if self._stall >= self.cfg.no_progress_iterations:
+                best = (f"{self._best_route:.2f} m to the goal along the optimistic route" if math.isfinite(
+                    self._best_route) else f"{self._best:.2f} m to the goal")
                 self._finish(False, Cause.NO_PROGRESS, f"{self._stall} rounds without getting closer than "
-                             f"{self._best:.2f} m to the goal (last: {why})")
+                             f"{best} (last: {why})")
                 return
         assert obs.pose is not None
         targets = self._exploration_targets(obs)

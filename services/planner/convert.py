@@ -79,6 +79,17 @@ def plan_reply(rep, res: PlanResult, goal) -> None:
     rep.first_solution_time = res.first_solution_time
     path_msg(res.states, rep.path, lam=res.min_map_points, step=res.check_step, angle_step=res.check_angle_step,
              goal=goal, reaches=res.reaches_goal)
+    optimistic_route(res.route_start, rep.route_from_start)
+    optimistic_route(res.route_end, rep.route_from_end)
+
+
+def optimistic_route(info, out) -> None:
+    """planner.optroute.RouteInfo -> robot.planning.v1.OptimisticRoute (left unset for None)."""
+    if info is None:
+        return
+    out.distance_to_goal = float(info.distance)
+    if info.entry is not None:
+        out.entry.x, out.entry.y = info.entry
 
 
 def error_code(code: PlanCode) -> int:

@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 import mam
-from planner import gridsearch, tsp
+from planner import gridsearch, optroute, tsp
 from planner.grid import CELL_FREE, CELL_OCCUPIED, CELL_UNEXPLORED, PlanningGrid
 from planner.motion import Motion, PathState, path_length, path_rotation, wrap
 from planner.rrtstar import (
@@ -38,7 +38,7 @@ from planner.validity import StateChecker, ValidityConfig
 PLANNERS = ("rrtstar_feature", "rrtstar", "astar")
 # Optimistic routes count a step through unexplored space this many times its length: a wall not seen yet is
 # probably there, so a short cut through the unknown is worth a look only when it is much shorter.
-UNKNOWN_FACTOR = 3.0
+UNKNOWN_FACTOR = optroute.UNKNOWN_FACTOR
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,7 @@ class CoreConfig:
     cost_weight: float = 1.0
     workspace: tuple[float, float, float, float] | None = None
     optimistic: bool = True  # goal in unexplored space and no way nearer it: toward the place nearest it optimistically
+    report_route: bool = True  # a plan short of the goal reports the optimistic route (PlannerCore.plan)
 
 
 class PlannerCore:
@@ -65,6 +66,8 @@ class PlannerCore:
         self._model = None
         self._checker_key = None
         self._checker: StateChecker | None = None
+        self._field_key = None  # the optimistic route field of the request being answered
+        self._field_cache: optroute.RouteField | None = None
 
     # ---- maps -----------------------------------------------------------------------------------
     def _model_for(self, points: mam.MapPointSet, points_key, grid: PlanningGrid):
@@ -91,6 +94,29 @@ class PlannerCore:
     # ---- plan -----------------------------------------------------------------------------------
     def plan(self, q: PlanQuery, grid: PlanningGrid | None, points: mam.MapPointSet | None, points_key,
              lam: int | None = None, planner: str = "") -> PlanResult:
+        """The path (OK or PARTIAL) or a PlanFailure raised. A path that does not reach the goal, and a NoValidPath,
+        carry the optimistic route from the start (`route_start`) and, a path, from its last state (`route_end`):
+        the cost-to-go along routes through free and unexplored space and where they enter the unexplored
+        (planner.optroute), for the executive's progress test and exploring turns."""
+        self._field_key = self._field_cache = None
+        try:
+            res = self._plan(q, grid, points, points_key, lam, planner)
+        except NoValidPath as e:
+            if grid is not None and self.config.report_route:
+                field = self._field(grid, q)
+                e.route_start = field.info(q.start[0], q.start[1]) if field is not None else None
+            raise
+        if not res.reaches_goal and self.config.report_route and res.states:
+            field = self._field(grid, q)
+            if field is not None:
+                last = res.states[-1]
+                res.route_start = field.info(q.start[0], q.start[1])
+                res.route_end = field.info(last.x, last.y)
+        self._field_key = self._field_cache = None
+        return res
+
+    def _plan(self, q: PlanQuery, grid: PlanningGrid | None, points: mam.MapPointSet | None, points_key,
+              lam: int | None = None, planner: str = "") -> PlanResult:
         planner = planner or "rrtstar_feature"
         if planner not in PLANNERS:
             raise InvalidRequest(f"unknown planner {planner!r} ({', '.join(PLANNERS)})")
@@ -133,39 +159,28 @@ class PlannerCore:
                        f"{sub[1]:.2f}); ends {dist:.2f} m from the goal")
         return res
 
+    def _field(self, grid: PlanningGrid, q: PlanQuery) -> optroute.RouteField | None:
+        """The optimistic route field toward q's goal on this grid (one per request: cached on the query)."""
+        key = (grid.map_id, grid.version, q.goal[0], q.goal[1])
+        if self._field_key != key:
+            self._field_cache = optroute.route_field(grid, self.config.occupied_radius, q.goal[:2], UNKNOWN_FACTOR)
+            self._field_key = key
+        return self._field_cache
+
     def _subgoal(self, grid: PlanningGrid, q: PlanQuery) -> tuple[float, float, float] | None:
         """The known, valid place reachable from the start (in known space) that is nearest to the goal along
         routes that may cross unexplored space (the optimistic assumption of navigation in unknown space); None
         when that is no nearer than the start or there is no such route. So a goal behind a wall is approached
         the way round it, not by the state nearest to it in straight line (env2's dead end below the goal)."""
         from scipy import ndimage
-        from scipy.sparse import coo_matrix, vstack
-        from scipy.sparse import hstack as sp_hstack
-        from scipy.sparse.csgraph import dijkstra
 
-        gs = gridsearch.GridSearch(grid, self.config.occupied_radius, 0.0, through_unknown=True)
+        field = self._field(grid, q)
+        if field is None:
+            return None
+        togo = field.togo
         rows, cols = grid.shape
-        n = rows * cols
         r, c = np.mgrid[0:rows, 0:cols]
         xc, yc = grid.cell_center(r.ravel(), c.ravel())
-        # a virtual source: the goal's cell when it lies in the grid, else every passable cell on the grid's edge at
-        # the cost of a straight line through unexplored space from it to the goal (outside the grid nothing is known)
-        gr, gc = (int(v) for v in grid.cell_of(q.goal[0], q.goal[1]))
-        if 0 <= gr < rows and 0 <= gc < cols and gs.passable[gr, gc]:
-            seeds, cost0 = np.array([gr * cols + gc]), np.zeros(1)
-        else:
-            edge = np.zeros((rows, cols), bool)
-            edge[0, :] = edge[-1, :] = edge[:, 0] = edge[:, -1] = True
-            if 0 <= gr < rows and 0 <= gc < cols:  # a goal cell within the robot's radius of a wall: the cells round it
-                edge[max(0, gr - 4):gr + 5, max(0, gc - 4):gc + 5] = True
-            seeds = np.flatnonzero((edge & gs.passable).ravel())
-            if seeds.size == 0:
-                return None
-            cost0 = UNKNOWN_FACTOR * np.hypot(xc[seeds] - q.goal[0], yc[seeds] - q.goal[1])
-        G = gs._graph(UNKNOWN_FACTOR)
-        src = coo_matrix((cost0 + 1e-9, (np.zeros(seeds.size, np.int64), seeds)), shape=(1, n + 1))
-        G = vstack([sp_hstack([G, coo_matrix((n, 1))]), src]).tocsr()
-        togo = dijkstra(G, indices=n)[:n].reshape(rows, cols)
         known = self._checker.grid_valid(np.column_stack([xc, yc, np.zeros(xc.size)]), search=True).reshape(rows, cols)
         sr, sc = (int(v) for v in grid.cell_of(q.start[0], q.start[1]))
         known[sr, sc] = True

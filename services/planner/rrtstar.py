@@ -72,6 +72,8 @@ class PlanFailure(Exception):
 
     code = PlanCode.INTERNAL_ERROR
 
+    route_start = None  # planner.optroute.RouteInfo from the start (PlannerCore, on NoValidPath)
+
     def __init__(self, message: str, iterations: int = 0, planning_time: float = 0.0):
         super().__init__(message)
         self.iterations = iterations
@@ -192,6 +194,10 @@ class PlanResult:
     exact: bool = False  # OMPL found an exact solution
     certified_cut: bool = False  # certification cut the path short
     stats: dict = field(default_factory=dict)
+    # the optimistic route (planner.optroute.RouteInfo) from the start and from the last state: set by PlannerCore
+    # for a path short of the goal
+    route_start: object = None
+    route_end: object = None
 
 
 def search_margin_for(config: RrtConfig) -> float:

@@ -19,6 +19,7 @@ from executive.navigator import (
     Phase,
     PlanResult,
     PlanStatus,
+    Route,
     Tracking,
     TrackingInfo,
 )
@@ -604,3 +605,78 @@ def test_no_shuttling_when_the_optimistic_route_also_leads_back_to_where_a_round
         assert out.cause is Cause.NO_PROGRESS and crossings <= 2, (out, crossings)
     else:
         assert crossings > 2
+
+
+# ---- progress along the optimistic route (PlanResult.route_start / route_end) ----------------------------------
+# A corridor along y = 0 with the goal (0, 3) behind its north wall; the way round is east, through an opening at
+# x = 5: the optimistic route's distance from (x, y) in the corridor is (5 - x) + 8 whatever y (the corridor's north
+# side under the goal is a dead end), while the straight line to the goal grows as the robot goes east.
+def _route(x: float, y: float) -> Route:
+    return Route(abs(5.0 - x) + 8.0, (5.0, 1.0))
+
+
+def _corridor_planner(dead_end: bool):
+    """Plain plans: the state nearest the goal in straight line, (x, 0.8) below it, while the robot is in the
+    corridor's middle (dead_end), else 1 m further east; optimistic ones: 1 m further east. From x >= 4.5 the
+    goal is in sight (a plan reaching it)."""
+    def planner(world, start, goal):
+        x, y = start[0], start[1]
+        if x >= 4.5:
+            return direct(world, start, goal)
+        if dead_end and not world.plans[-1].optimistic:
+            if y > 0.5:
+                return PlanResult(PlanStatus.NO_VALID_PATH, message="nothing nearer the goal",
+                                  route_start=_route(x, y))
+            end = (x, 0.8)
+        else:
+            end = (x + 1.0, 0.0)
+        return PlanResult(PlanStatus.PARTIAL, tft(start, *end), False, "partial", _route(x, y), _route(*end))
+    return planner
+
+
+@pytest.mark.parametrize("route_progress", [True, False])
+def test_progress_is_judged_along_the_optimistic_route_not_in_straight_line(route_progress):
+    """Going east is the way round: the straight line to the goal grows every round (no progress in straight
+    line), the optimistic route's distance falls."""
+    w = World(_corridor_planner(dead_end=False))
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=3, look_around=False,
+                                               route_progress=route_progress))
+    out = w.run(nav)
+    if route_progress:
+        assert out.success, out
+        assert nav.proximity_explorations >= 4
+    else:
+        assert out.cause is Cause.NO_PROGRESS and "3 rounds" in out.reason, out
+
+
+@pytest.mark.parametrize("route_progress", [True, False])
+def test_a_partial_path_no_nearer_along_the_optimistic_route_is_asked_for_again_optimistically(route_progress):
+    """The plain plan's end (x, 0.8) is nearer the goal in straight line and a place no round has ended at, but
+    no nearer along the optimistic route than the start: the navigator asks for the optimistic route at once,
+    and never goes into the dead end."""
+    w = World(_corridor_planner(dead_end=True))
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=3, look_around=False,
+                                               route_progress=route_progress))
+    out = w.run(nav)
+    east = next((e[0] for e in w.log if e[1][0] >= 4.45), math.inf)  # the goal in sight from there on
+    north = max(e[1][1] for e in w.log if e[0] < east)
+    if route_progress:
+        assert out.success, out
+        assert w.plans[1].optimistic and north < 0.2, (w.plans[:2], north)
+    else:
+        assert not out.success and north > 0.6, (out, north)
+
+
+def test_the_route_of_a_place_is_the_last_plans_from_its_start_or_to_its_end():
+    """The progress test takes the optimistic route of the place the robot stands at: the plan's start (a round
+    ending there) or its path's end (a round ending at the end of the path), within route_match_radius."""
+    nav = Navigator(Goal(0.0, 3.0))
+    obs = Observation(0.0, PoseEstimate((1.0, 0.0, 0.0), 0.0, 0.0, False), TrackingInfo(Tracking.OK, 300, 0.0))
+    nav.phase = Phase.PLANNING
+    nav._asked_from = (1.0, 0.0, 0.0)
+    nav.plan_result(PlanResult(PlanStatus.PARTIAL, tft((1.0, 0.0, 0.0), 2.0, 0.0), False, "", Route(12.0),
+                               Route(11.0, (5.0, 1.0))), obs)
+    at = lambda x, y: Observation(0.0, PoseEstimate((x, y, 0.0), 0.0, 0.0, False), None)  # noqa: E731
+    assert nav._route_here(at(1.1, 0.0)).distance == 12.0
+    assert nav._route_here(at(1.95, 0.1)) == Route(11.0, (5.0, 1.0))
+    assert nav._route_here(at(1.5, 0.0)) is None

@@ -136,7 +136,7 @@ class PlanRequest(_message.Message):
     def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., start: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[FeatureConstraint, _Mapping]] = ..., planner: _Optional[str] = ..., time_budget: _Optional[float] = ..., iteration_budget: _Optional[int] = ..., seed: _Optional[int] = ..., allow_partial: _Optional[bool] = ..., min_grid_version: _Optional[int] = ..., min_map_points_version: _Optional[int] = ..., prefer_optimistic_route: _Optional[bool] = ...) -> None: ...
 
 class PlanReply(_message.Message):
-    __slots__ = ("header", "id", "error", "message", "path", "planning_time", "iterations", "first_solution_time", "map_id", "grid_version", "map_points_version")
+    __slots__ = ("header", "id", "error", "message", "path", "planning_time", "iterations", "first_solution_time", "map_id", "grid_version", "map_points_version", "route_from_start", "route_from_end")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ID_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
@@ -148,6 +148,8 @@ class PlanReply(_message.Message):
     MAP_ID_FIELD_NUMBER: _ClassVar[int]
     GRID_VERSION_FIELD_NUMBER: _ClassVar[int]
     MAP_POINTS_VERSION_FIELD_NUMBER: _ClassVar[int]
+    ROUTE_FROM_START_FIELD_NUMBER: _ClassVar[int]
+    ROUTE_FROM_END_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     id: str
     error: PlanError
@@ -159,7 +161,17 @@ class PlanReply(_message.Message):
     map_id: str
     grid_version: int
     map_points_version: int
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., error: _Optional[_Union[PlanError, str]] = ..., message: _Optional[str] = ..., path: _Optional[_Union[Path, _Mapping]] = ..., planning_time: _Optional[float] = ..., iterations: _Optional[int] = ..., first_solution_time: _Optional[float] = ..., map_id: _Optional[str] = ..., grid_version: _Optional[int] = ..., map_points_version: _Optional[int] = ...) -> None: ...
+    route_from_start: OptimisticRoute
+    route_from_end: OptimisticRoute
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., error: _Optional[_Union[PlanError, str]] = ..., message: _Optional[str] = ..., path: _Optional[_Union[Path, _Mapping]] = ..., planning_time: _Optional[float] = ..., iterations: _Optional[int] = ..., first_solution_time: _Optional[float] = ..., map_id: _Optional[str] = ..., grid_version: _Optional[int] = ..., map_points_version: _Optional[int] = ..., route_from_start: _Optional[_Union[OptimisticRoute, _Mapping]] = ..., route_from_end: _Optional[_Union[OptimisticRoute, _Mapping]] = ...) -> None: ...
+
+class OptimisticRoute(_message.Message):
+    __slots__ = ("distance_to_goal", "entry")
+    DISTANCE_TO_GOAL_FIELD_NUMBER: _ClassVar[int]
+    ENTRY_FIELD_NUMBER: _ClassVar[int]
+    distance_to_goal: float
+    entry: _common_pb2.Point2D
+    def __init__(self, distance_to_goal: _Optional[float] = ..., entry: _Optional[_Union[_common_pb2.Point2D, _Mapping]] = ...) -> None: ...
 
 class RouteRequest(_message.Message):
     __slots__ = ("header", "id", "start", "goal", "target", "tolerance_xy")

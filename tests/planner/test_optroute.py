@@ -1,0 +1,103 @@
+"""The optimistic route (planner.optroute) and what PlannerCore.plan reports of it."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from planner_helpers import LAMBDA, MAM, RADIUS, camera, with_unexplored, world
+
+from planner.core import CoreConfig, PlannerCore
+from planner.grid import CELL_FREE, CELL_OCCUPIED, CELL_UNEXPLORED, PlanningGrid
+from planner.optroute import UNKNOWN_FACTOR, route_field
+from planner.rrtstar import NoValidPath, PlanCode, PlanQuery
+
+GOAL = (3.5, 0.6)  # beyond x = 2.55 (unexplored), behind the partial wall x 2.4..2.5, y 0..1.9
+
+
+def _grid():
+    g, pts, _ = world()
+    return with_unexplored(g, 2.55), pts
+
+
+def test_the_dead_end_below_a_goal_behind_a_wall_is_further_along_the_route_than_the_way_round():
+    """In straight line the dead end against the wall is the nearest place to the goal; along the optimistic
+    route (round the wall's end) it is further than a place by the wall's end, and the route from either enters
+    the unexplored beyond the wall's end (y > 1.9)."""
+    grid, _ = _grid()
+    f = route_field(grid, RADIUS, GOAL)
+    dead_end, way_round = (2.17, 0.6), (2.2, 2.4)
+    assert math.dist(dead_end, GOAL) < math.dist(way_round, GOAL)
+    a, b = f.info(*dead_end), f.info(*way_round)
+    assert b.distance < a.distance - 1.0, (a, b)
+    for i in (a, b):
+        assert i.entry is not None and i.entry[1] > 1.9 and i.entry[0] >= 2.55, i
+        assert i.entry_distance < i.distance
+
+
+def test_route_distance_in_open_explored_space_is_about_the_straight_line():
+    occ = np.full((40, 60), CELL_FREE, np.uint8)
+    grid = PlanningGrid(occ, 0.05, (0.0, 0.0), map_id="open", version=1)
+    f = route_field(grid, RADIUS, (2.5, 1.0))
+    i = f.info(0.5, 1.0)
+    assert abs(i.distance - 2.0) < 0.1 and i.entry is None, i
+    occ[:, 40:] = CELL_UNEXPLORED  # x >= 2.0 unexplored: that part costs UNKNOWN_FACTOR times its length
+    grid = PlanningGrid(occ, 0.05, (0.0, 0.0), map_id="open", version=2)
+    i = route_field(grid, RADIUS, (2.5, 1.0)).info(0.5, 1.0)
+    assert abs(i.distance - (1.5 + UNKNOWN_FACTOR * 0.5)) < 0.15 and i.entry is not None and 1.95 < i.entry[0] < 2.1, i
+
+
+def test_a_wall_with_no_way_round_leaves_no_route():
+    occ = np.full((40, 60), CELL_FREE, np.uint8)
+    occ[:, 30] = CELL_OCCUPIED
+    grid = PlanningGrid(occ, 0.05, (0.0, 0.0), map_id="closed", version=1)
+    assert math.isinf(route_field(grid, RADIUS, (2.5, 1.0)).info(0.5, 1.0).distance)
+
+
+def test_a_plan_short_of_the_goal_reports_the_optimistic_route_from_its_start_and_its_end():
+    grid, pts = _grid()
+    core = PlannerCore(CoreConfig(RADIUS, LAMBDA, mam=MAM), camera())
+    back = (1.2, 0.6, 0.0)
+    q = PlanQuery(back, (*GOAL, 0.0), time_budget=0.0, iteration_budget=300, seed=1, prefer_optimistic=True)
+    r = core.plan(q, grid, pts, ("test", 1), lam=0)
+    assert r.code == PlanCode.PARTIAL and r.route_start is not None and r.route_end is not None
+    f = route_field(grid, RADIUS, GOAL)
+    last = r.states[-1]
+    assert r.route_start.distance == f.info(*back[:2]).distance
+    assert r.route_end.distance == f.info(last.x, last.y).distance < r.route_start.distance
+    quiet = PlannerCore(CoreConfig(RADIUS, LAMBDA, mam=MAM, report_route=False), camera())
+    r = quiet.plan(q, grid, pts, ("test", 1), lam=0)
+    assert r.route_start is None and r.route_end is None
+
+
+def test_no_valid_path_carries_the_optimistic_route_from_the_start():
+    grid, pts = _grid()
+    core = PlannerCore(CoreConfig(RADIUS, LAMBDA, optimistic=False, mam=MAM), camera())
+    dead_end = (2.17, 0.6, 0.0)
+    try:
+        core.plan(PlanQuery(dead_end, (*GOAL, 0.0), time_budget=0.0, iteration_budget=300, seed=1), grid, pts,
+                  ("test", 1))
+    except NoValidPath as e:
+        assert e.route_start is not None and e.route_start.distance == route_field(grid, RADIUS, GOAL).info(
+            *dead_end[:2]).distance
+    else:
+        raise AssertionError("expected NoValidPath from the dead end")
+
+
+def test_the_routes_go_through_the_plan_reply_to_the_executive():
+    from executive import convert as exec_convert
+    from planner import convert
+    from planner.motion import Motion, PathState
+    from planner.optroute import RouteInfo
+    from planner.rrtstar import PlanResult
+    from runtime.msgs import planning
+
+    states = [PathState(0.0, 0.0, 0.0, Motion.START), PathState(1.0, 0.0, 0.0, Motion.FORWARD)]
+    res = PlanResult(PlanCode.PARTIAL, states, 1.0, 0.0, False, 2.0, 0.1, -1.0, 10, 60, 0.01, 0.02,
+                     route_start=RouteInfo(9.5, (4.0, 2.0), 6.0), route_end=RouteInfo(8.5))
+    rep = planning.PlanReply()
+    convert.plan_reply(rep, res, (3.0, 0.0, 0.0))
+    got = exec_convert.plan_result(planning.PlanReply.FromString(rep.SerializeToString()))
+    assert got.route_start.distance == 9.5 and got.route_start.entry == (4.0, 2.0)
+    assert got.route_end.distance == 8.5 and got.route_end.entry is None
+    assert exec_convert.plan_result(planning.PlanReply(error=planning.PLAN_OK)).route_start is None
