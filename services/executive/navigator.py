@@ -171,6 +171,12 @@ class NavConfig:
     # (the end of the path followed), within route_match_radius.
     route_progress: bool = True
     route_match_radius: float = 0.3  # [m]
+    # A round's exploring turns face first the frontier the optimistic route passes through (the cluster within
+    # route_entry_radius of where the route from here enters unexplored space; or, with none there, that place's
+    # heading), when it is in line of sight: the next plan can extend there only once the map has points seen
+    # from that heading (the MAM predicts ~0 for views never taken). Off: nearest turn first.
+    route_exploring: bool = True
+    route_entry_radius: float = 0.6  # [m]
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -621,7 +627,34 @@ class Navigator:
         there is none, toward the `far_targets` nearest ones in line of sight further away (rotating in place
         costs nothing, and standing with nothing to explore only waits for the maps to change)."""
         near = self._targets(obs, 0.0, self.cfg.exploration_radius)
-        return near or self._targets(obs, self.cfg.exploration_radius, math.inf)[: self.cfg.far_targets]
+        targets = near or self._targets(obs, self.cfg.exploration_radius, math.inf)[: self.cfg.far_targets]
+        first = self._route_target(obs) if self.cfg.route_exploring else None
+        if first is None:
+            return targets
+        return [first] + [t for t in targets if t[1] is None or first[1] is None or _dist(t[1], first[1]) > 1e-9]
+
+    def _route_target(self, obs: Observation) -> tuple[float, tuple[float, float] | None] | None:
+        """(heading, frontier centroid or None) of the place where the optimistic route from here enters unexplored
+        space: the nearest frontier cluster within route_entry_radius of it (not blacklisted, in line of sight),
+        else the entry itself in line of sight; None when there is neither, or it lies beyond a floor stop."""
+        route = self._route_here(obs)
+        if route is None or route.entry is None or obs.pose is None:
+            return None
+        p, e = obs.pose.pose, route.entry
+        for fr in sorted(obs.frontiers, key=lambda f: _dist(e, f.centroid)):
+            c = fr.centroid
+            if _dist(e, c) > self.cfg.route_entry_radius:
+                break
+            if _dist(p, c) < 1e-3 or any(_dist(c, b) < self.cfg.blacklist_radius for b in self.blacklist):
+                continue
+            if obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), fr.target):
+                continue
+            h = math.atan2(c[1] - p[1], c[0] - p[0])
+            return None if self._beyond_a_floor_stop(p, h) else (h, c)
+        if _dist(p, e) < 1e-3 or (obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), e)):
+            return None
+        h = math.atan2(e[1] - p[1], e[0] - p[0])
+        return None if self._beyond_a_floor_stop(p, h) else (h, None)
 
     def _targets(self, obs: Observation, r0: float, r1: float) -> list[tuple[float, tuple[float, float]]]:
         p = obs.pose.pose

@@ -680,3 +680,40 @@ def test_the_route_of_a_place_is_the_last_plans_from_its_start_or_to_its_end():
     assert nav._route_here(at(1.1, 0.0)).distance == 12.0
     assert nav._route_here(at(1.95, 0.1)) == Route(11.0, (5.0, 1.0))
     assert nav._route_here(at(1.5, 0.0)) is None
+
+
+@pytest.mark.parametrize("route_exploring", [True, False])
+def test_the_exploring_turn_faces_first_the_frontier_the_optimistic_route_passes_through(route_exploring):
+    """Two frontier clusters within r: one 45 degrees left (the shortest turn), one 80 degrees right, where the
+    optimistic route from the path's end enters unexplored space. The round's first exploring turn faces the
+    route's (right); without route_exploring the nearest turn (left) comes first."""
+    calls = {"n": 0}
+
+    def planner(world, start, goal):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False, "", Route(9.0), Route(8.0, entry))
+        return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown", route_start=Route(8.0, entry))
+
+    left = (1.0 + math.cos(math.radians(45)), math.sin(math.radians(45)))
+    entry = (1.0 + math.cos(math.radians(-80)), math.sin(math.radians(-80)))
+    near_entry = (entry[0] + 0.1, entry[1] - 0.1)
+    w = World(planner, frontiers=[Frontier(left, left), Frontier(near_entry, near_entry)])
+    nav = Navigator(Goal(5.0, -5.0), NavConfig(no_progress_iterations=1, look_around=False,
+                                               route_exploring=route_exploring))
+    w.run(nav)
+    turning = [e for e in w.log if e[4] is Phase.EXPLORING and abs(e[3]) > 0]
+    assert turning, "no exploring turn"
+    assert (turning[0][3] < 0) is route_exploring, turning[0]
+
+
+def test_the_route_target_is_the_entry_itself_when_no_frontier_cluster_lies_near_it():
+    nav = Navigator(Goal(5.0, -5.0))
+    nav._routes = [(0.0, 0.0, Route(8.0, (0.0, -1.0)))]
+    obs = Observation(0.0, PoseEstimate((0.0, 0.0, 0.0), 0.0, 0.0, False), TrackingInfo(Tracking.OK, 300, 0.0),
+                      [Frontier((1.0, 0.0), (1.0, 0.0))])
+    h, c = nav._route_target(obs)
+    assert h == pytest.approx(-math.pi / 2) and c is None
+    assert nav._exploration_targets(obs)[0] == (h, None) and len(nav._exploration_targets(obs)) == 2
+    nav._routes = []
+    assert nav._route_target(obs) is None
