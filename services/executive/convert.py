@@ -140,6 +140,8 @@ def plan_request(ask: PlanAsk, header, mission_id: str, planner: str, time_budge
                                time_budget=time_budget, iteration_budget=iterations, seed=seed,
                                allow_partial=True, min_grid_version=min_grid_version,
                                prefer_optimistic_route=ask.optimistic)
+    for x, y in ask.route_places:
+        req.route_places.add(x=x, y=y)
     req.start.x, req.start.y, req.start.theta = ask.start
     req.goal.x, req.goal.y, req.goal.theta = g.x, g.y, g.theta if g.has_theta else 0.0
     req.constraint.min_map_points = g.min_map_points
@@ -156,4 +158,5 @@ def plan_result(rep: planning.PlanReply) -> PlanResult:
     return PlanResult(status, waypoints(rep.path) if status in (PlanStatus.OK, PlanStatus.PARTIAL) else [],
                       rep.path.reaches_goal, f"{name}: {rep.message}" if rep.message else name,
                       route(rep.route_from_start) if rep.HasField("route_from_start") else None,
-                      route(rep.route_from_end) if rep.HasField("route_from_end") else None)
+                      route(rep.route_from_end) if rep.HasField("route_from_end") else None,
+                      tuple(rep.route_place_distances))

@@ -168,9 +168,12 @@ class NavConfig:
     # line, when the planner reports it: in paper_env2 the corridor point under the goal is the nearest place in
     # straight line (3.9 m through the wall) and a dead end; the way round (east, through the doorway) first leads
     # away from the goal in straight line. A place's route distance is that of the last plan from it, or to it
-    # (the end of the path followed), within route_match_radius.
+    # (the end of the path followed), within route_match_radius; a round gets closer when that is less than the
+    # route distance, on the same map (the same plan reply's route_places), of every place where an earlier round
+    # ended and of the mission's start (a map that shows a wall where the route went lengthens them all alike).
     route_progress: bool = True
     route_match_radius: float = 0.3  # [m]
+    route_places_max: int = 30  # round ends (the latest) asked about, besides the start
     # A round's exploring turns face first the frontier the optimistic route passes through (the cluster within
     # route_entry_radius of where the route from here enters unexplored space; or, with none there, that place's
     # heading), when it is in line of sight: the next plan can extend there only once the map has points seen
@@ -211,6 +214,7 @@ class PlanAsk:
     goal: Goal
     number: int  # 1 for the first plan of the mission
     optimistic: bool = False  # ask for the optimistic route straight away (PlanRequest.prefer_optimistic_route)
+    route_places: tuple[tuple[float, float], ...] = ()  # places whose route distance to report (PlanRequest)
 
 
 @dataclass(frozen=True)
@@ -230,6 +234,7 @@ class PlanResult:
     message: str = ""
     route_start: Route | None = None  # from the request's start (a plan short of the goal, or NO_VALID_PATH)
     route_end: Route | None = None  # from the path's last state
+    route_places: tuple[float, ...] = ()  # the route distance of each of the PlanAsk's route_places, same map
 
 
 @dataclass(frozen=True)
@@ -296,8 +301,10 @@ class Navigator:
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
         self._asked_from: Pose2 | None = None  # the start of the pending plan request
-        self._best_route = math.inf  # the least optimistic route distance to the goal at a round end
         self._routes: list[tuple[float, float, Route]] = []  # (x, y, route): the last plan's start and path end
+        self._route_places: tuple[float, ...] = ()  # the last plan reply's route distances of the asked places
+        self._places_asked: tuple[tuple[float, float], ...] = ()  # ... and those places
+        self._start_place: tuple[float, float] | None = None  # where the mission started
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -343,6 +350,7 @@ class Navigator:
                 return
         if res.route_start is not None or res.route_end is not None:
             self._routes = []
+            self._route_places = tuple(res.route_places) if len(res.route_places) == len(self._places_asked) else ()
             if res.route_start is not None and self._asked_from is not None:
                 self._routes.append((self._asked_from[0], self._asked_from[1], res.route_start))
             if res.route_end is not None and res.path:
@@ -479,6 +487,7 @@ class Navigator:
         if obs.pose is not None and not obs.pose.dead_reckoning and obs.tracking is not None \
                 and obs.tracking.state.tracked:
             self._best = self._goal_distance(obs)
+            self._start_place = (float(obs.pose.pose[0]), float(obs.pose.pose[1]))
             self._set(Phase.PLANNING, "planning toward the goal")
             return self._planning(obs, dt)
         if obs.now - self.start_time > self.cfg.pose_timeout:
@@ -496,7 +505,12 @@ class Navigator:
         self.plans += 1
         self._asked_optimistic, self._optimistic_next = self._optimistic_next, False
         self._asked_from = obs.pose.pose
-        return Step(STOP, plan=PlanAsk(obs.pose.pose, self.goal, self.plans, self._asked_optimistic))
+        places = ()
+        if self.cfg.route_progress:
+            places = ((self._start_place,) if self._start_place is not None else ()) + tuple(
+                (float(x), float(y)) for x, y in self._round_ends[-self.cfg.route_places_max:])
+        self._places_asked = places
+        return Step(STOP, plan=PlanAsk(obs.pose.pose, self.goal, self.plans, self._asked_optimistic, places))
 
     def _following(self, obs: Observation, dt: float) -> Step:
         f = self._follower
@@ -564,23 +578,22 @@ class Navigator:
         # a goal behind a wall is approached the way round it, further from it for a while: what the robot
         # learnt of the map counts as progress too
         learnt = known > self._known * (1.0 + self.cfg.progress_known)
-        route = self._route_here(obs) if self.cfg.route_progress else None
-        if route is not None:  # along the optimistic route, not in straight line
-            closer = route.distance < self._best_route - self.cfg.progress_epsilon
+        route = self._route_here(obs) if self.cfg.route_progress and self._route_places else None
+        if route is not None:  # along the optimistic route, on the map the route was measured on
+            ref = min((r for r in self._route_places if math.isfinite(r)), default=math.inf)
+            closer = route.distance < ref - self.cfg.progress_epsilon
         else:
             closer = d < self._best - self.cfg.progress_epsilon
         if closer or learnt:
             self._best, self._stall = min(d, self._best), 0
-            if route is not None:
-                self._best_route = min(self._best_route, route.distance)
             self._known = max(known, self._known)
         else:
             self._stall += 1
             if self._stall >= self.cfg.no_progress_iterations:
-                best = (f"{self._best_route:.2f} m to the goal along the optimistic route" if math.isfinite(
-                    self._best_route) else f"{self._best:.2f} m to the goal")
-                self._finish(False, Cause.NO_PROGRESS, f"{self._stall} rounds without getting closer than "
-                             f"{best} (last: {why})")
+                best = ("the start and every earlier round's end along the optimistic route" if route is not None
+                        else f"{self._best:.2f} m")
+                self._finish(False, Cause.NO_PROGRESS, f"{self._stall} rounds without getting closer to the goal "
+                             f"than {best} (last: {why})")
                 return
         assert obs.pose is not None
         targets = self._exploration_targets(obs)

@@ -42,7 +42,7 @@ def plan_query(req, time_budget_default: float) -> PlanQuery:
     tb = req.time_budget if req.time_budget > 0 else (0.0 if req.iteration_budget > 0 else time_budget_default)
     return PlanQuery((req.start.x, req.start.y, req.start.theta), (req.goal.x, req.goal.y, req.goal.theta),
                      tol_xy, tol_th, tb, int(req.iteration_budget), int(req.seed), bool(req.allow_partial),
-                     bool(req.prefer_optimistic_route))
+                     bool(req.prefer_optimistic_route), tuple((p.x, p.y) for p in req.route_places))
 
 
 def request_lambda(req) -> int | None:
@@ -81,6 +81,7 @@ def plan_reply(rep, res: PlanResult, goal) -> None:
              goal=goal, reaches=res.reaches_goal)
     optimistic_route(res.route_start, rep.route_from_start)
     optimistic_route(res.route_end, rep.route_from_end)
+    rep.route_place_distances.extend(float(d) for d in res.route_places)
 
 
 def optimistic_route(info, out) -> None:

@@ -95,7 +95,8 @@ class PlannerCore:
     def plan(self, q: PlanQuery, grid: PlanningGrid | None, points: mam.MapPointSet | None, points_key,
              lam: int | None = None, planner: str = "") -> PlanResult:
         """The path (OK or PARTIAL) or a PlanFailure raised. A path that does not reach the goal, and a NoValidPath,
-        carry the optimistic route from the start (`route_start`) and, a path, from its last state (`route_end`):
+        carry the optimistic route from the start (`route_start`) and, a path, from its last state (`route_end`), and
+        the route distance of each of q.route_places (`route_places`):
         the cost-to-go along routes through free and unexplored space and where they enter the unexplored
         (planner.optroute), for the executive's progress test and exploring turns."""
         self._field_key = self._field_cache = None
@@ -104,7 +105,9 @@ class PlannerCore:
         except NoValidPath as e:
             if grid is not None and self.config.report_route:
                 field = self._field(grid, q)
-                e.route_start = field.info(q.start[0], q.start[1]) if field is not None else None
+                if field is not None:
+                    e.route_start = field.info(q.start[0], q.start[1])
+                    e.route_places = tuple(field.distance(x, y) for x, y in q.route_places)
             raise
         if not res.reaches_goal and self.config.report_route and res.states:
             field = self._field(grid, q)
@@ -112,6 +115,7 @@ class PlannerCore:
                 last = res.states[-1]
                 res.route_start = field.info(q.start[0], q.start[1])
                 res.route_end = field.info(last.x, last.y)
+                res.route_places = tuple(field.distance(x, y) for x, y in q.route_places)
         self._field_key = self._field_cache = None
         return res
 

@@ -185,6 +185,7 @@ class PlannerNode(Node):
             rep.iterations, rep.planning_time = e.iterations, e.planning_time or (time.perf_counter() - t0)
             rep.first_solution_time = -1.0
             convert.optimistic_route(e.route_start, rep.route_from_start)
+            rep.route_place_distances.extend(float(d) for d in e.route_places)
             self.stats[f"plans_{e.code.name.lower()}"] += 1
             self.log.info("plan %s: %s: %s", req.id, e.code.name, e)
         except Exception as e:

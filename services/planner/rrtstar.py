@@ -73,6 +73,7 @@ class PlanFailure(Exception):
     code = PlanCode.INTERNAL_ERROR
 
     route_start = None  # planner.optroute.RouteInfo from the start (PlannerCore, on NoValidPath)
+    route_places: tuple = ()  # ... and the route distances of the query's route_places
 
     def __init__(self, message: str, iterations: int = 0, planning_time: float = 0.0):
         super().__init__(message)
@@ -170,6 +171,7 @@ class PlanQuery:
     seed: int = 0
     allow_partial: bool = True
     prefer_optimistic: bool = False  # PlanRequest.prefer_optimistic_route (PlannerCore.plan)
+    route_places: tuple = ()  # PlanRequest.route_places: ((x, y), ...) whose route distances PlannerCore reports
 
     @property
     def goal_heading_free(self) -> bool:
@@ -198,6 +200,7 @@ class PlanResult:
     # for a path short of the goal
     route_start: object = None
     route_end: object = None
+    route_places: tuple = ()  # the optimistic route distance of each of the query's route_places
 
 
 def search_margin_for(config: RrtConfig) -> float:

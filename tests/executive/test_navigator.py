@@ -611,26 +611,29 @@ def test_no_shuttling_when_the_optimistic_route_also_leads_back_to_where_a_round
 # A corridor along y = 0 with the goal (0, 3) behind its north wall; the way round is east, through an opening at
 # x = 5: the optimistic route's distance from (x, y) in the corridor is (5 - x) + 8 whatever y (the corridor's north
 # side under the goal is a dead end), while the straight line to the goal grows as the robot goes east.
-def _route(x: float, y: float) -> Route:
-    return Route(abs(5.0 - x) + 8.0, (5.0, 1.0))
+def _route(x: float, y: float, grow: float = 0.0) -> Route:
+    return Route(abs(5.0 - x) + 8.0 + grow, (5.0, 1.0))
 
 
-def _corridor_planner(dead_end: bool):
+def _corridor_planner(dead_end: bool, grow: float = 0.0):
     """Plain plans: the state nearest the goal in straight line, (x, 0.8) below it, while the robot is in the
     corridor's middle (dead_end), else 1 m further east; optimistic ones: 1 m further east. From x >= 4.5 the
-    goal is in sight (a plan reaching it)."""
+    goal is in sight (a plan reaching it). Each plan's map lengthens every route by `grow` more (walls seen)."""
     def planner(world, start, goal):
         x, y = start[0], start[1]
         if x >= 4.5:
             return direct(world, start, goal)
+        g = grow * len(world.plans)
+        places = tuple(_route(px, py, g).distance for px, py in world.plans[-1].route_places)
         if dead_end and not world.plans[-1].optimistic:
             if y > 0.5:
                 return PlanResult(PlanStatus.NO_VALID_PATH, message="nothing nearer the goal",
-                                  route_start=_route(x, y))
+                                  route_start=_route(x, y, g), route_places=places)
             end = (x, 0.8)
         else:
             end = (x + 1.0, 0.0)
-        return PlanResult(PlanStatus.PARTIAL, tft(start, *end), False, "partial", _route(x, y), _route(*end))
+        return PlanResult(PlanStatus.PARTIAL, tft(start, *end), False, "partial", _route(x, y, g), _route(*end, g),
+                          places)
     return planner
 
 
@@ -647,6 +650,18 @@ def test_progress_is_judged_along_the_optimistic_route_not_in_straight_line(rout
         assert nav.proximity_explorations >= 4
     else:
         assert out.cause is Cause.NO_PROGRESS and "3 rounds" in out.reason, out
+
+
+def test_route_progress_compares_places_on_one_map_when_every_route_grows():
+    """Every new map lengthens every optimistic route by 3 m (walls seen where the routes went): measured against
+    the least route distance so far the robot would never get closer; against where earlier rounds ended, on the
+    same map, each round east does."""
+    w = World(_corridor_planner(dead_end=False, grow=3.0))
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=3, look_around=False))
+    out = w.run(nav)
+    assert out.success, out
+    last = [p for p in w.plans if p.route_places][-1]
+    assert last.route_places[0] == (0.0, 0.0) and len(last.route_places) >= 4, last  # the start, then round ends
 
 
 @pytest.mark.parametrize("route_progress", [True, False])

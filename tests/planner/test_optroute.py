@@ -94,10 +94,33 @@ def test_the_routes_go_through_the_plan_reply_to_the_executive():
 
     states = [PathState(0.0, 0.0, 0.0, Motion.START), PathState(1.0, 0.0, 0.0, Motion.FORWARD)]
     res = PlanResult(PlanCode.PARTIAL, states, 1.0, 0.0, False, 2.0, 0.1, -1.0, 10, 60, 0.01, 0.02,
-                     route_start=RouteInfo(9.5, (4.0, 2.0), 6.0), route_end=RouteInfo(8.5))
+                     route_start=RouteInfo(9.5, (4.0, 2.0), 6.0), route_end=RouteInfo(8.5), route_places=(7.0,))
     rep = planning.PlanReply()
     convert.plan_reply(rep, res, (3.0, 0.0, 0.0))
     got = exec_convert.plan_result(planning.PlanReply.FromString(rep.SerializeToString()))
     assert got.route_start.distance == 9.5 and got.route_start.entry == (4.0, 2.0)
-    assert got.route_end.distance == 8.5 and got.route_end.entry is None
+    assert got.route_end.distance == 8.5 and got.route_end.entry is None and got.route_places == (7.0,)
     assert exec_convert.plan_result(planning.PlanReply(error=planning.PLAN_OK)).route_start is None
+
+
+def test_the_route_distances_of_the_asked_places_come_back_on_the_same_map():
+    grid, pts = _grid()
+    core = PlannerCore(CoreConfig(RADIUS, LAMBDA, mam=MAM), camera())
+    places = ((2.17, 0.6), (2.2, 2.4))
+    q = PlanQuery((1.2, 0.6, 0.0), (*GOAL, 0.0), time_budget=0.0, iteration_budget=300, seed=1,
+                  prefer_optimistic=True, route_places=places)
+    r = core.plan(q, grid, pts, ("test", 1), lam=0)
+    f = route_field(grid, RADIUS, GOAL)
+    assert r.route_places == tuple(f.distance(*p) for p in places) and r.route_places[1] < r.route_places[0]
+
+
+def test_the_places_go_from_the_executive_into_the_plan_query():
+    from executive import convert as exec_convert
+    from executive.navigator import Goal, PlanAsk
+    from planner import convert
+    from runtime.msgs import planning
+
+    ask = PlanAsk((0.0, 0.0, 0.0), Goal(3.0, 0.0), 1, route_places=((0.0, 0.0), (1.5, -0.5)))
+    req = exec_convert.plan_request(ask, None, "m", "", 1.0, 0, 0, 0)
+    q = convert.plan_query(planning.PlanRequest.FromString(req.SerializeToString()), 1.0)
+    assert q.route_places == ((0.0, 0.0), (1.5, -0.5))

@@ -102,7 +102,7 @@ class FeatureConstraint(_message.Message):
     def __init__(self, min_map_points: _Optional[int] = ...) -> None: ...
 
 class PlanRequest(_message.Message):
-    __slots__ = ("header", "id", "start", "goal", "tolerance_xy", "tolerance_theta", "constraint", "planner", "time_budget", "iteration_budget", "seed", "allow_partial", "min_grid_version", "min_map_points_version", "prefer_optimistic_route")
+    __slots__ = ("header", "id", "start", "goal", "tolerance_xy", "tolerance_theta", "constraint", "planner", "time_budget", "iteration_budget", "seed", "allow_partial", "min_grid_version", "min_map_points_version", "prefer_optimistic_route", "route_places")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ID_FIELD_NUMBER: _ClassVar[int]
     START_FIELD_NUMBER: _ClassVar[int]
@@ -118,6 +118,7 @@ class PlanRequest(_message.Message):
     MIN_GRID_VERSION_FIELD_NUMBER: _ClassVar[int]
     MIN_MAP_POINTS_VERSION_FIELD_NUMBER: _ClassVar[int]
     PREFER_OPTIMISTIC_ROUTE_FIELD_NUMBER: _ClassVar[int]
+    ROUTE_PLACES_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     id: str
     start: _common_pb2.Pose2D
@@ -133,10 +134,11 @@ class PlanRequest(_message.Message):
     min_grid_version: int
     min_map_points_version: int
     prefer_optimistic_route: bool
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., start: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[FeatureConstraint, _Mapping]] = ..., planner: _Optional[str] = ..., time_budget: _Optional[float] = ..., iteration_budget: _Optional[int] = ..., seed: _Optional[int] = ..., allow_partial: _Optional[bool] = ..., min_grid_version: _Optional[int] = ..., min_map_points_version: _Optional[int] = ..., prefer_optimistic_route: _Optional[bool] = ...) -> None: ...
+    route_places: _containers.RepeatedCompositeFieldContainer[_common_pb2.Point2D]
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., start: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., goal: _Optional[_Union[_common_pb2.Pose2D, _Mapping]] = ..., tolerance_xy: _Optional[float] = ..., tolerance_theta: _Optional[float] = ..., constraint: _Optional[_Union[FeatureConstraint, _Mapping]] = ..., planner: _Optional[str] = ..., time_budget: _Optional[float] = ..., iteration_budget: _Optional[int] = ..., seed: _Optional[int] = ..., allow_partial: _Optional[bool] = ..., min_grid_version: _Optional[int] = ..., min_map_points_version: _Optional[int] = ..., prefer_optimistic_route: _Optional[bool] = ..., route_places: _Optional[_Iterable[_Union[_common_pb2.Point2D, _Mapping]]] = ...) -> None: ...
 
 class PlanReply(_message.Message):
-    __slots__ = ("header", "id", "error", "message", "path", "planning_time", "iterations", "first_solution_time", "map_id", "grid_version", "map_points_version", "route_from_start", "route_from_end")
+    __slots__ = ("header", "id", "error", "message", "path", "planning_time", "iterations", "first_solution_time", "map_id", "grid_version", "map_points_version", "route_from_start", "route_from_end", "route_place_distances")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     ID_FIELD_NUMBER: _ClassVar[int]
     ERROR_FIELD_NUMBER: _ClassVar[int]
@@ -150,6 +152,7 @@ class PlanReply(_message.Message):
     MAP_POINTS_VERSION_FIELD_NUMBER: _ClassVar[int]
     ROUTE_FROM_START_FIELD_NUMBER: _ClassVar[int]
     ROUTE_FROM_END_FIELD_NUMBER: _ClassVar[int]
+    ROUTE_PLACE_DISTANCES_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     id: str
     error: PlanError
@@ -163,7 +166,8 @@ class PlanReply(_message.Message):
     map_points_version: int
     route_from_start: OptimisticRoute
     route_from_end: OptimisticRoute
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., error: _Optional[_Union[PlanError, str]] = ..., message: _Optional[str] = ..., path: _Optional[_Union[Path, _Mapping]] = ..., planning_time: _Optional[float] = ..., iterations: _Optional[int] = ..., first_solution_time: _Optional[float] = ..., map_id: _Optional[str] = ..., grid_version: _Optional[int] = ..., map_points_version: _Optional[int] = ..., route_from_start: _Optional[_Union[OptimisticRoute, _Mapping]] = ..., route_from_end: _Optional[_Union[OptimisticRoute, _Mapping]] = ...) -> None: ...
+    route_place_distances: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., id: _Optional[str] = ..., error: _Optional[_Union[PlanError, str]] = ..., message: _Optional[str] = ..., path: _Optional[_Union[Path, _Mapping]] = ..., planning_time: _Optional[float] = ..., iterations: _Optional[int] = ..., first_solution_time: _Optional[float] = ..., map_id: _Optional[str] = ..., grid_version: _Optional[int] = ..., map_points_version: _Optional[int] = ..., route_from_start: _Optional[_Union[OptimisticRoute, _Mapping]] = ..., route_from_end: _Optional[_Union[OptimisticRoute, _Mapping]] = ..., route_place_distances: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class OptimisticRoute(_message.Message):
     __slots__ = ("distance_to_goal", "entry")
