@@ -29,7 +29,10 @@ floor (a turn onto a plain wall: it halves per frame) counts as at the floor one
 a turn the open way and back, once per place), and a turn that lost tracking is not made again from about there.
 A start or goal refused as occupied is asked again (the start after backing off, along the axis or, beside a wall,
 after a turn) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
-(that many iterations without getting closer to the goal or learning a larger part of the map), TRACKING_LOST
+(that many iterations without getting closer to the goal or learning a larger part of the map; closer along the
+planner's optimistic route when the plan replies give it, compared on one map with the start and the earlier round
+ends, and a partial path then "ends where a round already ended" when it is no nearer along that route than its
+start), TRACKING_LOST
 (recovery did not bring tracking back), PLAN_FAILED, NO_POSE. Frontier clusters that proximity exploration has
 faced (the turn toward them completed) `blacklist_attempts` times without their going away are blacklisted
 (explore_lite style) and published for the mapper to leave out.
