@@ -180,8 +180,10 @@ class NavConfig:
     # A round's exploring turns face first the frontier the optimistic route passes through (the cluster within
     # route_entry_radius of where the route from here enters unexplored space; or, with none there, that place's
     # heading), when it is in line of sight: the next plan can extend there only once the map has points seen
-    # from that heading (the MAM predicts ~0 for views never taken). Off: nearest turn first.
-    route_exploring: bool = True
+    # from that heading (the MAM predicts ~0 for views never taken). Off: nearest turn first. Off by default until
+    # it has its A/B: on, paper_env1 seed 0 lost tracking (15 frames, a later look-back turn on the changed
+    # trajectory) where it had none (notes/nav-route.md, issue 12)
+    route_exploring: bool = False
     route_entry_radius: float = 0.6  # [m]
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]

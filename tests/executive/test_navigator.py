@@ -723,7 +723,7 @@ def test_the_exploring_turn_faces_first_the_frontier_the_optimistic_route_passes
 
 
 def test_the_route_target_is_the_entry_itself_when_no_frontier_cluster_lies_near_it():
-    nav = Navigator(Goal(5.0, -5.0))
+    nav = Navigator(Goal(5.0, -5.0), NavConfig(route_exploring=True))
     nav._routes = [(0.0, 0.0, Route(8.0, (0.0, -1.0)))]
     obs = Observation(0.0, PoseEstimate((0.0, 0.0, 0.0), 0.0, 0.0, False), TrackingInfo(Tracking.OK, 300, 0.0),
                       [Frontier((1.0, 0.0), (1.0, 0.0))])
