@@ -174,7 +174,11 @@ class NavConfig:
     # (the end of the path followed), within route_match_radius; a round gets closer when that is less than the
     # route distance, on the same map (the same plan reply's route_places), of every place where an earlier round
     # ended and of the mission's start (a map that shows a wall where the route went lengthens them all alike).
-    route_progress: bool = True
+    # Off by default until it is benched: on, the env2 robot leaves the dead end and walks the corridor (seed 0: to
+    # below the doorway), but each of seeds 0/1/3 then lost tracking (14-15 frames) on an exploring or look-back turn
+    # at a place it never reached before, and seeds 1/3 followed the optimistic route west through the unmapped
+    # part of the corridor's north wall near the start (the mapper sees 0.8 m: notes/nav-route.md, issue 12).
+    route_progress: bool = False
     route_match_radius: float = 0.3  # [m]
     route_places_max: int = 30  # round ends (the latest) asked about, besides the start
     # A round's exploring turns face first the frontier the optimistic route passes through (the cluster within

@@ -80,6 +80,10 @@ class ExecutiveSettings(ServiceSettings):
     plan_iterations: int = Field(0, ge=0, description="RRT* iterations per request (deterministic runs); 0: time")
     plan_timeout: float = Field(15.0, gt=0, description="wait this long for the planner's reply [s]")
     blacklist_radius: float = Field(0.3, gt=0, description="frontier blacklist radius [m]")
+    route_progress: bool = Field(False, description="progress and partial-path ends judged along the planner's "
+                                 "optimistic route, not in straight line (off until benched: issue 12)")
+    route_exploring: bool = Field(False, description="exploring turns face first where the optimistic route "
+                                  "enters unexplored space (off until benched: issue 12)")
 
 
 class ExecutiveNode(Node):
@@ -142,7 +146,8 @@ class ExecutiveNode(Node):
                          pose_timeout=s.pose_timeout, tracking_timeout=s.tracking_timeout,
                          well_tracked_points=s.proximity_floor, max_recoveries=s.max_recoveries,
                          retrace_distance=s.retrace_distance, blocked_radius=self.robot.footprint.radius,
-                         blacklist_radius=s.blacklist_radius, follower=fol)
+                         blacklist_radius=s.blacklist_radius, route_progress=s.route_progress,
+                         route_exploring=s.route_exploring, follower=fol)
 
     def counters(self) -> dict[str, int]:
         return dict(self.n)

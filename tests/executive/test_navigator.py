@@ -657,7 +657,7 @@ def test_route_progress_compares_places_on_one_map_when_every_route_grows():
     the least route distance so far the robot would never get closer; against where earlier rounds ended, on the
     same map, each round east does."""
     w = World(_corridor_planner(dead_end=False, grow=3.0))
-    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=3, look_around=False))
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=3, look_around=False, route_progress=True))
     out = w.run(nav)
     assert out.success, out
     last = [p for p in w.plans if p.route_places][-1]
@@ -685,7 +685,7 @@ def test_a_partial_path_no_nearer_along_the_optimistic_route_is_asked_for_again_
 def test_the_route_of_a_place_is_the_last_plans_from_its_start_or_to_its_end():
     """The progress test takes the optimistic route of the place the robot stands at: the plan's start (a round
     ending there) or its path's end (a round ending at the end of the path), within route_match_radius."""
-    nav = Navigator(Goal(0.0, 3.0))
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(route_progress=True))
     obs = Observation(0.0, PoseEstimate((1.0, 0.0, 0.0), 0.0, 0.0, False), TrackingInfo(Tracking.OK, 300, 0.0))
     nav.phase = Phase.PLANNING
     nav._asked_from = (1.0, 0.0, 0.0)
@@ -714,7 +714,7 @@ def test_the_exploring_turn_faces_first_the_frontier_the_optimistic_route_passes
     entry = (1.0 + math.cos(math.radians(-80)), math.sin(math.radians(-80)))
     near_entry = (entry[0] + 0.1, entry[1] - 0.1)
     w = World(planner, frontiers=[Frontier(left, left), Frontier(near_entry, near_entry)])
-    nav = Navigator(Goal(5.0, -5.0), NavConfig(no_progress_iterations=1, look_around=False,
+    nav = Navigator(Goal(5.0, -5.0), NavConfig(no_progress_iterations=1, look_around=False, route_progress=True,
                                                route_exploring=route_exploring))
     w.run(nav)
     turning = [e for e in w.log if e[4] is Phase.EXPLORING and abs(e[3]) > 0]
