@@ -27,12 +27,22 @@ falls until the VSLAM makes its keyframe there, and the next frame associates th
 the count is back well above the floor (`floor_resume`). A count falling fast enough for the next frame to be under the
 floor (a turn onto a plain wall: it halves per frame) counts as at the floor one frame early (`floor_anticipate`). A round with no frontier cluster in sight looks back (half
 a turn the open way and back, once per place), and a turn that lost tracking is not made again from about there.
+A goal with a heading whose position is reached but not its heading (the planner answers PARTIAL with a path to the goal's
+position and a free heading when the goal heading predicts fewer than lambda at every position and heading of the goal
+region: a view never taken, the MAM says ~0 there; or a partial path ends there) is finished by a watched final
+turn rather than a round of exploration: in place, at the exploring turn speed, the floor, `floor_wait`,
+`floor_resume` and `floor_anticipate` as in exploring turns (the VSLAM adds points as it turns, so the count facing
+the new view comes back after its keyframe); it succeeds when the turn completes within the goal's tolerances, and a
+turn that meets the floor for good rotates back, the next attempt going the other way round
+(`final_turn_attempts`, then planning as before). Every state the planner returns keeps lambda; the final turn is the
+one motion not certified by the MAM, and it is watched on the real count instead.
 A start or goal refused as occupied is asked again (the start after backing off, along the axis or, beside a wall,
-after a turn) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
-(that many iterations without getting closer to the goal or learning a larger part of the map; closer along the
-planner's optimistic route when the plan replies give it, compared on one map with the start and the earlier round
-ends, and a partial path then "ends where a round already ended" when it is no nearer along that route than its
-start), TRACKING_LOST
+after a turn; that turn is watched like an exploring turn, `backoff_turn_watched`: slowly, stopped at the floor,
+rotated back, its heading left out of the next back-offs from about there) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
+(that many iterations without getting closer to the goal or learning a larger part of the map; with `route_progress`
+closer along the planner's optimistic route when the plan replies give it, compared on one map with the start and the
+earlier round ends, and a partial path then "ends where a round already ended" when it is no nearer along that route
+than its start), TRACKING_LOST
 (recovery did not bring tracking back), PLAN_FAILED, NO_POSE. Frontier clusters that proximity exploration has
 faced (the turn toward them completed) `blacklist_attempts` times without their going away are blacklisted
 (explore_lite style) and published for the mapper to leave out.
@@ -161,6 +171,11 @@ class NavConfig:
     # 0.2 m from the wall it ran along, 21 START_OCCUPIED answers in a row), turn the least to a heading that does
     # (forward or backward, in steps of 45 degrees) and back off along it
     backoff_turning: bool = True
+    # ... and that turn is watched like an exploring turn (at the exploring turn speed, stopped when the associated
+    # points fall under the proximity floor, or fast enough to be under it at the next frame: floor_anticipate),
+    # then rotated back; the next back-off from about there leaves that heading out (paper_env1 seed 1: the turn
+    # of a back-off beside the inner wall of corridor 2 faced the plain outer wall at 0.6 rad/s, 23 features, LOST)
+    backoff_turn_watched: bool = True
     revisit_radius: float = 0.5  # [m] a partial path ending this near where a round ended is asked for again,
     # the optimistic route this time (no shuttling back to a dead end)
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
@@ -189,6 +204,13 @@ class NavConfig:
     # trajectory) where it had none (notes/nav-route.md, issue 12)
     route_exploring: bool = False
     route_entry_radius: float = 0.6  # [m]
+    # A goal with a heading whose position is reached (within tolerance_xy) but not its heading (the planner
+    # leaves the final turn to the executive when the goal heading predicts fewer than lambda: a view never taken)
+    # is finished by a watched final turn: in place, at the exploring turn speed, stopping at the proximity floor
+    # and waiting there for the VSLAM's keyframe like an exploring turn (floor_wait, floor_resume,
+    # floor_anticipate). A turn that meets the floor for good rotates back; the next attempt goes the other way
+    # round. This many attempts per mission (0: off, the position is planned for with the goal heading only).
+    final_turn_attempts: int = 2
     blacklist_attempts: int = 2
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
@@ -314,6 +336,11 @@ class Navigator:
         self._route_places: tuple[float, ...] = ()  # the last plan reply's route distances of the asked places
         self._places_asked: tuple[tuple[float, float], ...] = ()  # ... and those places
         self._start_place: tuple[float, float] | None = None  # where the mission started
+        self._final_turns: list[float] = []  # the final turns to the goal heading started (signed) [rad]
+        # the turn of a turning back-off being watched: [floor, turn started (frame stamp), last count or None,
+        # heading it started from, heading it turns to]
+        self._backoff_watch: list | None = None
+        self._backoff_refused: list[tuple[float, float, float]] = []  # (x, y, heading) of back-off turns stopped
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -368,13 +395,15 @@ class Navigator:
             self._plan_failures = 0
             self._backoffs = 0
             self._backing_off = False
-            if not res.reaches_goal and not self._asked_optimistic and res.path and self._revisits(res.path[-1], res):
+            at_goal = bool(res.path) and self._at_goal_position((res.path[-1].x, res.path[-1].y))  # the final turn is the executive's
+            if not res.reaches_goal and not at_goal and not self._asked_optimistic and res.path \
+                    and self._revisits(res.path[-1], res):
                 self._optimistic_next = True
                 self.reason = ("the partial path ends where a round already ended; asking for the optimistic route "
                                "instead")
                 return
-            if not res.reaches_goal and self._asked_optimistic and res.path and self._revisits(res.path[-1], res) \
-                    and self.cfg.no_shuttle:
+            if not res.reaches_goal and not at_goal and self._asked_optimistic and res.path \
+                    and self._revisits(res.path[-1], res) and self.cfg.no_shuttle:
                 # the optimistic route leads back to where a round ended too: following either would shuttle
                 # between the two; this round ends here (exploration, progress count)
                 self._iteration_end(obs, "both the partial path and the optimistic route end where a round already "
@@ -438,6 +467,7 @@ class Navigator:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
         whichever gains more clearance from the occupied cells; when neither does, a turn and a move that does
         (backoff_turning); None when nothing does."""
+        self._backoff_watch = None
         if obs.grid is None or obs.pose is None:
             return None
         x, y, th = obs.pose.pose
@@ -468,6 +498,9 @@ class Navigator:
             phi = th + k * math.pi / 4
             fwd = abs(wrap(phi - th)) <= math.pi / 2
             psi = wrap(phi if fwd else phi + math.pi)  # the heading to drive with, the nearer to the current one
+            if any(math.hypot(x - rx, y - ry) <= self.cfg.blacklist_radius and abs(wrap(psi - rh)) < math.pi / 8
+                   for rx, ry, rh in self._backoff_refused):
+                continue  # a back-off turn toward it from about here met the floor
             pts = [(x + f * d * math.cos(phi), y + f * d * math.sin(phi)) for f in (0.25, 0.5, 0.75, 1.0)]
             cl = [obs.grid.clearance(px, py) for px, py in pts]
             if min(cl) < min(here, self.cfg.blocked_radius) - 1e-9 or cl[-1] <= here + 0.02:
@@ -480,9 +513,33 @@ class Navigator:
         if best is None:
             return None
         _, (tx, ty), psi, motion = best
+        fcfg = self.cfg.follower
+        if self.cfg.backoff_turn_watched:
+            fcfg = replace(fcfg, turn_speed=min(fcfg.turn_speed, self.cfg.exploration_turn_speed))
+            floor = self.cfg.proximity_floor
+            if obs.tracking is not None and obs.tracking.associated < floor:
+                floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
+            self._backoff_watch = [floor, obs.tracking.stamp if obs.tracking is not None else -math.inf, None, th,
+                                   psi]
         f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(x, y, psi, Motion.TURN, wrap(psi - th)),
-                          Waypoint(tx, ty, psi, motion)], self.cfg.follower)
+                          Waypoint(tx, ty, psi, motion)], fcfg)
         return f if f.segments else None
+
+    def _backoff_turn_meets_floor(self, obs: Observation, f: PathFollower) -> bool:
+        """While the turn of a turning back-off is being made: whether this frame's count is under the floor, or
+        falls fast enough to be under it at the next frame (as exploring turns judge it)."""
+        w, t = self._backoff_watch, obs.tracking
+        seg = f.current
+        if w is None or t is None or seg is None or seg.motion is not Motion.TURN or t.stamp <= w[1]:
+            if seg is not None and seg.motion is not Motion.TURN:
+                self._backoff_watch = None  # the turn is made: the straight move is the planner-free part
+            return False
+        last, w[2] = w[2], (t.stamp, t.associated)
+        if t.associated < w[0]:
+            return True
+        a = self.cfg.floor_anticipate
+        return (a > 0 and last is not None and last[0] < t.stamp and t.associated < a * last[1]
+                and t.associated * t.associated / last[1] < w[0])
 
     def take_blacklist(self) -> list[tuple[float, float]] | None:
         """The blacklist if it changed since the last call (to publish), else None."""
@@ -533,6 +590,18 @@ class Navigator:
                                     f"blocked at once (last: {blocked})")
             self._set(Phase.PLANNING, f"replanning: {blocked}")
             return Step(STOP)
+        if self._backing_off and self._backoff_watch is not None and self._backoff_turn_meets_floor(obs, f):
+            _, _, _, th0, psi = self._backoff_watch
+            p = obs.pose.pose
+            self._backoff_watch = None
+            self._backoff_refused.append((p[0], p[1], psi))
+            fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed,
+                                                             self.cfg.exploration_turn_speed))
+            # rotate back the way it came (toward the heading it was tracking at), then replan
+            self._follower = _turn_path(p, wrap(th0 - p[2]), fcfg)
+            self._set(Phase.FOLLOWING, f"the back-off turn toward {psi:+.2f} rad met the map-point floor "
+                      f"({obs.tracking.associated} associated): rotating back to {th0:+.2f} rad, then replanning")
+            return Step(STOP)
         cmd = f.step(obs.pose.pose, dt)
         if cmd.off_path:
             self._set(Phase.PLANNING, f"replanning: {cmd.off_path}")
@@ -555,6 +624,12 @@ class Navigator:
         for c in ex.faced_centroids:  # a frontier counts as tried once a turn has faced it (not when only aimed at)
             self._count_attempt(c)
         ex.faced_centroids.clear()
+        if cmd is None and ex.final:
+            self._explore = None
+            if self._reached(obs):
+                return self._finish(True, Cause.REACHED, self._reached_words(obs) + " after a watched final turn")
+            self._set(Phase.PLANNING, f"replanning after the final turn to the goal heading ({ex.summary()})")
+            return Step(STOP)
         if cmd is None:
             self._explore = None
             if ex.faced == 0 and not ex.turned:
@@ -579,7 +654,10 @@ class Navigator:
 
     # ---- helpers ----------------------------------------------------------------------------------
     def _iteration_end(self, obs: Observation, why: str) -> None:
-        """A round of Algorithm 1 ended short of the goal: check progress, then proximity exploration."""
+        """A round of Algorithm 1 ended short of the goal: check progress, then proximity exploration; at the
+        position of a goal with a heading, the watched final turn first (while attempts are left)."""
+        if self._start_final_turn(obs, why):
+            return
         d = self._goal_distance(obs)
         if obs.pose is not None:
             self._round_ends.append(obs.pose.pose[:2])
@@ -625,6 +703,40 @@ class Navigator:
                                      self.cfg.floor_anticipate)
         self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
+
+    def _at_goal_position(self, p) -> bool:
+        """Whether p (x, y, ...) is within tolerance_xy of the position of a goal with a heading."""
+        g = self.goal
+        return g.has_theta and self.cfg.final_turn_attempts > 0 and _dist(p, (g.x, g.y)) <= g.tolerance_xy
+
+    def _start_final_turn(self, obs: Observation, why: str) -> bool:
+        """At the goal's position but not its heading: begin the watched final turn (the short way first, then
+        the other way round), unless the attempts are used up or a turn from about here already met the floor
+        that way; False when it does not begin one."""
+        if obs.pose is None or obs.pose.dead_reckoning or not self._at_goal_position(obs.pose.pose):
+            return False
+        if len(self._final_turns) >= self.cfg.final_turn_attempts:
+            return False
+        p = obs.pose.pose
+        short = wrap(self.goal.theta - p[2])
+        ways = [short, short - math.copysign(2.0 * math.pi, short)]
+        tried = {math.copysign(1.0, t) for t in self._final_turns}
+        ways = [t for t in ways if math.copysign(1.0, t) not in tried and not self._beyond_a_floor_stop(p, 0.0, t)]
+        if not ways:
+            return False
+        turn = ways[0]
+        self._final_turns.append(turn)
+        floor = self.cfg.proximity_floor
+        if obs.tracking is not None and obs.tracking.associated < floor:
+            floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
+        fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
+        self._explore = _Exploration(p, [(turn, None)], floor, obs.now, fcfg, self.cfg.floor_wait,
+                                     max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
+                                     self.cfg.floor_anticipate, final=True)
+        self._explore.floor_stops = self._floor_stops
+        self._set(Phase.EXPLORING, f"{why}: watched final turn of {turn:+.2f} rad to the goal heading "
+                  f"{self.goal.theta:+.2f} (attempt {len(self._final_turns)}, floor {floor})")
+        return True
 
     def _look_around_targets(self, obs: Observation) -> list[tuple[float, tuple[float, float] | None]]:
         """Two quarter turns the same way (half round), toward the side with more free space ahead of the camera
@@ -698,10 +810,11 @@ class Navigator:
         out.sort(key=lambda o: o[0])
         return [(h, c) for _, h, c in out]
 
-    def _beyond_a_floor_stop(self, p: Pose2, h: float) -> bool:
-        """Whether turning (the short way) from p's heading to h passes a heading where an exploring turn from
-        about here, the same way round, already met the map-point floor (it would only meet it again)."""
-        turn = wrap(h - p[2])
+    def _beyond_a_floor_stop(self, p: Pose2, h: float, turn: float | None = None) -> bool:
+        """Whether turning (the short way, or by `turn` when given) from p's heading to h passes a heading where an
+        exploring turn from about here, the same way round, already met the map-point floor (it would only meet it
+        again)."""
+        turn = wrap(h - p[2]) if turn is None else turn
         for x, y, th_from, th_stop in self._floor_stops:
             if math.hypot(p[0] - x, p[1] - y) > self.cfg.blacklist_radius:
                 continue
@@ -759,6 +872,7 @@ class Navigator:
             self._floor_stops.append((here[0], here[1], ex._turn_from, here[2]))
         self._follower = None
         self._backing_off = False
+        self._backoff_watch = None
         self._explore = None
         self._recovery = _Recovery(here, self._well, self._retrace_target(here), obs.now, self.cfg, why, obs.grid)
         self._set(Phase.RECOVERING, f"{why} at ({here[0]:.2f}, {here[1]:.2f}): stopped, recovering")
@@ -865,8 +979,11 @@ class _Exploration:
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
-                 anticipate: float = 0.0):
+                 anticipate: float = 0.0, final: bool = False):
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
+        # the final turn to the goal heading: one target, given as a signed turn (either way round); when it
+        # completes the robot stays there (no rotating back); a floor stop rotates back as usual
+        self.final = final
         self.anticipate = anticipate
         self._last_count: tuple[float, int] | None = None  # (stamp, associated) of the last new tracking frame
         self.resume = max(resume, floor)
@@ -908,7 +1025,8 @@ class _Exploration:
             if t is not None and t.stamp > self._paused_stamp and t.associated >= self.resume:
                 self._paused_since = None  # the count came back: go on toward the same heading
                 self.resumed += 1
-                self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)
+                left = self._target[0] - self._net if self.final else wrap(self._target[0] - pose[2])
+                self._turn = _turn_path(pose, left, self.fcfg)
                 self._turn_started = obs.now
             elif obs.now - self._paused_since >= self.wait or (t is not None and t.associated < self.wait_min):
                 self._paused_since = None
@@ -926,7 +1044,8 @@ class _Exploration:
         if self._turn is None:
             if not self._returning and self.todo:
                 self._target = self.todo.pop(0)
-                self._turn = _turn_path(pose, wrap(self._target[0] - pose[2]), self.fcfg)
+                turn = self._target[0] if self.final else wrap(self._target[0] - pose[2])
+                self._turn = _turn_path(pose, turn, self.fcfg)
                 self._turn_from = pose[2]
                 self.turned = True
                 self._turn_started = obs.now
@@ -943,6 +1062,8 @@ class _Exploration:
             if self._target is not None and self._target[1] is not None:
                 self.faced_centroids.append(self._target[1])
             self._target = None
+            if self.final:
+                return None  # at the goal heading: no rotating back
             return self.step(obs, dt)
         return cmd
 

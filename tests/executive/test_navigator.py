@@ -732,3 +732,105 @@ def test_the_route_target_is_the_entry_itself_when_no_frontier_cluster_lies_near
     assert nav._exploration_targets(obs)[0] == (h, None) and len(nav._exploration_targets(obs)) == 2
     nav._routes = []
     assert nav._route_target(obs) is None
+
+
+def position_only(world, start, goal):
+    """The planner when the goal heading predicts fewer than lambda (a view never taken): a PARTIAL path to the
+    goal's position with a free heading; from there, a path that does not move the robot."""
+    if math.hypot(start[0] - goal.x, start[1] - goal.y) < 0.05:
+        return PlanResult(PlanStatus.PARTIAL, [Waypoint(*start, Motion.START)], False, "goal heading not reached")
+    return PlanResult(PlanStatus.PARTIAL, tft(start, goal.x, goal.y), False, "goal heading not reached")
+
+
+def test_goal_heading_never_seen_is_reached_by_a_watched_final_turn_that_waits_for_the_keyframe():
+    """At the goal's position the turn toward the unseen goal heading sees the count fall under the floor (90):
+    it stops and stands still until the VSLAM's keyframe there associates 400, then turns on to the goal heading
+    and the mission succeeds; no proximity exploration, no frame lost. With the final turn off the robot only
+    explores and replans at the goal's position until NO_PROGRESS."""
+    low = {"frames": 0}
+
+    def points(p):
+        if math.hypot(p[0] - 1.0, p[1]) < 0.2 and wrap(p[2]) > 0.8:
+            if low["frames"] < 6:
+                low["frames"] += 1
+                return 90  # under the floor 100, above floor_wait_min: wait for the keyframe
+            return 400  # the keyframe's new points
+        return 300
+
+    w = World(position_only, points)
+    nav = Navigator(Goal(1.0, 0.0, math.pi / 2, has_theta=True))
+    out = w.run(nav)
+    assert out.success and out.cause is Cause.REACHED and "after a watched final turn" in out.reason, out.reason
+    assert abs(wrap(w.pose[2] - math.pi / 2)) < 0.1 and nav.frames_lost == 0
+    assert nav.proximity_explorations == 0 and nav._final_turns == [pytest.approx(math.pi / 2, abs=0.05)]
+    waits = [e for e in w.log if e[4] is Phase.EXPLORING and e[2] == 0.0 and e[3] == 0.0]
+    assert len(waits) >= 5  # stood still at the floor, several frames
+    turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] != 0.0]
+    assert turning and max(abs(e[3]) for e in turning) <= NavConfig().exploration_turn_speed + 1e-9
+    assert any(e[3] > 0 and wrap(e[1][2]) > 0.9 for e in turning)  # turned on after the wait
+
+    low["frames"] = 0
+    w = World(position_only, points)
+    nav = Navigator(Goal(1.0, 0.0, math.pi / 2, has_theta=True), NavConfig(final_turn_attempts=0))
+    out = w.run(nav, seconds=300.0)
+    assert not out.success and out.cause is Cause.NO_PROGRESS
+
+
+def test_final_turn_meeting_a_plain_wall_rotates_back_and_goes_the_other_way_round():
+    """The short way to the goal heading (2.8 rad, counter-clockwise) passes a plain wall (40 points, under
+    floor_wait_min: no waiting); that turn rotates back and the second attempt turns clockwise, through well-tracked
+    headings, to the goal heading."""
+
+    def points(p):
+        return 40 if 0.6 < wrap(p[2]) < 2.2 else 300
+
+    w = World(position_only, points)
+    nav = Navigator(Goal(1.0, 0.0, 2.8, has_theta=True))
+    out = w.run(nav)
+    assert out.success and "after a watched final turn" in out.reason, out.reason
+    assert abs(wrap(w.pose[2] - 2.8)) < 0.1 and nav.frames_lost == 0
+    assert len(nav._final_turns) == 2 and nav._final_turns[0] > 0 > nav._final_turns[1]
+    assert nav._final_turns[1] == pytest.approx(2.8 - 2 * math.pi, abs=0.1)
+    assert min(points(e[1]) for e in w.log) == 40 and sum(points(e[1]) == 40 for e in w.log) <= 3
+
+
+def test_final_turns_meeting_the_floor_both_ways_end_in_no_progress_not_a_loop():
+    """Every heading but the arrival one is a plain wall at the goal's position: both final turns rotate back at
+    once, and the mission goes on as before (rounds of exploration, NO_PROGRESS), tracking kept throughout."""
+
+    def points(p):
+        return 300 if abs(wrap(p[2])) < 0.3 or p[0] < 0.8 else 40
+
+    w = World(position_only, points)
+    nav = Navigator(Goal(1.0, 0.0, math.pi / 2, has_theta=True))
+    out = w.run(nav, seconds=300.0)
+    assert not out.success and out.cause is Cause.NO_PROGRESS, out
+    assert len(nav._final_turns) == 2 and nav._final_turns[0] > 0 > nav._final_turns[1]
+    assert nav.frames_lost == 0
+
+
+@pytest.mark.parametrize("watched", [True, False])
+def test_the_turn_of_a_back_off_beside_a_wall_is_watched_stopped_at_the_floor_and_not_made_again(watched):
+    """Beside the wall, the back-off that gains the most clearance turns to face south (-90 degrees): there is a
+    plain wall (under the floor from -0.6 rad, LOST beyond -1.0 rad). Watched, the turn stops at the floor, rotates
+    back and the next back-offs leave that heading out (-45 degrees meets the floor too; +45 degrees, backward, is
+    well tracked): the mission succeeds with no frame lost. Unwatched, the turn runs into the plain wall and loses
+    tracking (paper_env1 seed 1 at t=99.2 s)."""
+    w, _ = _beside_a_wall_world(True)
+
+    def points(p):
+        h = wrap(p[2])
+        return 10 if h < -1.0 else 80 if h < -0.6 else 300
+
+    w.points = points
+    nav = Navigator(Goal(0.5, -0.6), NavConfig(occupied_horizon=10.0, backoff_turn_watched=watched))
+    out = w.run(nav)
+    if not watched:
+        assert nav.frames_lost > 0
+        return
+    assert out.success and nav.frames_lost == 0, out
+    refused = [h for _, _, h in nav._backoff_refused]
+    assert refused == [pytest.approx(-math.pi / 2, abs=0.1), pytest.approx(-math.pi / 4, abs=0.1)]
+    assert min(wrap(e[1][2]) for e in w.log) > -1.0  # never into the plain wall
+    turns = [abs(e[3]) for e in w.log if e[4] is Phase.FOLLOWING and e[2] == 0.0 and e[3] != 0.0]
+    assert turns and max(turns[:10]) <= NavConfig().exploration_turn_speed + 1e-9  # the back-off turn: slowly
