@@ -42,7 +42,10 @@ one motion not certified by the MAM, and it is watched on the real count instead
 A start or goal refused as occupied is asked again (the start after backing off, along the axis or, beside a wall,
 after a turn; that turn is watched like an exploring turn, `backoff_turn_watched`: slowly, stopped at the floor,
 rotated back, its heading left out of the next back-offs from about there) until `occupied_horizon` has passed without a plan. The mission fails with a typed cause: TIME_LIMIT, NO_PROGRESS
-(that many iterations without getting closer to the goal or learning a larger part of the map), TRACKING_LOST
+(that many iterations without getting closer to the goal or learning a larger part of the map; with `route_progress`
+closer along the planner's optimistic route when the plan replies give it, compared on one map with the start and the
+earlier round ends, and a partial path then "ends where a round already ended" when it is no nearer along that route
+than its start), TRACKING_LOST
 (recovery did not bring tracking back), PLAN_FAILED, NO_POSE. Frontier clusters that proximity exploration has
 faced (the turn toward them completed) `blacklist_attempts` times without their going away are blacklisted
 (explore_lite style) and published for the mapper to leave out.
@@ -189,6 +192,29 @@ class NavConfig:
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
     # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)
     no_shuttle: bool = True
+    # Progress and "where a round already ended" judged by the planner's optimistic route to the goal (cost-to-go
+    # through free and unexplored space, walls grown: PlanResult.route_start / route_end) instead of the straight
+    # line, when the planner reports it: in paper_env2 the corridor point under the goal is the nearest place in
+    # straight line (3.9 m through the wall) and a dead end; the way round (east, through the doorway) first leads
+    # away from the goal in straight line. A place's route distance is that of the last plan from it, or to it
+    # (the end of the path followed), within route_match_radius; a round gets closer when that is less than the
+    # route distance, on the same map (the same plan reply's route_places), of every place where an earlier round
+    # ended and of the mission's start (a map that shows a wall where the route went lengthens them all alike).
+    # Off by default until it is benched: on, the env2 robot leaves the dead end and walks the corridor (seed 0: to
+    # below the doorway), but each of seeds 0/1/3 then lost tracking (14-15 frames) on an exploring or look-back turn
+    # at a place it never reached before, and seeds 1/3 followed the optimistic route west through the unmapped
+    # part of the corridor's north wall near the start (the mapper sees 0.8 m: notes/nav-route.md, issue 12).
+    route_progress: bool = False
+    route_match_radius: float = 0.3  # [m]
+    route_places_max: int = 30  # round ends (the latest) asked about, besides the start
+    # A round's exploring turns face first the frontier the optimistic route passes through (the cluster within
+    # route_entry_radius of where the route from here enters unexplored space; or, with none there, that place's
+    # heading), when it is in line of sight: the next plan can extend there only once the map has points seen
+    # from that heading (the MAM predicts ~0 for views never taken). Off: nearest turn first. Off by default until
+    # it has its A/B: on, paper_env1 seed 0 lost tracking (15 frames, a later look-back turn on the changed
+    # trajectory) where it had none (notes/nav-route.md, issue 12)
+    route_exploring: bool = False
+    route_entry_radius: float = 0.6  # [m]
     # A goal with a heading whose position is reached (within tolerance_xy) but not its heading (the planner
     # leaves the final turn to the executive when the goal heading predicts fewer than lambda: a view never taken)
     # is finished by a watched final turn: in place, at the exploring turn speed, stopping at the proximity floor
@@ -231,6 +257,16 @@ class PlanAsk:
     goal: Goal
     number: int  # 1 for the first plan of the mission
     optimistic: bool = False  # ask for the optimistic route straight away (PlanRequest.prefer_optimistic_route)
+    route_places: tuple[tuple[float, float], ...] = ()  # places whose route distance to report (PlanRequest)
+
+
+@dataclass(frozen=True)
+class Route:
+    """The planner's optimistic route from a place to the goal (PlanReply.route_from_start / route_from_end):
+    cost-to-go [m] through free and unexplored space, walls grown, and where it first enters unexplored space."""
+
+    distance: float
+    entry: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -239,6 +275,9 @@ class PlanResult:
     path: Sequence[Waypoint] = ()
     reaches_goal: bool = False
     message: str = ""
+    route_start: Route | None = None  # from the request's start (a plan short of the goal, or NO_VALID_PATH)
+    route_end: Route | None = None  # from the path's last state
+    route_places: tuple[float, ...] = ()  # the route distance of each of the PlanAsk's route_places, same map
 
 
 @dataclass(frozen=True)
@@ -304,6 +343,11 @@ class Navigator:
         self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
+        self._asked_from: Pose2 | None = None  # the start of the pending plan request
+        self._routes: list[tuple[float, float, Route]] = []  # (x, y, route): the last plan's start and path end
+        self._route_places: tuple[float, ...] = ()  # the last plan reply's route distances of the asked places
+        self._places_asked: tuple[tuple[float, float], ...] = ()  # ... and those places
+        self._start_place: tuple[float, float] | None = None  # where the mission started
         self._final_turns: list[float] = []  # the final turns to the goal heading started (signed) [rad]
         # the turn of a turning back-off being watched: [floor, turn started (frame stamp), last count or None,
         # heading it started from, heading it turns to]
@@ -352,19 +396,26 @@ class Navigator:
                 self._set(Phase.FOLLOWING, f"backing off {self.cfg.backoff_distance:g} m from the obstacle before "
                           f"replanning ({res.message})")
                 return
+        if res.route_start is not None or res.route_end is not None:
+            self._routes = []
+            self._route_places = tuple(res.route_places) if len(res.route_places) == len(self._places_asked) else ()
+            if res.route_start is not None and self._asked_from is not None:
+                self._routes.append((self._asked_from[0], self._asked_from[1], res.route_start))
+            if res.route_end is not None and res.path:
+                self._routes.append((res.path[-1].x, res.path[-1].y, res.route_end))
         if res.status in (PlanStatus.OK, PlanStatus.PARTIAL):
             self._plan_failures = 0
             self._backoffs = 0
             self._backing_off = False
             at_goal = bool(res.path) and self._at_goal_position((res.path[-1].x, res.path[-1].y))  # the final turn is the executive's
             if not res.reaches_goal and not at_goal and not self._asked_optimistic and res.path \
-                    and self._revisits(res.path[-1]):
+                    and self._revisits(res.path[-1], res):
                 self._optimistic_next = True
                 self.reason = ("the partial path ends where a round already ended; asking for the optimistic route "
                                "instead")
                 return
             if not res.reaches_goal and not at_goal and self._asked_optimistic and res.path \
-                    and self._revisits(res.path[-1]) and self.cfg.no_shuttle:
+                    and self._revisits(res.path[-1], res) and self.cfg.no_shuttle:
                 # the optimistic route leads back to where a round ended too: following either would shuttle
                 # between the two; this round ends here (exploration, progress count)
                 self._iteration_end(obs, "both the partial path and the optimistic route end where a round already "
@@ -404,8 +455,25 @@ class Navigator:
             self._retry_at = obs.now + self.cfg.plan_retry_delay
             self.reason = f"planner: {res.status.value}: {res.message}; retrying"
 
-    def _revisits(self, end: Waypoint) -> bool:
+    def _revisits(self, end: Waypoint, res: PlanResult | None = None) -> bool:
+        """Whether a partial path leads nowhere new: with the planner's optimistic routes (and route_progress),
+        when its end is no nearer the goal along them than the start (by progress_epsilon; both on the map the plan
+        was made on: the dead end below a goal behind a wall, from the way round it); else when it ends within
+        revisit_radius of where a round already ended."""
+        if self.cfg.route_progress and res is not None and res.route_end is not None \
+                and res.route_start is not None and math.isfinite(res.route_start.distance):
+            return res.route_end.distance > res.route_start.distance - self.cfg.progress_epsilon
         return any(math.hypot(end.x - x, end.y - y) <= self.cfg.revisit_radius for x, y in self._round_ends)
+
+    def _route_here(self, obs: Observation) -> Route | None:
+        """The optimistic route from where the robot stands: the last plan's, from its start or its path's end,
+        whichever lies within route_match_radius (the nearer); None when neither does."""
+        if obs.pose is None:
+            return None
+        p = obs.pose.pose
+        near = [(math.hypot(p[0] - x, p[1] - y), r) for x, y, r in self._routes]
+        near = [(d, r) for d, r in near if d <= self.cfg.route_match_radius and math.isfinite(r.distance)]
+        return min(near, key=lambda o: o[0])[1] if near else None
 
     def _backoff(self, obs: Observation) -> PathFollower | None:
         """A straight move along the robot's axis (no turn: the camera keeps its view), forward or backward,
@@ -499,6 +567,7 @@ class Navigator:
         if obs.pose is not None and not obs.pose.dead_reckoning and obs.tracking is not None \
                 and obs.tracking.state.tracked:
             self._best = self._goal_distance(obs)
+            self._start_place = (float(obs.pose.pose[0]), float(obs.pose.pose[1]))
             self._set(Phase.PLANNING, "planning toward the goal")
             return self._planning(obs, dt)
         if obs.now - self.start_time > self.cfg.pose_timeout:
@@ -515,7 +584,13 @@ class Navigator:
         self._plan_pending = True
         self.plans += 1
         self._asked_optimistic, self._optimistic_next = self._optimistic_next, False
-        return Step(STOP, plan=PlanAsk(obs.pose.pose, self.goal, self.plans, self._asked_optimistic))
+        self._asked_from = obs.pose.pose
+        places = ()
+        if self.cfg.route_progress:
+            places = ((self._start_place,) if self._start_place is not None else ()) + tuple(
+                (float(x), float(y)) for x, y in self._round_ends[-self.cfg.route_places_max:])
+        self._places_asked = places
+        return Step(STOP, plan=PlanAsk(obs.pose.pose, self.goal, self.plans, self._asked_optimistic, places))
 
     def _following(self, obs: Observation, dt: float) -> Step:
         f = self._follower
@@ -604,14 +679,22 @@ class Navigator:
         # a goal behind a wall is approached the way round it, further from it for a while: what the robot
         # learnt of the map counts as progress too
         learnt = known > self._known * (1.0 + self.cfg.progress_known)
-        if d < self._best - self.cfg.progress_epsilon or learnt:
+        route = self._route_here(obs) if self.cfg.route_progress and self._route_places else None
+        if route is not None:  # along the optimistic route, on the map the route was measured on
+            ref = min((r for r in self._route_places if math.isfinite(r)), default=math.inf)
+            closer = route.distance < ref - self.cfg.progress_epsilon
+        else:
+            closer = d < self._best - self.cfg.progress_epsilon
+        if closer or learnt:
             self._best, self._stall = min(d, self._best), 0
             self._known = max(known, self._known)
         else:
             self._stall += 1
             if self._stall >= self.cfg.no_progress_iterations:
-                self._finish(False, Cause.NO_PROGRESS, f"{self._stall} rounds without getting closer than "
-                             f"{self._best:.2f} m to the goal (last: {why})")
+                best = ("the start and every earlier round's end along the optimistic route" if route is not None
+                        else f"{self._best:.2f} m")
+                self._finish(False, Cause.NO_PROGRESS, f"{self._stall} rounds without getting closer to the goal "
+                             f"than {best} (last: {why})")
                 return
         assert obs.pose is not None
         targets = self._exploration_targets(obs)
@@ -692,7 +775,34 @@ class Navigator:
         there is none, toward the `far_targets` nearest ones in line of sight further away (rotating in place
         costs nothing, and standing with nothing to explore only waits for the maps to change)."""
         near = self._targets(obs, 0.0, self.cfg.exploration_radius)
-        return near or self._targets(obs, self.cfg.exploration_radius, math.inf)[: self.cfg.far_targets]
+        targets = near or self._targets(obs, self.cfg.exploration_radius, math.inf)[: self.cfg.far_targets]
+        first = self._route_target(obs) if self.cfg.route_exploring else None
+        if first is None:
+            return targets
+        return [first] + [t for t in targets if t[1] is None or first[1] is None or _dist(t[1], first[1]) > 1e-9]
+
+    def _route_target(self, obs: Observation) -> tuple[float, tuple[float, float] | None] | None:
+        """(heading, frontier centroid or None) of the place where the optimistic route from here enters unexplored
+        space: the nearest frontier cluster within route_entry_radius of it (not blacklisted, in line of sight),
+        else the entry itself in line of sight; None when there is neither, or it lies beyond a floor stop."""
+        route = self._route_here(obs)
+        if route is None or route.entry is None or obs.pose is None:
+            return None
+        p, e = obs.pose.pose, route.entry
+        for fr in sorted(obs.frontiers, key=lambda f: _dist(e, f.centroid)):
+            c = fr.centroid
+            if _dist(e, c) > self.cfg.route_entry_radius:
+                break
+            if _dist(p, c) < 1e-3 or any(_dist(c, b) < self.cfg.blacklist_radius for b in self.blacklist):
+                continue
+            if obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), fr.target):
+                continue
+            h = math.atan2(c[1] - p[1], c[0] - p[0])
+            return None if self._beyond_a_floor_stop(p, h) else (h, c)
+        if _dist(p, e) < 1e-3 or (obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), e)):
+            return None
+        h = math.atan2(e[1] - p[1], e[0] - p[0])
+        return None if self._beyond_a_floor_stop(p, h) else (h, None)
 
     def _targets(self, obs: Observation, r0: float, r1: float) -> list[tuple[float, tuple[float, float]]]:
         p = obs.pose.pose
