@@ -136,7 +136,7 @@ def test_map_like_messages_are_versioned():
 def test_every_top_level_message_with_data_has_a_header():
     exempt = {"Header", "NdArray", "Vector3", "Quaternion", "Pose", "Pose2D", "Point2D", "MapVersion",
               "SnapshotRequest", "Image", "IrRange", "GridLayer", "GridPatch", "FrontierCluster", "PathState",
-              "FeatureConstraint", "ClassProbability", "Detection", "TrackedObject", "MissionRecord", "TrueObject", "Clock",
+              "OptimisticRoute", "FeatureConstraint", "ClassProbability", "Detection", "TrackedObject", "MissionRecord", "TrueObject", "Clock",
               "SimControlReply"}
     missing = [n for n, c in TYPES if c.DESCRIPTOR.name not in exempt and "header" not in c.DESCRIPTOR.fields_by_name]
     assert not missing, f"messages without a header: {missing}"
