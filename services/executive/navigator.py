@@ -203,7 +203,7 @@ class NavConfig:
     # Off by default until it is benched: on, the env2 robot leaves the dead end and walks the corridor (seed 0: to
     # below the doorway), but each of seeds 0/1/3 then lost tracking (14-15 frames) on an exploring or look-back turn
     # at a place it never reached before, and seeds 1/3 followed the optimistic route west through the unmapped
-    # part of the corridor's north wall near the start (the mapper sees 0.8 m: notes/nav-route.md, issue 12).
+    # part of the corridor's north wall near the start (the mapper sees 0.8 m; issue 12).
     route_progress: bool = False
     route_match_radius: float = 0.3  # [m]
     route_places_max: int = 30  # round ends (the latest) asked about, besides the start
@@ -212,7 +212,7 @@ class NavConfig:
     # heading), when it is in line of sight: the next plan can extend there only once the map has points seen
     # from that heading (the MAM predicts ~0 for views never taken). Off: nearest turn first. Off by default until
     # it has its A/B: on, paper_env1 seed 0 lost tracking (15 frames, a later look-back turn on the changed
-    # trajectory) where it had none (notes/nav-route.md, issue 12)
+    # trajectory) where it had none (issue 12)
     route_exploring: bool = False
     route_entry_radius: float = 0.6  # [m]
     # A goal with a heading whose position is reached (within tolerance_xy) but not its heading (the planner
