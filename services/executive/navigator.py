@@ -527,12 +527,9 @@ class Navigator:
         _, (tx, ty), psi, motion = best
         fcfg = self.cfg.follower
         if self.cfg.backoff_turn_watched:
-            fcfg = replace(fcfg, turn_speed=min(fcfg.turn_speed, self.cfg.exploration_turn_speed))
-            floor = self.cfg.proximity_floor
-            if obs.tracking is not None and obs.tracking.associated < floor:
-                floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
-            self._backoff_watch = [floor, obs.tracking.stamp if obs.tracking is not None else -math.inf, None, th,
-                                   psi]
+            fcfg = self._watched_turn_follower()
+            self._backoff_watch = [self._floor_here(obs, self.cfg.proximity_floor),
+                                   obs.tracking.stamp if obs.tracking is not None else -math.inf, None, th, psi]
         f = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(x, y, psi, Motion.TURN, wrap(psi - th)),
                           Waypoint(tx, ty, psi, motion)], fcfg)
         return f if f.segments else None
@@ -609,10 +606,8 @@ class Navigator:
             p = obs.pose.pose
             self._backoff_watch = None
             self._backoff_refused.append((p[0], p[1], psi))
-            fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed,
-                                                             self.cfg.exploration_turn_speed))
             # rotate back the way it came (toward the heading it was tracking at), then replan
-            self._follower = _turn_path(p, wrap(th0 - p[2]), fcfg)
+            self._follower = _turn_path(p, wrap(th0 - p[2]), self._watched_turn_follower())
             self._set(Phase.FOLLOWING, f"the back-off turn toward {psi:+.2f} rad met the map-point floor "
                       f"({obs.tracking.associated} associated): rotating back to {th0:+.2f} rad, then replanning")
             return Step(STOP)
@@ -708,15 +703,27 @@ class Navigator:
                 self._looked_around.append(obs.pose.pose[:2])
                 what = f"looking back {'left' if wrap(targets[0][0] - obs.pose.pose[2]) > 0 else 'right'} " \
                        "(no frontier cluster in sight)"
-        if obs.tracking is not None and obs.tracking.associated < floor:
-            # standing where fewer than the floor are associated already: explore down to 90 % of it, not below lambda
-            floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
-        fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
-        self._explore = _Exploration(obs.pose.pose, targets, floor, obs.now, fcfg, self.cfg.floor_wait,
-                                     max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
-                                     self.cfg.floor_anticipate, feature_floor=self.cfg.feature_floor)
-        self._explore.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
+        self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, floor))
         self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
+
+    def _watched_turn_follower(self) -> FollowerConfig:
+        """The follower of a watched turn: at the exploring turn speed (the floor is checked on every frame)."""
+        f = self.cfg.follower
+        return replace(f, turn_speed=min(f.turn_speed, self.cfg.exploration_turn_speed))
+
+    def _floor_here(self, obs: Observation, floor: int) -> int:
+        """A watched turn's floor: `floor`, or, standing where fewer are associated already, 90 % of that count (not
+        below lambda)."""
+        if obs.tracking is not None and obs.tracking.associated < floor:
+            return max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
+        return floor
+
+    def _exploration(self, obs: Observation, pose: Pose2, targets, floor: int, final: bool = False) -> _Exploration:
+        ex = _Exploration(pose, targets, floor, obs.now, self._watched_turn_follower(), self.cfg.floor_wait,
+                          max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
+                          self.cfg.floor_anticipate, final=final, feature_floor=self.cfg.feature_floor)
+        ex.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
+        return ex
 
     def _at_goal_position(self, p) -> bool:
         """Whether p (x, y, ...) is within tolerance_xy of the position of a goal with a heading."""
@@ -740,14 +747,8 @@ class Navigator:
             return False
         turn = ways[0]
         self._final_turns.append(turn)
-        floor = self.cfg.proximity_floor
-        if obs.tracking is not None and obs.tracking.associated < floor:
-            floor = max(self.goal.min_map_points, int(0.9 * obs.tracking.associated))
-        fcfg = replace(self.cfg.follower, turn_speed=min(self.cfg.follower.turn_speed, self.cfg.exploration_turn_speed))
-        self._explore = _Exploration(p, [(turn, None)], floor, obs.now, fcfg, self.cfg.floor_wait,
-                                     max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
-                                     self.cfg.floor_anticipate, final=True, feature_floor=self.cfg.feature_floor)
-        self._explore.floor_stops = self._floor_stops
+        floor = self._floor_here(obs, self.cfg.proximity_floor)
+        self._explore = self._exploration(obs, p, [(turn, None)], floor, final=True)
         self._set(Phase.EXPLORING, f"{why}: watched final turn of {turn:+.2f} rad to the goal heading "
                   f"{self.goal.theta:+.2f} (attempt {len(self._final_turns)}, floor {floor})")
         return True

@@ -41,8 +41,8 @@ class RouteInfo:
 class RouteField:
     """The cost-to-go of every cell of one grid toward one goal (see the module)."""
 
-    def __init__(self, grid: PlanningGrid, togo: np.ndarray, passable: np.ndarray, unknown: np.ndarray):
-        self.grid, self.togo, self.passable, self.unknown = grid, togo, passable, unknown
+    def __init__(self, grid: PlanningGrid, togo: np.ndarray, unknown: np.ndarray):
+        self.grid, self.togo, self.unknown = grid, togo, unknown
 
     def _cell(self, x: float, y: float) -> tuple[int, int] | None:
         """The passable cell with a route nearest (x, y) within _SNAP_CELLS: its own when it has one."""
@@ -61,19 +61,21 @@ class RouteField:
                         best, key = (r, c), k
         return best
 
-    def distance(self, x: float, y: float) -> float:
-        cell = self._cell(x, y)
+    def _distance(self, x: float, y: float, cell: tuple[int, int] | None) -> float:
         if cell is None:
             return math.inf
         r, c = cell
         r0, c0 = (int(v) for v in self.grid.cell_of(x, y))
         return float(self.togo[r, c] + self.grid.resolution * math.hypot(r - r0, c - c0))
 
+    def distance(self, x: float, y: float) -> float:
+        return self._distance(x, y, self._cell(x, y))
+
     def info(self, x: float, y: float) -> RouteInfo:
         cell = self._cell(x, y)
         if cell is None:
             return RouteInfo(math.inf)
-        d = self.distance(x, y)
+        d = self._distance(x, y, cell)
         rows, cols = self.togo.shape
         r, c = cell
         for _ in range(rows * cols):
@@ -124,4 +126,4 @@ def route_field(grid: PlanningGrid, radius: float, goal: tuple[float, float],
     src = coo_matrix((cost0 + 1e-9, (np.zeros(seeds.size, np.int64), seeds)), shape=(1, n + 1))
     G = vstack([sp_hstack([G, coo_matrix((n, 1))]), src]).tocsr()
     togo = dijkstra(G, indices=n)[:n].reshape(rows, cols)
-    return RouteField(grid, togo, gs.passable, gs.unknown)
+    return RouteField(grid, togo, gs.unknown)
