@@ -30,7 +30,11 @@ class VslamConfig:
         Without local mapping's fusion a new keyframe's own points keep one observation until the next keyframe,
         so in an in-place turn into unseen space that count was the few old points (153 of a 944-point keyframe
         in paper_env2) and the next keyframe came only when the inliers fell below 100 (tracked close points).
-        1 keeps a turn's count above about half (twice the keyframes); off until bench-vslam has judged it.
+        1 keeps a turn's count above about half (twice the keyframes). Off: ORB-SLAM's count alone makes keyframes
+        late everywhere, so the associated count is a saw-tooth (up to ~575 right after a keyframe, half that
+        before the next one) that the MAM cannot follow (bench-mam-validation's full model: 11.0 % of the mean
+        count with 0, 9.3 % with 1), but 1 doubles the map and the time per frame (bench-vslam, ours: 15-25 ms
+        -> 23-43 ms median under load; ATE 0.012-0.056 -> 0.010-0.034 m): off.
     cull_min_ratio, cull_min_obs: map-point culling (found / visible < 0.25, or fewer than 3 keyframes two keyframes on).
     cull_keep_found: a point tracking has found in at least this many frames is not culled for having one keyframe
         (0: ORB-SLAM's rule alone). Without local mapping's fusion a point gets a second keyframe only when a
