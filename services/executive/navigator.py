@@ -200,19 +200,22 @@ class NavConfig:
     # (the end of the path followed), within route_match_radius; a round gets closer when that is less than the
     # route distance, on the same map (the same plan reply's route_places), of every place where an earlier round
     # ended and of the mission's start (a map that shows a wall where the route went lengthens them all alike).
-    # Off by default until it is benched: on, the env2 robot leaves the dead end and walks the corridor (seed 0: to
-    # below the doorway), but each of seeds 0/1/3 then lost tracking (14-15 frames) on an exploring or look-back turn
-    # at a place it never reached before, and seeds 1/3 followed the optimistic route west through the unmapped
-    # part of the corridor's north wall near the start (the mapper sees 0.8 m; issue 12).
+    # Off by default: with route_exploring, at 97f9387, paper_env2 seeds 0-5 went 1/6 (seed 2: 17.0 m, 230.2 s;
+    # off 0/6), the others stalling 1 m west of the doorway (0, 5: no plan nearer the optimistic subgoal, nothing to
+    # face) or losing tracking on turns onto the plain walls (1, 3, 4); but paper_env1 seeds 0/1/4/6/9 went 1/5 (off:
+    # 3/5 in bench-nav): seed 9 success -> no_progress (the optimistic request gave only straight-line partial
+    # paths, none nearer along the route, so every round ended where it stood), seed 1 success -> goal_missed
+    # (0.17 m pose error), seed 4 success as off, 0 no_progress as off, 6 no_progress -> time_limit 0.10 m from the
+    # goal (issue 12).
     route_progress: bool = False
     route_match_radius: float = 0.3  # [m]
     route_places_max: int = 30  # round ends (the latest) asked about, besides the start
     # A round's exploring turns face first the frontier the optimistic route passes through (the cluster within
     # route_entry_radius of where the route from here enters unexplored space; or, with none there, that place's
     # heading), when it is in line of sight: the next plan can extend there only once the map has points seen
-    # from that heading (the MAM predicts ~0 for views never taken). Off: nearest turn first. Off by default until
-    # it has its A/B: on, paper_env1 seed 0 lost tracking (15 frames, a later look-back turn on the changed
-    # trajectory) where it had none (issue 12)
+    # from that heading (the MAM predicts ~0 for views never taken). Off: nearest turn first. Off by default: measured
+    # only together with route_progress (above); a route entry behind a door jamb is not in line of sight, so the
+    # robot hugging the wall beside a doorway has no route target (paper_env2 seed 5; issue 12)
     route_exploring: bool = False
     route_entry_radius: float = 0.6  # [m]
     # A goal with a heading whose position is reached (within tolerance_xy) but not its heading (the planner
