@@ -49,6 +49,9 @@ class PlannerSettings(ServiceSettings):
     workspace: list[float] | None = Field(None, description="[x0, y0, x1, y1] goals must lie in [m]; default the grid")
     max_grid_age: float = Field(0.0, ge=0, description="refuse plans on a grid older than this [s] (0 = off)")
     snapshot_timeout: float = Field(2.0, gt=0, description="wait this long for a snapshot reply [s]")
+    approach_occupied_goal: bool = Field(True, description="a goal with no position within tolerance_xy clear of "
+                                         "occupied cells is planned toward (PARTIAL, as a goal in unexplored space) "
+                                         "when the request allows partial paths, not refused as GOAL_OCCUPIED")
     warm_up: bool = Field(True, description="plan once in a made-up room at start-up, while `starting`, so the "
                                             "kernels' compilation does not fall on the first mission's plan")
 
@@ -68,7 +71,7 @@ class PlannerNode(Node):
         fp = self.robot.footprint
         rrt = RrtConfig(range=s.rrt_range, check_step=s.check_step, check_angle_step=math.radians(s.check_angle_step_deg),
                         certify_step=s.certify_step, certify_angle_step=math.radians(s.certify_angle_step_deg),
-                        allow_backward=s.allow_backward)
+                        allow_backward=s.allow_backward, approach_occupied_goal=s.approach_occupied_goal)
         cfg = CoreConfig(occupied_radius=fp.radius + fp.clearance, lambda_default=s.min_map_points,
                          unknown_blocked=s.unknown_blocked, unknown_radius=fp.radius if s.unknown_radius is None else s.unknown_radius, rrt=rrt,
                          mam=mam.MamConfig(alpha_max=math.radians(s.alpha_max_deg), occlusion=s.occlusion),

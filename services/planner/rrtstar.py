@@ -142,6 +142,13 @@ class RrtConfig:
     # path (reaches_goal false) that ends within tolerance_xy of the goal's position, every state certified above
     # lambda; the turn to the goal heading is the executive's, watched on the real count (FeatureRrtStar.plan).
     release_goal_heading: bool = True
+    # A goal whose every position within tolerance_xy is within footprint radius + clearance of an occupied cell is
+    # planned toward like a goal in unexplored space (PARTIAL, the state nearest it) when the request allows partial
+    # paths, rather than refused (GOAL_OCCUPIED): cells seen occupied from afar at the goal are often spurious
+    # (the far floor raised into the height band by the VSLAM map's tilt), and only seeing the place again from nearer
+    # clears them; a robot refused the goal stands and asks again from the same place (paper_env1 seed 7 in an A/B: the
+    # goal 0.000 m from such cells seen from 3.7 m, refused for 20 s, PLAN_FAILED). The planner service turns it on.
+    approach_occupied_goal: bool = False
 
     def __post_init__(self) -> None:
         for name in ("range", "check_step", "check_angle_step", "certify_step", "certify_angle_step"):
@@ -349,7 +356,8 @@ class FeatureRrtStar:
             self.goal_threshold = min(float(q.tolerance_xy), near + GOAL_SLACK)
             d = np.hypot(cand[:, 0] - gx, cand[:, 1] - gy)
             self.goal_xy = cand[d <= self.goal_threshold + 1e-12]
-        elif not ch.occupied_clear(np.array([q.goal], np.float64))[0]:
+        elif not ch.occupied_clear(np.array([q.goal], np.float64))[0] \
+                and not (self.config.approach_occupied_goal and q.allow_partial):
             R, tol = ch.config.occupied_radius, float(q.tolerance_xy)
             d = self._occupied_distance(np.array([q.goal[:2]], np.float64), R + tol)[0]
             ring = self._goal_lattice(q)

@@ -79,6 +79,22 @@ def test_goal_with_nothing_free_within_tolerance_is_goal_occupied():
         planner(grid=with_cells(block)).plan(q())
 
 
+def test_goal_with_nothing_free_within_tolerance_is_approached_with_approach_occupied_goal():
+    """The same blocked goal with approach_occupied_goal: a PARTIAL path toward it (every state valid, clear of the
+    block), not GOAL_OCCUPIED; without partial paths allowed it is still refused."""
+    block = [(GOAL[0] + dx, GOAL[1] + dy) for dx in np.arange(-0.1, 0.11, 0.05) for dy in np.arange(-0.1, 0.11, 0.05)]
+    grid = with_cells(block)
+    p = planner(grid=grid, config=RrtConfig(approach_occupied_goal=True))
+    r = p.plan(q())
+    assert r.code == PlanCode.PARTIAL and not r.reaches_goal
+    d0 = math.hypot(START[0] - GOAL[0], START[1] - GOAL[1])
+    assert r.distance_to_goal < d0 - 0.3 and "not in valid space" in r.message
+    assert violations(r, grid=grid) == []
+    assert min(occupied_distance(grid, s.x, s.y) for s in r.states) >= RADIUS - 1e-9
+    with pytest.raises(GoalOccupied):
+        p.plan(q(allow_partial=False))
+
+
 def test_start_grazing_an_obstacle_backs_straight_out_of_it_first():
     # facing the wall at x = 2.4, 0.19 m from it: 0.023 m closer than footprint radius + clearance
     start = (2.4 - 0.19, 1.0, 0.0)

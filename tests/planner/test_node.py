@@ -123,7 +123,10 @@ def test_bad_input_gets_typed_errors_and_the_node_goes_on(rig):
     assert rig.plan(goal=(math.nan, 1.0, 0.0)).error == planning.PLAN_INVALID_REQUEST
     assert rig.plan(goal=(50.0, 1.0, 0.0)).error == planning.PLAN_INVALID_REQUEST
     assert rig.plan(start=(2.45, 1.0, 0.0)).error == planning.PLAN_START_OCCUPIED
-    assert rig.plan(goal=(2.45, 1.0, 0.0)).error == planning.PLAN_GOAL_OCCUPIED
+    assert rig.plan(goal=(2.45, 1.0, 0.0), allow_partial=False).error == planning.PLAN_GOAL_OCCUPIED
+    # allowed partial paths, a goal in the wall is approached (approach_occupied_goal), every state clear of the wall
+    rep = rig.plan(goal=(2.45, 1.0, 0.0))
+    assert rep.error == planning.PLAN_PARTIAL and not rep.path.reaches_goal and rep.path.states[-1].pose.x < 2.45 - 0.2
     assert rig.plan(planner="nope").error == planning.PLAN_INVALID_REQUEST
     assert rig.plan(min_grid_version=5).error == planning.PLAN_NO_MAP
     t = planning.TspRequest(id="t")
