@@ -145,7 +145,7 @@ class MapPointAssociationModel:
     def _prepare_points(self) -> None:
         cfg = self.config
         pts = self.points
-        w = pts.ratio_weights(cfg.ratio_prior_found, cfg.ratio_prior_visible) if cfg.ratio else np.full(len(pts), 1 << 32, dtype=np.int64)
+        w = pts.weights(cfg)
         keep = np.flatnonzero(w > 0)
         pos = pts.positions[keep]
         nrm = pts.normals[keep]

@@ -21,6 +21,9 @@ Canonical arithmetic for a pose (x, y, theta) [m, m, rad] of base_link in map an
     weight: ceil(2**32 * (min(n_found, n_visible) + a_f) / (n_visible + a_v)) as an integer (0 if the
             denominator is 0; a_f, a_v the config's ratio_prior_found, ratio_prior_visible),
             or 2**32 with the ratio switched off; the count is (sum of weights) >> 32.
+            With config.ratio_forget and forgotten counts f, s (found_decayed, visible_decayed) in the points:
+            ceil(((min(f, s) + b_f) / (s + b_v)) * 2**32) in float64 (b_f, b_v: forget_prior_found,
+            forget_prior_visible), 0 if s + b_v is 0.
     occlusion: see `occluded`.
 """
 
@@ -41,6 +44,15 @@ def ratio_weight(n_found: int, n_visible: int, prior_found: int = 0, prior_visib
         return 0
     nf = min(n_found, n_visible) + prior_found
     return -((-(nf << RATIO_SHIFT)) // nv)
+
+
+def decayed_ratio_weight(found: float, visible: float, prior_found: float = 1.0, prior_visible: float = 2.0) -> int:
+    """Ratio (min(found, visible) + prior_found) / (visible + prior_visible) of forgotten (float) counts as an
+    integer in units of 2**-32: ceil(ratio * 2**32) in float64 (the scaling is exact); 0 when the denominator is 0."""
+    den = visible + prior_visible
+    if not den > 0.0:
+        return 0
+    return int(math.ceil(((min(found, visible) + prior_found) / den) * float(RATIO_ONE)))
 
 
 def occupied_cell_bounds(grid: OccupancyGrid) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -121,6 +133,7 @@ def predict_reference(
     cos_max = config.cos_alpha_max
     use_border = config.fov and config.border_px > 0.0
     b_scales, b_margins = config.border_table(camera.width)
+    forget = config.ratio_forget and points.visible_decayed is not None
     out = np.zeros(len(poses), dtype=np.int64)
     for k in range(len(poses)):
         x, y, theta = (float(v) for v in poses[k])
@@ -135,8 +148,12 @@ def predict_reference(
         total = 0
         for i in range(len(points)):
             if config.ratio:
-                w = ratio_weight(int(points.n_found[i]), int(points.n_visible[i]), config.ratio_prior_found,
-                                 config.ratio_prior_visible)
+                if forget:
+                    w = decayed_ratio_weight(float(points.found_decayed[i]), float(points.visible_decayed[i]),
+                                             float(config.forget_prior_found), float(config.forget_prior_visible))
+                else:
+                    w = ratio_weight(int(points.n_found[i]), int(points.n_visible[i]), config.ratio_prior_found,
+                                     config.ratio_prior_visible)
                 if w == 0:
                     continue
             else:

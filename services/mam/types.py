@@ -54,6 +54,14 @@ class MamConfig:
         ratio, v = (min(n_found, n_visible) + ratio_prior_found) / (n_visible + ratio_prior_visible)
         (a Beta prior of mean found/visible; integers, so the weights stay exact). 0, 0 is the paper's
         n_a / n_s. 0 <= ratio_prior_found <= ratio_prior_visible.
+    ratio_forget, forget_prior_found, forget_prior_visible: with ratio_forget (the default) and points that
+        carry forgotten counts (MapPointSet.visible_decayed / found_decayed, the VSLAM's counts forgotten by its
+        ratio_forget per sighting), v = (min(f, s) + forget_prior_found) / (s + forget_prior_visible) with f, s the
+        forgotten found / visible counts, instead of the cumulative ratio above (which points without forgotten
+        counts, from an older publisher, still use). The cumulative ratio is not stationary: points seen 100+
+        times were found at 0.25 of their sightings but weighed 0.49, fresh ones found at 0.61-0.65 but weighed 0.5
+        (services/mam/README.md). Floats, 0 <= forget_prior_found <= forget_prior_visible; (1, 2) measured best
+        of (0,0), (0,1), (1,1), (0.6,1), (1,2) with forgetting 0.9-0.95 (bench-mam-validation).
     fov, scale, angle, ratio, occlusion: switch each term on or off (ablation). With ratio off
         every counted point weighs 1. occlusion needs a grid given to the model.
     """
@@ -70,6 +78,9 @@ class MamConfig:
     feature_width: int = 320
     ratio_prior_found: int = 0
     ratio_prior_visible: int = 1
+    ratio_forget: bool = True
+    forget_prior_found: float = 1.0
+    forget_prior_visible: float = 2.0
     fov: bool = True
     scale: bool = True
     angle: bool = True
@@ -103,7 +114,13 @@ class MamConfig:
                 raise ValueError(f"MamConfig.{name} must be an int in [0, 2**31), got {v!r}")
         if self.ratio_prior_found > self.ratio_prior_visible:
             raise ValueError("MamConfig.ratio_prior_found must not exceed ratio_prior_visible")
-        for name in ("fov", "scale", "angle", "ratio", "occlusion"):
+        for name in ("forget_prior_found", "forget_prior_visible"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and 0.0 <= v < 2.0**31):
+                raise ValueError(f"MamConfig.{name} must be a finite number in [0, 2**31), got {v!r}")
+        if self.forget_prior_found > self.forget_prior_visible:
+            raise ValueError("MamConfig.forget_prior_found must not exceed forget_prior_visible")
+        for name in ("fov", "scale", "angle", "ratio", "ratio_forget", "occlusion"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"MamConfig.{name} must be a bool, got {getattr(self, name)!r}")
 
@@ -123,11 +140,11 @@ class MamConfig:
 
 #: The default, calibrated against what our VSLAM associates (services/mam/README.md, "Calibration"):
 #: alpha_max 30 deg, the paper's (d_min, d_max) without slack, the detector's border at the predicted
-#: level, ratio n_found / (n_visible + 1), no occlusion.
+#: level, ratio (f + 1) / (s + 2) of the forgotten counts (n_found / (n_visible + 1) without them), no occlusion.
 DEFAULT_CONFIG = MamConfig()
 #: The paper's code's model (the default before calibration): ORB-SLAM2's [0.8 d_min, 1.2 d_max], no
 #: detector border, ratio n_found / n_visible.
-PAPER_CODE = MamConfig(scale_near=0.8, scale_far=1.2, border_px=0.0, ratio_prior_visible=0)
+PAPER_CODE = MamConfig(scale_near=0.8, scale_far=1.2, border_px=0.0, ratio_prior_visible=0, ratio_forget=False)
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -144,7 +161,9 @@ class MapPointSet:
     ORB-SLAM's convention: the mean over observing keyframes of the unit vector from the camera
     centre TO the point (so on a wall it points into the wall); stored normalised to unit length.
     d_min, d_max (N,) [m]: scale-invariance region, 0 <= d_min <= d_max. n_visible, n_found (N,)
-    int64 >= 0: times the point was predicted visible and times it was associated.
+    int64 >= 0: times the point was predicted visible and times it was associated. visible_decayed,
+    found_decayed (N,) float64 >= 0 or both None: the same counts forgotten per sighting (the VSLAM's
+    Map.vis_decay / found_decay); None (an older publisher): the model uses the cumulative ratio.
     """
 
     ids: np.ndarray
@@ -154,6 +173,8 @@ class MapPointSet:
     d_max: np.ndarray
     n_visible: np.ndarray
     n_found: np.ndarray
+    visible_decayed: np.ndarray | None = None
+    found_decayed: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.ids)
@@ -196,6 +217,21 @@ class MapPointSet:
             if a.size and (not np.issubdtype(a.dtype, np.integer) or a.min() < 0 or a.max() > 0xFFFFFFFF):
                 raise ValueError(f"MapPointSet.{name} must be integers in [0, 2**32)")
             object.__setattr__(self, name, _frozen(a.astype(np.int64)))
+        if (self.visible_decayed is None) != (self.found_decayed is None):
+            raise ValueError("MapPointSet.visible_decayed and found_decayed must be given together")
+        if self.visible_decayed is not None:
+            for name in ("visible_decayed", "found_decayed"):
+                a = np.asarray(getattr(self, name), dtype=np.float64)
+                if a.shape != (n,):
+                    raise ValueError(f"MapPointSet.{name} must have shape ({n},), got {a.shape}")
+                if not np.all(np.isfinite(a)) or np.any(a < 0) or np.any(a >= 2.0**32):
+                    raise ValueError(f"MapPointSet.{name} must be finite, in [0, 2**32)")
+                object.__setattr__(self, name, _frozen(a))
+
+    @property
+    def has_decayed(self) -> bool:
+        """Whether the points carry forgotten counts (visible_decayed, found_decayed)."""
+        return self.visible_decayed is not None
 
     def __len__(self) -> int:
         return int(self.ids.shape[0])
@@ -239,6 +275,28 @@ class MapPointSet:
         w = ((nf << np.uint64(RATIO_SHIFT)) + safe - np.uint64(1)) // safe
         w = np.where(nv > 0, w, np.uint64(0))
         return w.astype(np.int64)
+
+    def decayed_ratio_weights(self, prior_found: float = 1.0, prior_visible: float = 2.0) -> np.ndarray:
+        """The forgotten counts' ratios v = (min(f, s) + prior_found) / (s + prior_visible) (f, s: found_decayed,
+        visible_decayed; 0 if that is 0 / 0) as fixed-point integers ceil(v * 2**32) in float64: the reference's
+        `decayed_ratio_weight`, operation for operation (min, +, +, /, * 2**32 exact, ceil). int64 (N,)."""
+        if self.visible_decayed is None:
+            raise ValueError("MapPointSet has no forgotten counts (visible_decayed, found_decayed)")
+        s = self.visible_decayed
+        den = s + float(prior_visible)
+        num = np.minimum(self.found_decayed, s) + float(prior_found)
+        ok = den > 0.0
+        w = np.ceil((num / np.where(ok, den, 1.0)) * float(RATIO_ONE))
+        return np.where(ok, w, 0.0).astype(np.int64)
+
+    def weights(self, config: MamConfig) -> np.ndarray:
+        """Each point's weight under config (units of 2**-32, int64): 2**32 with the ratio off, the forgotten
+        counts' ratio when config.ratio_forget and the points carry them, else the cumulative ratio."""
+        if not config.ratio:
+            return np.full(len(self), RATIO_ONE, dtype=np.int64)
+        if config.ratio_forget and self.has_decayed:
+            return self.decayed_ratio_weights(config.forget_prior_found, config.forget_prior_visible)
+        return self.ratio_weights(config.ratio_prior_found, config.ratio_prior_visible)
 
 
 @dataclass(frozen=True, eq=False)

@@ -94,6 +94,7 @@ def _regrid(a: np.ndarray, old_origin, new_origin, res: float, height: int, widt
 
 class MapPointStore:
     _FIELDS = ("positions", "normals", "d_min", "d_max", "n_visible", "n_found")
+    _DECAYED = ("visible_decayed", "found_decayed")
 
     def __init__(self) -> None:
         self.map_id = ""
@@ -101,6 +102,7 @@ class MapPointStore:
         self.received = False
         self._ids = np.zeros(0, np.uint64)
         self._cols: dict[str, np.ndarray] = {}
+        self._dec: dict[str, np.ndarray] | None = None
         self._set: MapPointSet | None = MapPointSet.empty()
 
     def apply(self, map_id: str, version: int, full: bool, base_version: int, points: MapPointSet,
@@ -108,6 +110,8 @@ class MapPointStore:
         if full:
             ids = points.ids.copy()
             cols = {f: np.array(getattr(points, f), copy=True) for f in self._FIELDS}
+            dec = ({f: np.array(getattr(points, f), copy=True) for f in self._DECAYED} if points.has_decayed
+                   else None)
         else:
             if not self.received or map_id != self.map_id or base_version != self.version:
                 raise VersionGap(f"map-point delta {base_version}->{version} of map {map_id!r}, holding "
@@ -115,7 +119,10 @@ class MapPointStore:
             keep = ~np.isin(self._ids, np.asarray(list(removed), np.uint64)) & ~np.isin(self._ids, points.ids)
             ids = np.concatenate([self._ids[keep], points.ids])
             cols = {f: np.concatenate([self._cols[f][keep], getattr(points, f)]) for f in self._FIELDS}
-        self._ids, self._cols = ids, cols
+            # forgotten counts only if the held points and the delta both have them (else the cumulative ratio)
+            dec = ({f: np.concatenate([self._dec[f][keep], getattr(points, f)]) for f in self._DECAYED}
+                   if self._dec is not None and points.has_decayed else None)
+        self._ids, self._cols, self._dec = ids, cols, dec
         self.map_id, self.version, self.received = map_id, version, True
         self._set = None
 
@@ -123,7 +130,9 @@ class MapPointStore:
         if self._set is None:
             c = self._cols
             self._set = MapPointSet(self._ids, c["positions"], c["normals"], c["d_min"], c["d_max"],
-                                    c["n_visible"], c["n_found"])
+                                    c["n_visible"], c["n_found"],
+                                    *((self._dec["visible_decayed"], self._dec["found_decayed"])
+                                      if self._dec is not None else ()))
         return self._set
 
     def __len__(self) -> int:

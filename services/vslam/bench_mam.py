@@ -37,6 +37,7 @@ from replay.world import load_world
 from runtime.camera import CameraModel
 from runtime.robot import REPO_ROOT, load_robot
 from vslam.bench import Seq, ensure_sequence
+from vslam.config import VslamConfig
 from vslam.convert import point_set
 from vslam.geometry import inv, planar, to_planar
 from vslam.tracker import FrameInput, State, Tracker
@@ -49,6 +50,7 @@ CONDITIONS = {
     "fov_scale": dataclasses.replace(FULL, angle=False, ratio=False),
     "fov_scale_angle": dataclasses.replace(FULL, ratio=False),
     "full": FULL,
+    "full_cumulative": dataclasses.replace(FULL, ratio_forget=False),  # the cumulative ratio n_f / (n_v + 1)
     "occlusion": dataclasses.replace(FULL, occlusion=True),
     "paper_code": mam.PAPER_CODE,  # the model before calibration: ORB-SLAM2's scale slack, no border, n_a / n_s
 }
@@ -82,7 +84,7 @@ def local_points(pts: mam.MapPointSet, A: np.ndarray) -> mam.MapPointSet:
     """The map points moved by the rigid transform A (world <- map): positions and mean viewing directions."""
     R = A[:3, :3]
     return mam.MapPointSet(pts.ids, pts.positions @ R.T + A[:3, 3], pts.normals @ R.T, pts.d_min, pts.d_max,
-                           pts.n_visible, pts.n_found)
+                           pts.n_visible, pts.n_found, pts.visible_decayed, pts.found_decayed)
 
 
 def run(seq: Seq, cache, stride: int, robot, conditions: dict | None = None,
@@ -164,13 +166,15 @@ def main(argv: list[str] | None = None) -> int:
     for s, r in zip(seqs, runs, strict=True):
         ma = float(r["actual"].mean()) if len(r["actual"]) else float("nan")
         per_seq[s.name] = {"mean_actual_count": round(ma, 2), **{
-            f"mam_mae_{k}": round(float(np.abs(r[k] - r["actual"]).mean()), 2) for k in ("full", "full_global")}}
+            f"mam_mae_{k}": round(float(np.abs(r[k] - r["actual"]).mean()), 2)
+            for k in ("full", "full_cumulative", "full_global")}}
         print(f"{s.name:22s} mean actual {ma:7.1f}  full {per_seq[s.name]['mam_mae_full']:7.1f}"
+              f"  cumulative {per_seq[s.name]['mam_mae_full_cumulative']:7.1f}"
               f"  full_global {per_seq[s.name]['mam_mae_full_global']:7.1f}")
     mean_actual = float(act.mean())
     summary = {"mam_mae_full": out["full"][0], "mam_mae_fov_only": out["fov_only"][0],
                "mam_mae_fov_scale": out["fov_scale"][0], "mam_mae_fov_scale_angle": out["fov_scale_angle"][0],
-               "mam_mae_occlusion": out["occlusion"][0], "mean_actual_count": round(mean_actual, 2),
+               "mam_mae_occlusion": out["occlusion"][0], "mam_mae_full_cumulative": out["full_cumulative"][0], "mean_actual_count": round(mean_actual, 2),
                "mam_mae_full_fraction_of_mean": round(out["full"][0] / mean_actual, 4),
                "mam_mae_full_global": out["full_global"][0], "mam_mae_occlusion_global": out["occlusion_global"][0],
                "mam_mae_full_global_fraction_of_mean": round(out["full_global"][0] / mean_actual, 4),
@@ -181,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
                "alpha_max_deg": round(math.degrees(FULL.alpha_max), 3),
                "scale_slack": [FULL.scale_near, FULL.scale_far],
                "ratio_prior": [FULL.ratio_prior_found, FULL.ratio_prior_visible],
+               "ratio_forget": FULL.ratio_forget, "forget_prior": [FULL.forget_prior_found, FULL.forget_prior_visible],
+               "vslam_ratio_forget": VslamConfig().ratio_forget,
                "grid_resolution_m": 0.05, "width": 320, "rate_hz": 20}
     print(json.dumps(summary))
     return 0

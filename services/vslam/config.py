@@ -35,6 +35,13 @@ class VslamConfig:
         before the next one) that the MAM cannot follow (bench-mam-validation's full model: 11.0 % of the mean
         count with 0, 9.3 % with 1), but 1 doubles the map and the time per frame (bench-vslam, ours: 15-25 ms
         -> 23-43 ms median under load; ATE 0.012-0.056 -> 0.010-0.034 m): off.
+    ratio_forget: forgetting factor of each map point's second pair of counts (Map.vis_decay, found_decay): each
+        time the point is predicted visible both are multiplied by it, then 1 is added to visible and, if the point
+        was found, to found (1: the cumulative counts again). The MAM weighs a point by their ratio: the cumulative
+        ratio (ORB-SLAM's GetFoundRatio) is not stationary, old points are found far less often than their lifetime
+        ratio says and fresh ones more often (services/mam/README.md); bench-mam-validation's full model, MAE of
+        the mean count: 11.0 % cumulative, 8.9 % with 0.95 (offline replay; 0.9: 9.6 %). Bookkeeping only: tracking
+        does not use it. In (0, 1].
     cull_min_ratio, cull_min_obs: map-point culling (found / visible < 0.25, or fewer than 3 keyframes two keyframes on).
     cull_keep_found: a point tracking has found in at least this many frames is not culled for having one keyframe
         (0: ORB-SLAM's rule alone). Without local mapping's fusion a point gets a second keyframe only when a
@@ -86,6 +93,7 @@ class VslamConfig:
     ref_ratio: float = 0.75
     keyframe_min_inliers: int = 16
     keyframe_peak: float = 0.0
+    ratio_forget: float = 0.95
     cull_min_ratio: float = 0.25
     cull_min_obs: int = 3
     cull_keep_found: int = 0
@@ -131,6 +139,8 @@ class VslamConfig:
             raise ValueError(f"VslamConfig.n_features must be >= 50, got {self.n_features}")
         if not self.depth_min < self.depth_max:
             raise ValueError("VslamConfig.depth_min must be < depth_max")
+        if not 0 < self.ratio_forget <= 1:
+            raise ValueError(f"VslamConfig.ratio_forget must be in (0, 1], got {self.ratio_forget}")
         if not 0 < self.nn_ratio <= 1:
             raise ValueError("VslamConfig.nn_ratio must be in (0, 1]")
         if self.lost_threshold < 1:

@@ -55,7 +55,8 @@ def point_set(m: Map, ids: np.ndarray | None = None) -> tuple[MapPointSet, np.nd
         normals = normals.copy()
         normals[z] = (0.0, 0.0, 1.0)
     pts = MapPointSet(ids.astype(np.uint64), m.pos[ids], normals, m.dmin[ids], m.dmax[ids],
-                      np.minimum(m.n_visible[ids], 0xFFFFFFFF), np.minimum(m.n_found[ids], 0xFFFFFFFF))
+                      np.minimum(m.n_visible[ids], 0xFFFFFFFF), np.minimum(m.n_found[ids], 0xFFFFFFFF),
+                      m.vis_decay[ids], m.found_decay[ids])
     return pts, n_obs, m.desc[ids], m.level[ids]
 
 

@@ -2,8 +2,10 @@
 
 Map points are a struct of arrays indexed by point id (ids are never reused): position, descriptor,
 level, (d_min, d_max), mean viewing direction (from the camera to the point, ORB-SLAM's
-mNormalVector), times predicted visible (n_visible) and found (n_found), observations (keyframe id ->
-keypoint index). Pure: numpy only.
+mNormalVector), times predicted visible (n_visible) and found (n_found), the same two counts forgotten
+exponentially (vis_decay, found_decay: each time the point is predicted visible both are multiplied by the
+tracker's ratio_forget before the new sighting is added; the MAM's association ratio), observations
+(keyframe id -> keypoint index). Pure: numpy only.
 """
 
 from __future__ import annotations
@@ -95,6 +97,8 @@ class Map:
         grow("level", (), np.int64)
         grow("n_visible", (), np.int64)
         grow("n_found", (), np.int64)
+        grow("vis_decay", (), np.float64)  # n_visible forgotten by ratio_forget per sighting (Tracker._finish)
+        grow("found_decay", (), np.float64)  # n_found likewise
         grow("n_obs_w", (), np.int64)  # ORB-SLAM's Observations(): 2 per observation with depth, 1 without
         grow("bad", (), np.bool_, True)
         grow("ref_kf", (), np.int64, -1)
@@ -121,6 +125,8 @@ class Map:
         self.level[ids] = kf.feats.octave[kps]
         self.n_visible[ids] = 1
         self.n_found[ids] = 1
+        self.vis_decay[ids] = 1.0
+        self.found_decay[ids] = 1.0
         self.bad[ids] = False
         self.ref_kf[ids] = kf.id
         self.first_kf[ids] = kf.id
@@ -130,6 +136,17 @@ class Map:
         kf.points[kps] = ids
         self.changed.update(ids.tolist())
         return ids
+
+    def count_sightings(self, visible: np.ndarray, found: np.ndarray, forget: float) -> None:
+        """One frame's bookkeeping for the MAM: the points predicted visible (unique ids) and those found
+        (associated). Cumulative counts n_visible += 1, n_found += 1 (ORB-SLAM's IncreaseVisible / IncreaseFound);
+        forgotten counts of a visible point vis_decay <- forget * vis_decay + 1, found_decay <- forget *
+        found_decay (+ 1 if found)."""
+        self.n_visible[visible] += 1
+        self.n_found[found] += 1
+        self.vis_decay[visible] = forget * self.vis_decay[visible] + 1.0
+        self.found_decay[visible] *= forget
+        self.found_decay[found] += 1.0
 
     def add_observation(self, pid: int, kf: KeyFrame, kp: int) -> None:
         o = self.obs[pid]

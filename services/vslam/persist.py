@@ -24,7 +24,8 @@ def save_map(m: Map, path: str | Path, camera: dict | None = None) -> Path:
     kf_ids = sorted(m.keyframes)
     arrays: dict[str, np.ndarray] = {
         name: getattr(m, name)[:n] for name in ("pos", "desc", "normal", "dmin", "dmax", "level", "n_visible",
-                                                 "n_found", "n_obs_w", "bad", "ref_kf", "first_kf")
+                                                 "n_found", "vis_decay", "found_decay", "n_obs_w", "bad", "ref_kf",
+                                                 "first_kf")
     }
     ob = [(pid, kf, kp) for pid in range(n) for kf, kp in m.obs[pid].items()]
     arrays["obs"] = np.array(ob, np.int64).reshape(-1, 3)
@@ -68,6 +69,9 @@ def load_map(path: str | Path, grid: tuple[float, int, int] | None = None) -> tu
     for name in ("pos", "desc", "normal", "dmin", "dmax", "level", "n_visible", "n_found", "n_obs_w", "bad",
                  "ref_kf", "first_kf"):
         getattr(m, name)[:n] = a[name]
+    # maps saved before the forgotten counts existed: start them at the cumulative counts
+    m.vis_decay[:n] = a["vis_decay"] if "vis_decay" in a.files else a["n_visible"]
+    m.found_decay[:n] = a["found_decay"] if "found_decay" in a.files else a["n_found"]
     m.obs = [{} for _ in range(n)]
     for pid, kf, kp in a["obs"].tolist():
         m.obs[pid][kf] = kp

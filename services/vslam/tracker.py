@@ -428,9 +428,8 @@ class Tracker:
         n_inl = int(np.count_nonzero(inl))
         # bookkeeping for the MAM: predicted visible, and found (associated)
         visible = np.unique(visible)
-        m.n_visible[visible] += 1
         assoc = pids[inl]
-        m.n_found[assoc] += 1
+        m.count_sightings(visible, assoc, self.cfg.ratio_forget)
         m.changed.update(visible.tolist())
         self._in_view = len(visible)
         if n_inl < self.cfg.lost_threshold:

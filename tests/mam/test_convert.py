@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -92,3 +94,42 @@ def test_predictions_survive_the_wire(camera):
         convert.from_msg(slam_pb2.MapPoints.FromString(convert.to_msg(pts).SerializeToString())), camera, poses
     )
     assert direct.tolist() == via_wire.tolist()
+
+
+def _with_decayed(pts: mam.MapPointSet, seed: int = 1) -> mam.MapPointSet:
+    rng = np.random.default_rng(seed)
+    f32 = lambda a: a.astype(np.float32).astype(np.float64)  # noqa: E731
+    vd = f32(rng.uniform(0.0, 20.0, len(pts)))
+    return mam.MapPointSet(pts.ids, pts.positions, pts.normals, pts.d_min, pts.d_max, pts.n_visible, pts.n_found,
+                           vd, f32(vd * rng.uniform(0.0, 1.0, len(pts))))
+
+
+@pytest.mark.parametrize("n", [0, 1, 257])
+def test_forgotten_counts_round_trip(n):
+    pts = _with_decayed(_f32_points(n))
+    msg = slam_pb2.MapPoints.FromString(convert.to_msg(pts).SerializeToString())
+    assert msg.visible_decayed.dtype == "<f4" and list(msg.visible_decayed.shape) == [n]
+    back = convert.from_msg(msg)
+    assert back.has_decayed
+    for name in ("visible_decayed", "found_decayed", "n_visible", "n_found"):
+        assert np.array_equal(getattr(back, name), getattr(pts, name)), name
+    again = convert.to_msg(back)
+    assert again.visible_decayed == msg.visible_decayed and again.found_decayed == msg.found_decayed
+
+
+def test_an_older_publisher_without_forgotten_counts_gets_the_cumulative_ratio(camera):
+    pts = _with_decayed(_f32_points(2000, seed=5))
+    msg = convert.to_msg(pts)
+    msg.ClearField("visible_decayed")
+    msg.ClearField("found_decayed")
+    back = convert.from_msg(msg)
+    assert not back.has_decayed and back.visible_decayed is None and back.found_decayed is None
+    poses = synthetic.free_poses(synthetic.wall_grid(), 50, np.random.default_rng(5))
+    cumulative = dataclasses.replace(mam.DEFAULT_CONFIG, ratio_forget=False)
+    assert mam.predict(back, camera, poses).tolist() == mam.predict(pts, camera, poses, cumulative).tolist()
+    assert mam.predict(back, camera, poses).tolist() != mam.predict(pts, camera, poses).tolist()
+    # only one of the two: refused
+    msg = convert.to_msg(pts)
+    msg.ClearField("found_decayed")
+    with pytest.raises(ValueError, match="together"):
+        convert.from_msg(msg)

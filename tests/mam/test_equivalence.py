@@ -68,8 +68,12 @@ def scenes(draw, occlusion: bool | None = None):
     d_min = np.minimum(d_min, d_max)
     n_visible = rng.integers(0, 6, n) * rng.integers(1, 40, n)
     n_found = rng.integers(0, n_visible + 3)
-    points = mam.MapPointSet(np.arange(n), pos, nrm, d_min, d_max, n_visible, n_found)
-    flags = {f: draw(st.booleans()) for f in ("fov", "scale", "angle", "ratio")}
+    decayed = ()
+    if draw(st.booleans()):  # forgotten (float) counts, some zero, some found above visible (clipped)
+        vd = rng.uniform(0.0, 30.0, n) * (rng.random(n) < 0.9)
+        decayed = (vd, vd * rng.uniform(0.0, 1.2, n))
+    points = mam.MapPointSet(np.arange(n), pos, nrm, d_min, d_max, n_visible, n_found, *decayed)
+    flags = {f: draw(st.booleans()) for f in ("fov", "scale", "angle", "ratio", "ratio_forget")}
     flags["occlusion"] = draw(st.booleans()) if occlusion is None else occlusion
     config = mam.MamConfig(
         alpha_max=draw(st.floats(0.05, 3.0)),
@@ -84,6 +88,13 @@ def scenes(draw, occlusion: bool | None = None):
             zip(
                 ("ratio_prior_found", "ratio_prior_visible"),
                 draw(st.sampled_from([(0, 0), (2, 5), (1, 1), (0, 3), (7, 7)])),
+                strict=True,
+            )
+        ),
+        **dict(
+            zip(
+                ("forget_prior_found", "forget_prior_visible"),
+                draw(st.sampled_from([(1.0, 2.0), (0.0, 0.0), (0.6, 1.0), (0.0, 1.0), (0.3, 0.7)])),
                 strict=True,
             )
         ),
@@ -158,6 +169,26 @@ def test_fast_equals_reference_on_the_synthetic_room(occlusion):
         ref = predict_reference(points, camera, poses, config, grid)
         assert fast.tolist() == ref.tolist()
         assert fast.max() > least  # the scene is not trivially empty
+
+
+@pytest.mark.parametrize("forget", [False, True])
+def test_fast_equals_reference_with_forgotten_counts(forget):
+    rng = np.random.default_rng(11)
+    grid = synthetic.wall_grid(0.05)
+    p = synthetic.room_map(3000, rng, grid)
+    vd = rng.uniform(0.0, 20.0, len(p))
+    points = mam.MapPointSet(p.ids, p.positions, p.normals, p.d_min, p.d_max, p.n_visible, p.n_found, vd,
+                             vd * rng.uniform(0.0, 1.0, len(p)))
+    poses = synthetic.free_poses(grid, 60, rng)
+    camera = mam.camera_from_robot_yaml({"camera": CAMERA})
+    config = dataclasses.replace(mam.DEFAULT_CONFIG, ratio_forget=forget)
+    fast = mam.MapPointAssociationModel(points, camera, config, grid).predict(poses)
+    ref = predict_reference(points, camera, poses, config, grid)
+    assert fast.tolist() == ref.tolist()
+    assert fast.max() > 15
+    # the forgotten counts are what the model weighs by (or not)
+    cumulative = mam.MapPointAssociationModel(p, camera, config, grid).predict(poses)
+    assert (fast.tolist() == cumulative.tolist()) == (not forget)
 
 
 def test_parallel_kernel_gives_the_same_counts():

@@ -55,9 +55,45 @@ def test_map_point_set_rejects(field, value, match):
         mam.MapPointSet(**kw)
 
 
+def test_forgotten_count_weights_by_hand():
+    """(min(f, s) + 1) / (s + 2) rounded up to 2**-32, the cumulative ratio without forgotten counts."""
+    kw = _arrays(4)
+    pts = mam.MapPointSet(**kw, visible_decayed=np.array([2.0, 0.0, 6.0, 3.0]),
+                          found_decayed=np.array([1.0, 0.0, 0.0, 5.0]))
+    w = pts.weights(mam.DEFAULT_CONFIG)
+    one = 2**32
+    # 2/4 = 0.5, 1/2, 1/8, found above visible clipped: 4/5 (rounded up)
+    assert w.tolist() == [one // 2, one // 2, one // 8, -(-4 * one // 5)]
+    assert pts.weights(mam.MamConfig(forget_prior_found=0.0, forget_prior_visible=0.0)).tolist() == [
+        one // 2, 0, 0, one]
+    # off: the cumulative ratio (2 / (3 + 1)), the ratio off: all one
+    assert pts.weights(mam.MamConfig(ratio_forget=False)).tolist() == [one // 2] * 4
+    assert pts.weights(mam.MamConfig(ratio=False)).tolist() == [one] * 4
+    assert mam.MapPointSet(**kw).weights(mam.DEFAULT_CONFIG).tolist() == [one // 2] * 4
+    assert mam.PAPER_CODE.ratio_forget is False
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        (dict(visible_decayed=np.ones(3)), "together"),
+        (dict(visible_decayed=np.ones(3), found_decayed=-np.ones(3)), "found_decayed"),
+        (dict(visible_decayed=np.full(3, np.nan), found_decayed=np.ones(3)), "visible_decayed"),
+        (dict(visible_decayed=np.ones(2), found_decayed=np.ones(2)), "shape"),
+    ],
+)
+def test_map_point_set_rejects_bad_forgotten_counts(extra, match):
+    with pytest.raises(ValueError, match=match):
+        mam.MapPointSet(**_arrays(), **extra)
+
+
 @pytest.mark.parametrize(
     "kw",
     [
+        dict(forget_prior_found=3.0, forget_prior_visible=2.0),
+        dict(forget_prior_visible=-1.0),
+        dict(forget_prior_found=float("nan")),
+        dict(ratio_forget=1),
         dict(alpha_max=0.0),
         dict(alpha_max=math.pi),
         dict(alpha_max=float("nan")),

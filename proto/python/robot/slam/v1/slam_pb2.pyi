@@ -70,7 +70,7 @@ class TrackingState(_message.Message):
     def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., state: _Optional[_Union[TrackingStateCode, str]] = ..., associated_map_points: _Optional[int] = ..., inliers: _Optional[int] = ..., features: _Optional[int] = ..., keyframes: _Optional[int] = ..., map_points: _Optional[int] = ..., map_id: _Optional[str] = ..., frames_lost: _Optional[int] = ..., track_time: _Optional[float] = ..., matches: _Optional[int] = ..., relocalizations: _Optional[int] = ..., frames_skipped: _Optional[int] = ..., keyframe: _Optional[bool] = ...) -> None: ...
 
 class MapPoints(_message.Message):
-    __slots__ = ("header", "version", "ids", "positions", "normals", "min_distance", "max_distance", "n_visible", "n_found", "observations", "total", "descriptors", "levels")
+    __slots__ = ("header", "version", "ids", "positions", "normals", "min_distance", "max_distance", "n_visible", "n_found", "observations", "total", "descriptors", "levels", "visible_decayed", "found_decayed")
     HEADER_FIELD_NUMBER: _ClassVar[int]
     VERSION_FIELD_NUMBER: _ClassVar[int]
     IDS_FIELD_NUMBER: _ClassVar[int]
@@ -84,6 +84,8 @@ class MapPoints(_message.Message):
     TOTAL_FIELD_NUMBER: _ClassVar[int]
     DESCRIPTORS_FIELD_NUMBER: _ClassVar[int]
     LEVELS_FIELD_NUMBER: _ClassVar[int]
+    VISIBLE_DECAYED_FIELD_NUMBER: _ClassVar[int]
+    FOUND_DECAYED_FIELD_NUMBER: _ClassVar[int]
     header: _common_pb2.Header
     version: _common_pb2.MapVersion
     ids: _common_pb2.NdArray
@@ -97,7 +99,9 @@ class MapPoints(_message.Message):
     total: int
     descriptors: _common_pb2.NdArray
     levels: _common_pb2.NdArray
-    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., version: _Optional[_Union[_common_pb2.MapVersion, _Mapping]] = ..., ids: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., positions: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., normals: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., min_distance: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., max_distance: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., n_visible: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., n_found: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., observations: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., total: _Optional[int] = ..., descriptors: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., levels: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ...) -> None: ...
+    visible_decayed: _common_pb2.NdArray
+    found_decayed: _common_pb2.NdArray
+    def __init__(self, header: _Optional[_Union[_common_pb2.Header, _Mapping]] = ..., version: _Optional[_Union[_common_pb2.MapVersion, _Mapping]] = ..., ids: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., positions: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., normals: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., min_distance: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., max_distance: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., n_visible: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., n_found: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., observations: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., total: _Optional[int] = ..., descriptors: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., levels: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., visible_decayed: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ..., found_decayed: _Optional[_Union[_common_pb2.NdArray, _Mapping]] = ...) -> None: ...
 
 class SaveMapRequest(_message.Message):
     __slots__ = ("header", "path")
