@@ -127,7 +127,8 @@ def node_config() -> tuple[RrtConfig, mam.MamConfig, float]:
                     certify_step=s.certify_step, certify_angle_step=math.radians(s.certify_angle_step_deg),
                     allow_backward=s.allow_backward)
     robot = load_robot()
-    return rrt, mam.MamConfig(alpha_max=math.radians(s.alpha_max_deg), occlusion=s.occlusion), \
+    return rrt, mam.MamConfig(alpha_max=math.radians(s.alpha_max_deg), occlusion=s.occlusion,
+                              ratio_forget=s.mam_ratio_forget), \
         robot.footprint.radius + robot.footprint.clearance
 
 

@@ -44,6 +44,10 @@ class PlannerSettings(ServiceSettings):
     allow_backward: bool = Field(True, description="straight parts may be driven in reverse")
     alpha_max_deg: float = Field(30.0, gt=0, lt=180, description="MAM viewing-angle limit [deg]")
     occlusion: bool = Field(False, description="MAM occlusion term through the occupied cells")
+    mam_ratio_forget: bool = Field(False, description="MAM weighs points by their forgotten found/visible counts "
+                                   "(MamConfig.ratio_forget, the model's default: bench-mam-validation 8.9 % "
+                                   "against 11.0 %); off: the cumulative ratio. Off because paper_env1 seeds 3 and "
+                                   "9 went from success to tracking_lost with it on (0 and 2 stayed successes)")
     mam_cache: bool = Field(False, description="exact MAM cache per map version")
     cost_weight: float = Field(1.0, ge=0, description="grid search: step cost multiplier 1 + w * cost / 254")
     workspace: list[float] | None = Field(None, description="[x0, y0, x1, y1] goals must lie in [m]; default the grid")
@@ -74,7 +78,8 @@ class PlannerNode(Node):
                         allow_backward=s.allow_backward, approach_occupied_goal=s.approach_occupied_goal)
         cfg = CoreConfig(occupied_radius=fp.radius + fp.clearance, lambda_default=s.min_map_points,
                          unknown_blocked=s.unknown_blocked, unknown_radius=fp.radius if s.unknown_radius is None else s.unknown_radius, rrt=rrt,
-                         mam=mam.MamConfig(alpha_max=math.radians(s.alpha_max_deg), occlusion=s.occlusion),
+                         mam=mam.MamConfig(alpha_max=math.radians(s.alpha_max_deg), occlusion=s.occlusion,
+                                           ratio_forget=s.mam_ratio_forget),
                          cache=s.mam_cache, cost_weight=s.cost_weight,
                          workspace=tuple(s.workspace) if s.workspace else None)
         self.core = PlannerCore(cfg, mam.camera_from_robot_yaml(s.robot_description))

@@ -95,7 +95,8 @@ class TrialConfig:
         m = mam.DEFAULT_CONFIG
         d["mam"] = {"scale_near": m.scale_near, "scale_far": m.scale_far, "border_px": m.border_px,
                     "feature_width": m.feature_width, "ratio_prior": [m.ratio_prior_found, m.ratio_prior_visible],
-                    "ratio_forget": m.ratio_forget, "forget_prior": [m.forget_prior_found, m.forget_prior_visible],
+                    "ratio_forget": PlannerSettings.model_fields["mam_ratio_forget"].default,
+                    "forget_prior": [m.forget_prior_found, m.forget_prior_visible],
                     "occlusion": PlannerSettings.model_fields["occlusion"].default}  # the trial does not set it
         return d
 

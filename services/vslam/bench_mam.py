@@ -44,7 +44,7 @@ from vslam.tracker import FrameInput, State, Tracker
 from vslam.tum_run import TumFolder
 
 BINS = [(0, 50), (50, 100), (100, 200), (200, 10**9)]
-FULL = mam.MamConfig()  # the model's defaults: what the planner uses
+FULL = mam.MamConfig()  # the model's defaults (the planner's but ratio_forget: PlannerSettings.mam_ratio_forget)
 CONDITIONS = {
     "fov_only": dataclasses.replace(FULL, scale=False, angle=False, ratio=False),
     "fov_scale": dataclasses.replace(FULL, angle=False, ratio=False),
