@@ -6,6 +6,7 @@ import subprocess
 import threading
 import time
 from dataclasses import dataclass
+from itertools import pairwise
 from pathlib import Path
 
 import pytest
@@ -26,6 +27,15 @@ class TraceEvents:
 
     pwm: list[tuple[float, int, int]]  # (t_s, left, right)
     rx: list[tuple[float, int]]  # (t_s, bytes)
+
+
+def command_gap_ms(tels: list[bp.Telemetry]) -> int:
+    """The longest board time [ms] in the span of `tels` without a telemetry frame showing a new command
+    (last_cmd_seq changed); the span's ends count as bounds."""
+    if len(tels) < 2:
+        return 0
+    news = [b.time_ms for a, b in pairwise(tels) if b.last_cmd_seq != a.last_cmd_seq]
+    return max(b - a for a, b in pairwise([tels[0].time_ms, *news, tels[-1].time_ms]))
 
 
 class SimBoard:
@@ -106,6 +116,29 @@ class SimBoard:
                 raise AssertionError(f"the board's clock did not advance {seconds} s (at {self.board_ms()} ms)")
             self.command(left_rad_s, right_rad_s)
             time.sleep(1.0 / rate_hz)
+
+    def drive_steady(self, left_rad_s: float, right_rad_s: float, seconds: float, steady_ms: int = 2000,
+                     max_gap_ms: int = 100, max_seconds: float = 15.0) -> int:
+        """drive(), extended 0.5 s at a time until the last `steady_ms` of board time saw commands arrive at most
+        `max_gap_ms` apart, with the motors enabled throughout. Returns the number of extensions.
+
+        A starved test host (not the firmware) can leave the 150 ms watchdog without a command; the board then rightly
+        stops and the PID starts again, so a window judged for the controller's steady state must not hold such a gap.
+        AssertionError when `max_seconds` of board time pass without one steady window.
+        """
+        self.drive(left_rad_s, right_rad_s, seconds)
+        extra = 0
+        while True:
+            tels = self.telemetry()
+            window = [t for t in tels if t.time_ms >= tels[-1].time_ms - steady_ms]
+            gap = command_gap_ms(window)
+            if gap <= max_gap_ms and all(t.flag(bp.ST_MOTORS_ENABLED) for t in window):
+                return extra
+            if seconds + 0.5 * extra >= max_seconds:
+                raise AssertionError(f"no steady {steady_ms} ms of commands within {max_seconds} s of board time "
+                                     f"(largest gap {gap} ms): the test host is starved")
+            extra += 1
+            self.drive(left_rad_s, right_rad_s, 0.5)
 
     def board_ms(self) -> int:
         """The board's clock [ms] in its latest telemetry (0 before the first)."""

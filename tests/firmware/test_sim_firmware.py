@@ -68,12 +68,13 @@ def test_pid_reaches_commanded_wheel_speed(tmp_path):
     # The harness's true motor dead zones (40/42) differ from the feed-forward (45/47), as on a robot.
     target_l, target_r = 6.0, 3.0
     with SimBoard(tmp_path, "--deadzone", "40,42") as board:
-        board.drive(target_l, target_r, seconds=2.5)
+        extra = board.drive_steady(target_l, target_r, seconds=2.5)
         tels = board.telemetry()
     late = [t for t in tels if t.time_ms >= tels[-1].time_ms - 1000]  # the last second
     wl, wr = _wheel_speed(late, "enc_left"), _wheel_speed(late, "enc_right")
     err_l, err_r = (wl - target_l) / target_l, (wr - target_r) / target_r
-    print(f"\nPID settled: left {wl:.3f} rad/s ({100 * err_l:+.2f}%), right {wr:.3f} rad/s ({100 * err_r:+.2f}%)")
+    print(f"\nPID settled: left {wl:.3f} rad/s ({100 * err_l:+.2f}%), right {wr:.3f} rad/s ({100 * err_r:+.2f}%)"
+          f" ({extra} extensions of 0.5 s for a starved host)")
     assert abs(err_l) < 0.02 and abs(err_r) < 0.02
     assert all(t.flag(bp.ST_MOTORS_ENABLED) for t in late)
     assert late[-1].pwm_left > 45 and late[-1].pwm_right > 47
@@ -82,11 +83,11 @@ def test_pid_reaches_commanded_wheel_speed(tmp_path):
 def test_turn_in_place_drives_wheels_in_opposite_directions(tmp_path):
     """Negative set-points: direction pins, negative feed-forward and reverse quadrature decoding."""
     with SimBoard(tmp_path) as board:
-        board.drive(-4.0, 4.0, seconds=2.0)
+        extra = board.drive_steady(-4.0, 4.0, seconds=2.0, steady_ms=1600)
         tels = board.telemetry()
     late = [t for t in tels if t.time_ms >= tels[-1].time_ms - 800]
     wl, wr = _wheel_speed(late, "enc_left"), _wheel_speed(late, "enc_right")
-    print(f"\nturn in place: left {wl:.3f} rad/s, right {wr:.3f} rad/s (commanded -4 / +4)")
+    print(f"\nturn in place: left {wl:.3f} rad/s, right {wr:.3f} rad/s (commanded -4 / +4, {extra} extensions)")
     assert abs(wl + 4.0) < 0.08 and abs(wr - 4.0) < 0.08
     assert late[-1].pwm_left < -45 and late[-1].pwm_right > 47
     assert late[-1].enc_left < 0 < late[-1].enc_right
