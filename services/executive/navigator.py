@@ -202,11 +202,11 @@ class NavConfig:
     # ended and of the mission's start (a map that shows a wall where the route went lengthens them all alike).
     # Off by default: with route_exploring, at 97f9387, paper_env2 seeds 0-5 went 1/6 (seed 2: 17.0 m, 230.2 s;
     # off 0/6), the others stalling 1 m west of the doorway (0, 5: no plan nearer the optimistic subgoal, nothing to
-    # face) or losing tracking on turns onto the plain walls (1, 3, 4); but paper_env1 seeds 0/1/4/6/9 went 1/5 (off:
-    # 3/5 in bench-nav): seed 9 success -> no_progress (the optimistic request gave only straight-line partial
-    # paths, none nearer along the route, so every round ended where it stood), seed 1 success -> goal_missed
-    # (0.17 m pose error), seed 4 success as off, 0 no_progress as off, 6 no_progress -> time_limit 0.10 m from the
-    # goal (issue 12).
+    # face) or losing tracking on turns onto the plain walls (1, 3, 4); but paper_env1 seeds 0/1/4/6/9 went 1/5, off
+    # 3/5 on the same machine: 0 success -> no_progress, 9 success -> no_progress (the optimistic request gave only
+    # straight-line partial paths, none nearer along the route, so every round ended where it stood), 6 success ->
+    # time_limit 0.10 m from the goal, 4 tracking_lost -> success, 1 plan_failed (goal refused as occupied) ->
+    # goal_missed (0.17 m pose error) (issue 12).
     route_progress: bool = False
     route_match_radius: float = 0.3  # [m]
     route_places_max: int = 30  # round ends (the latest) asked about, besides the start
