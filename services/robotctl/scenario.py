@@ -1,7 +1,7 @@
 """`robotctl scenario run`: the paper's experiment (Table I) in the lockstep simulator, scored from ground truth.
 
     robotctl scenario run --world W [--goal NAME] --trials N --seed S [--naive] [--workers K] [--json]
-                          [--plot FILE.png] [--log-level info]
+                          [--plot FILE.png] [--log-level info] [--set SERVICE.FIELD=VALUE ...]
 
 Trial i uses seed S+i and runs in a process of its own: the stack's nodes (camera ingest, VSLAM, mapper,
 planner, motor bridge, executive) on the in-process lockstep bus with the simulator, deterministic for its
@@ -39,6 +39,9 @@ def register(sub) -> None:
     r.add_argument("--services", default=None, metavar="LIST",
                    help="comma-separated services of a trial (default: camera_ingest,vslam,mapper,planner,"
                         "motor_bridge,executive); NAME=MODULE:NODE:SETTINGS runs another implementation of NAME")
+    r.add_argument("--set", dest="settings", action="append", default=[], metavar="SERVICE.FIELD=VALUE",
+                   help="a service setting for the trials (repeatable), e.g. executive.route_progress=true; echoed in "
+                        "the summary's parameters (ROBOT_* environment variables and ROBOT_CONFIG never reach a trial)")
     r.add_argument("--log-level", default="error", choices=("error", "warning", "info", "debug"),
                    help="the services' log records at or above this level to stderr, each with the seed and the "
                         "simulated time (info: phases, plans, explorations; default: error)")
@@ -47,7 +50,7 @@ def register(sub) -> None:
 
 def cmd_run(args) -> int:
     from scenario.runner import print_json_lines, progress_line, run_trials
-    from scenario.trial import TrialConfig
+    from scenario.trial import ServiceMissing, SettingError, TrialConfig, check_settings, parse_setting
 
     if args.trials < 1 or args.workers < 1:
         print("scenario: --trials and --workers must be >= 1", file=sys.stderr)
@@ -67,6 +70,12 @@ def cmd_run(args) -> int:
         cfg = dataclasses.replace(cfg, plan_iterations=args.plan_iterations)
     if args.services:
         cfg = dataclasses.replace(cfg, services=tuple(s.strip() for s in args.services.split(",") if s.strip()))
+    try:
+        cfg = dataclasses.replace(cfg, settings=tuple(parse_setting(t) for t in args.settings))
+        check_settings(cfg)
+    except (SettingError, ServiceMissing) as e:
+        print(f"scenario: {e}", file=sys.stderr)
+        return 2
     print(f"scenario: {args.trials} trial(s) of {w.name} -> {args.goal}, {'naive' if args.naive else 'constrained'}, "
           f"seeds {args.seed}..{args.seed + args.trials - 1}, {args.workers} worker(s)", file=sys.stderr)
     results, summary = run_trials(cfg, args.trials, args.workers, args.plot,

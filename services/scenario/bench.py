@@ -25,7 +25,7 @@ from pathlib import Path
 
 from scenario.runner import progress_line, route_length, run_configs
 from scenario.score import summary
-from scenario.trial import TrialConfig
+from scenario.trial import SettingError, TrialConfig, check_settings, parse_setting
 
 PAPER = {"paper_env1": {"constrained": 0.9, "naive": 0.0, "length": 12.55, "route": 9.23},
          "paper_env2": {"constrained": 0.8, "naive": 0.0, "length": 17.6, "route": 12.8}}
@@ -42,9 +42,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-minutes", type=float, default=None,
                     help="start no trial after this many minutes; the table then covers the trials that ran "
                          "(interleaved, so every configuration has about as many) and says so")
+    ap.add_argument("--set", dest="settings", action="append", default=[], metavar="SERVICE.FIELD=VALUE",
+                    help="a service setting for every trial (repeatable; as robotctl scenario run --set), for an A/B")
     a = ap.parse_args(argv)
     worlds = [w.strip() for w in a.worlds.split(",") if w.strip()]
-    base = TrialConfig(time_limit=a.time_limit)
+    try:
+        base = TrialConfig(time_limit=a.time_limit, settings=tuple(parse_setting(t) for t in a.settings))
+        check_settings(base)
+    except SettingError as e:
+        ap.error(str(e))
     cfgs, keys, plots = [], [], []
     for i in range(a.trials):  # interleaved, so a partial run still covers every configuration
         for w in worlds:

@@ -8,7 +8,10 @@ own core (the Arduino stand-in) behind an in-memory serial line paced at the boa
 (scenario.seriallink), which the motor bridge opens as its port. After every physics step the hub runs
 every callback that is due, in publication order, before time goes on: a frame is tracked, mapped and
 acted on at the instant it was taken, and a plan takes no simulated time (the robot stands still while
-planning). So a trial is deterministic for its seed on any machine.
+planning). So a trial is deterministic for its seed on one machine (no wall clock, no thread timing); on
+another CPU the floating-point paths of the numeric libraries differ in the last bits, and since a trial's
+outcome is chaotic in such differences, one seed may end otherwise there: compare success rates over many
+seeds across machines, single seeds only on one.
 
 Ground truth never reaches a service: services' buses refuse sim/** and the truth is taken from the
 simulator object by the scorer (`publish_truth` puts it on the bus too, for the test that shows it
@@ -73,6 +76,9 @@ class TrialConfig:
     publish_truth: bool = False  # also put sim/** on the bus (nobody but evaluators may read it)
     services: tuple[str, ...] = ("camera_ingest", "vslam", "mapper", "planner", "motor_bridge", "executive")
     deviations: tuple[tuple[str, float], ...] = ()  # true robot deviations, e.g. (("drive.wheel_radius", 0.051),)
+    # a service's own settings beyond the scenario's, e.g. (("executive", "route_progress", True),): the
+    # `robotctl scenario run --set executive.route_progress=true` of an A/B (ROBOT_* variables never reach a trial)
+    settings: tuple[tuple[str, str, object], ...] = ()
 
     @property
     def lam(self) -> int:
@@ -89,6 +95,7 @@ class TrialConfig:
         d["camera_width"], d["camera_height"] = self.image_size
         d["services"] = list(self.services)
         d["deviations"] = dict(self.deviations)
+        d["settings"] = {f"{svc}.{k}": v for svc, k, v in self.settings}
         # the rest of the planner's MAM (its defaults; alpha_max above): the constraint counts with these
         from planner.node import PlannerSettings
 
@@ -172,6 +179,51 @@ def _settings_for(settings_cls, overrides: dict):
     return settings_cls(health_period=1.0, **known), missing
 
 
+class SettingError(ValueError):
+    """A `--set SERVICE.FIELD=VALUE` that names no service of the trial or no field of its settings."""
+
+
+def parse_setting(text: str) -> tuple[str, str, object]:
+    """`SERVICE.FIELD=VALUE` (VALUE read as a YAML scalar: true, 3, 0.5, text) -> (service, field, value)."""
+    import yaml
+
+    key, eq, raw = text.partition("=")
+    svc, dot, name = key.strip().partition(".")
+    if not eq or not dot or not svc or not name or not raw.strip():
+        raise SettingError(f"--set {text!r}: expected SERVICE.FIELD=VALUE, e.g. executive.route_progress=true")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as e:
+        raise SettingError(f"--set {text!r}: the value is not a YAML scalar ({e})") from None
+    if isinstance(value, dict | list):
+        raise SettingError(f"--set {text!r}: the value must be a scalar (true, 3, 0.5, text), not {type(value).__name__}")
+    return svc, name, value
+
+
+def check_settings(cfg: TrialConfig) -> None:
+    """SettingError unless every entry of cfg.settings names a service of the trial and a field of its settings
+    (checked before any trial starts, so a typo is not a silent A/B of the defaults)."""
+    specs = {service_name(s): s for s in cfg.services}
+    for svc, name, _value in cfg.settings:
+        if svc not in specs:
+            raise SettingError(f"--set {svc}.{name}: no service {svc!r} in this trial (services: {', '.join(specs)})")
+        _, settings_cls, _ = _node_classes(specs[svc])
+        if name not in settings_cls.model_fields:
+            near = sorted(f for f in settings_cls.model_fields if name.split("_")[0] in f)[:8]
+            raise SettingError(f"--set {svc}.{name}: {settings_cls.__name__} has no field {name!r}"
+                               + (f" (did you mean one of: {', '.join(near)}?)" if near else ""))
+
+
+def service_settings(cfg: TrialConfig, spec: str, seed: int):
+    """The node class, the settings and the scenario values the settings class lacks, of one service of a trial:
+    its defaults, the scenario's values, then the trial's own `settings` for it (those win)."""
+    name = service_name(spec)
+    node_cls, settings_cls, fn = _node_classes(spec)
+    own = {k: v for svc, k, v in cfg.settings if svc == name}
+    settings, missing = _settings_for(settings_cls, fn(cfg) | {"seed": seed} | own)
+    return node_cls, settings, missing
+
+
 # ---- the trial ---------------------------------------------------------------------------------------------
 
 @dataclass
@@ -218,7 +270,8 @@ def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None,
     from replay.world import load_world
     from scenario.seriallink import MemorySerial
 
-    for k in [k for k in os.environ if k.startswith("ROBOT_")]:  # the config is the whole truth
+    check_settings(cfg)
+    for k in [k for k in os.environ if k.startswith("ROBOT_")]:  # the config (with its `settings`) is the whole truth
         del os.environ[k]
     wall0 = time.monotonic()
     robot = load_robot()
@@ -260,8 +313,7 @@ def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None,
     ignored: dict[str, list[str]] = {}
     for spec, nseed in zip(cfg.services, node_seeds, strict=True):
         name = service_name(spec)
-        node_cls, settings_cls, fn = _node_classes(spec)
-        settings, missing = _settings_for(settings_cls, fn(cfg) | {"seed": int(nseed.integers(2**31))})
+        node_cls, settings, missing = service_settings(cfg, spec, int(nseed.integers(2**31)))
         if missing:
             ignored[name] = missing
         kw = {}
