@@ -123,13 +123,8 @@ def node_config() -> tuple[RrtConfig, mam.MamConfig, float]:
     from planner.node import PlannerSettings
 
     s = PlannerSettings()
-    rrt = RrtConfig(range=s.rrt_range, check_step=s.check_step, check_angle_step=math.radians(s.check_angle_step_deg),
-                    certify_step=s.certify_step, certify_angle_step=math.radians(s.certify_angle_step_deg),
-                    allow_backward=s.allow_backward)
     robot = load_robot()
-    return rrt, mam.MamConfig(alpha_max=math.radians(s.alpha_max_deg), occlusion=s.occlusion,
-                              ratio_forget=s.mam_ratio_forget), \
-        robot.footprint.radius + robot.footprint.clearance
+    return s.rrt_config(), s.mam_config(), robot.footprint.radius + robot.footprint.clearance
 
 
 def run_query(grid, model, radius, cfg, start, goal, lam, budget, seed, tol_theta=0.5):

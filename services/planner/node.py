@@ -59,6 +59,18 @@ class PlannerSettings(ServiceSettings):
     warm_up: bool = Field(True, description="plan once in a made-up room at start-up, while `starting`, so the "
                                             "kernels' compilation does not fall on the first mission's plan")
 
+    def rrt_config(self) -> RrtConfig:
+        """The RRT* settings of these settings (the node's, and the planner bench's)."""
+        return RrtConfig(range=self.rrt_range, check_step=self.check_step,
+                         check_angle_step=math.radians(self.check_angle_step_deg), certify_step=self.certify_step,
+                         certify_angle_step=math.radians(self.certify_angle_step_deg),
+                         allow_backward=self.allow_backward, approach_occupied_goal=self.approach_occupied_goal)
+
+    def mam_config(self) -> mam.MamConfig:
+        """The MAM settings of these settings (the node's, and the planner bench's)."""
+        return mam.MamConfig(alpha_max=math.radians(self.alpha_max_deg), occlusion=self.occlusion,
+                             ratio_forget=self.mam_ratio_forget)
+
     @field_validator("workspace")
     @classmethod
     def _ws(cls, v):
@@ -73,13 +85,10 @@ class PlannerNode(Node):
     def setup(self) -> None:
         s = self.settings
         fp = self.robot.footprint
-        rrt = RrtConfig(range=s.rrt_range, check_step=s.check_step, check_angle_step=math.radians(s.check_angle_step_deg),
-                        certify_step=s.certify_step, certify_angle_step=math.radians(s.certify_angle_step_deg),
-                        allow_backward=s.allow_backward, approach_occupied_goal=s.approach_occupied_goal)
+        rrt = s.rrt_config()
         cfg = CoreConfig(occupied_radius=fp.radius + fp.clearance, lambda_default=s.min_map_points,
                          unknown_blocked=s.unknown_blocked, unknown_radius=fp.radius if s.unknown_radius is None else s.unknown_radius, rrt=rrt,
-                         mam=mam.MamConfig(alpha_max=math.radians(s.alpha_max_deg), occlusion=s.occlusion,
-                                           ratio_forget=s.mam_ratio_forget),
+                         mam=s.mam_config(),
                          cache=s.mam_cache, cost_weight=s.cost_weight,
                          workspace=tuple(s.workspace) if s.workspace else None)
         self.core = PlannerCore(cfg, mam.camera_from_robot_yaml(s.robot_description))
