@@ -35,6 +35,11 @@ class VslamConfig:
         before the next one) that the MAM cannot follow (bench-mam-validation's full model: 11.0 % of the mean
         count with 0, 9.3 % with 1), but 1 doubles the map and the time per frame (bench-vslam, ours: 15-25 ms
         -> 23-43 ms median under load; ATE 0.012-0.056 -> 0.010-0.034 m): off.
+    keyframe_drop: a frame whose inliers fall under this fraction of the last frame's makes a keyframe (0: off; not
+        ORB-SLAM's rule). Turning onto a view the map does not hold, the count can collapse within two frames,
+        faster than the keyframe test's reference follows it (paper_env1 seed 7, a look-back near the corner:
+        399 -> 327 -> 257 -> 117 -> 23 = LOST, no keyframe since the 104 of four frames before); a keyframe at 117
+        makes the untracked features with depth points while the next frame still overlaps this one.
     ratio_forget: forgetting factor of each map point's second pair of counts (Map.vis_decay, found_decay): each
         time the point is predicted visible both are multiplied by it, then 1 is added to visible and, if the point
         was found, to found (1: the cumulative counts again). The MAM weighs a point by their ratio: the cumulative
@@ -93,6 +98,7 @@ class VslamConfig:
     ref_ratio: float = 0.75
     keyframe_min_inliers: int = 16
     keyframe_peak: float = 0.0
+    keyframe_drop: float = 0.5
     ratio_forget: float = 0.95
     cull_min_ratio: float = 0.25
     cull_min_obs: int = 3

@@ -44,6 +44,8 @@ class VslamSettings(ServiceSettings):
     keyframe_peak: float = Field(0.0, ge=0, description="the keyframe test's reference count is at least this "
                                                          "times the most inliers of a frame since the last keyframe "
                                                          "(0: ORB-SLAM's count alone)")
+    keyframe_drop: float = Field(0.5, ge=0, lt=1, description="a frame whose inliers fall under this fraction of "
+                                                               "the last frame's makes a keyframe (0: off)")
     ratio_forget: float = Field(0.95, gt=0, le=1, description="forgetting factor of the map points' "
                                                              "found/visible counts the MAM weighs points by, per "
                                                              "sighting (1: cumulative, ORB-SLAM's found ratio)")
@@ -67,6 +69,7 @@ class VslamNode(Node):
         self.config = VslamConfig(n_features=s.n_features, lost_threshold=s.lost_threshold,
                                   depth_min=self.camera.depth_min, depth_max=self.camera.depth_max,
                                   odom_prior_weight=s.odom_prior_weight, keyframe_peak=s.keyframe_peak,
+                                  keyframe_drop=s.keyframe_drop,
                                   ratio_forget=s.ratio_forget,
                                   planar_prior_weight=s.planar_prior_weight)
         m = None

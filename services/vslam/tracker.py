@@ -437,13 +437,13 @@ class Tracker:
             return self._result(f.stamp, None, t0, associated=n_inl, matches=n_match, features=len(feats),
                                 problems=problems, associated_ids=assoc)
         prev = self.last
-        self.last_inliers = n_inl
+        last_inliers, self.last_inliers = self.last_inliers, n_inl
         self.velocity = T @ inv(prev.T_cw) if prev is not None else None
         self.last = _Frame(f.stamp, feats, T, pids, f.odom)
         self.state = ok_state
         kf = False
         # the frame making a keyframe is not counted: the peak is what the keyframe's own points gave
-        if "no_valid_depth" not in problems and self._need_keyframe(feats, pids, n_inl):
+        if "no_valid_depth" not in problems and self._need_keyframe(feats, pids, n_inl, last_inliers):
             self._insert_keyframe(f, feats, T, pids)
             self.peak_inliers = 0
             kf = True
@@ -462,7 +462,7 @@ class Tracker:
         self.peak_inliers = 0
 
     # ---- keyframes -------------------------------------------------------------------------
-    def _need_keyframe(self, feats: Features, pids: np.ndarray, n_inl: int) -> bool:
+    def _need_keyframe(self, feats: Features, pids: np.ndarray, n_inl: int, last_inliers: int = 0) -> bool:
         c = self.cfg
         m = self.map
         n_kf = len(m.keyframes)
@@ -478,9 +478,12 @@ class Tracker:
         th_ref = c.ref_ratio if n_kf >= 2 else 0.4
         c1a = self.frames_since_kf >= c.keyframe_max_frames
         c1b = self.frames_since_kf >= 1
-        c1c = n_inl < 0.25 * n_ref or need_close
+        # not ORB-SLAM's: the inliers collapsed since the last frame (a turn onto a view the map does not hold): the
+        # untracked features with depth become points now, while the next frame still overlaps this one
+        drop = c.keyframe_drop > 0 and n_inl < c.keyframe_drop * last_inliers
+        c1c = n_inl < 0.25 * n_ref or need_close or drop
         # ORB-SLAM: more than 15 inliers
-        c2 = (n_inl < th_ref * n_ref or need_close) and n_inl >= c.keyframe_min_inliers
+        c2 = (n_inl < th_ref * n_ref or need_close or drop) and n_inl >= c.keyframe_min_inliers
         return (c1a or c1b or c1c) and c2
 
     def _insert_keyframe(self, f: FrameInput, feats: Features, T_cw: np.ndarray, pids: np.ndarray) -> KeyFrame:
