@@ -208,6 +208,12 @@ class NavConfig:
     # time_limit 0.10 m from the goal, 4 tracking_lost -> success, 1 plan_failed (goal refused as occupied) ->
     # goal_missed (0.17 m pose error) (issue 12).
     route_progress: bool = False
+    # A round also gets closer when it is closer along the optimistic route as route_progress judges it, besides
+    # closer in straight line (route_progress alone: along the route only); partial paths are judged as without
+    # it (their ends within revisit_radius of a round's end). In paper_env2 the way to the goal (through the doorway
+    # 4.8 m east of it) leads away from it in straight line for 5 m: the robot ended NO_PROGRESS in the corridor
+    # with 137 s left (seed 0: 8 rounds without getting closer than 4.02 m, never nearer the doorway than 1.9 m).
+    progress_along_route: bool = False
     route_match_radius: float = 0.3  # [m]
     route_places_max: int = 30  # round ends (the latest) asked about, besides the start
     # A round's exploring turns face first the frontier the optimistic route passes through (the cluster within
@@ -586,7 +592,7 @@ class Navigator:
         self._asked_optimistic, self._optimistic_next = self._optimistic_next, False
         self._asked_from = obs.pose.pose
         places = ()
-        if self.cfg.route_progress:
+        if self.cfg.route_progress or self.cfg.progress_along_route:
             places = ((self._start_place,) if self._start_place is not None else ()) + tuple(
                 (float(x), float(y)) for x, y in self._round_ends[-self.cfg.route_places_max:])
         self._places_asked = places
@@ -677,20 +683,23 @@ class Navigator:
         # a goal behind a wall is approached the way round it, further from it for a while: what the robot
         # learnt of the map counts as progress too
         learnt = known > self._known * (1.0 + self.cfg.progress_known)
-        route = self._route_here(obs) if self.cfg.route_progress and self._route_places else None
+        along = self.cfg.route_progress or self.cfg.progress_along_route
+        route = self._route_here(obs) if along and self._route_places else None
+        closer = d < self._best - self.cfg.progress_epsilon  # in straight line
         if route is not None:  # along the optimistic route, on the map the route was measured on
             ref = min((r for r in self._route_places if math.isfinite(r)), default=math.inf)
-            closer = route.distance < ref - self.cfg.progress_epsilon
-        else:
-            closer = d < self._best - self.cfg.progress_epsilon
+            closer = (closer and not self.cfg.route_progress) or route.distance < ref - self.cfg.progress_epsilon
         if closer or learnt:
             self._best, self._stall = min(d, self._best), 0
             self._known = max(known, self._known)
         else:
             self._stall += 1
             if self._stall >= self.cfg.no_progress_iterations:
-                best = ("the start and every earlier round's end along the optimistic route" if route is not None
-                        else f"{self._best:.2f} m")
+                parts = [] if self.cfg.route_progress and route is not None else [
+                    f"{self._best:.2f} m" + (" in straight line" if route is not None else "")]
+                if route is not None:
+                    parts.append("the start and every earlier round's end along the optimistic route")
+                best = " or ".join(parts)
                 self._finish(False, Cause.NO_PROGRESS, f"{self._stall} rounds without getting closer to the goal "
                              f"than {best} (last: {why})")
                 return

@@ -84,6 +84,10 @@ class ExecutiveSettings(ServiceSettings):
                                  "optimistic route, not in straight line (off until benched: issue 12)")
     route_exploring: bool = Field(False, description="exploring turns face first where the optimistic route "
                                   "enters unexplored space (off until benched: issue 12)")
+    progress_along_route: bool = Field(False, description="a round also gets closer when it is closer along the "
+                                       "planner's optimistic route (besides in straight line)")
+    exploration_turn_speed: float = Field(0.3, gt=0, description="yaw rate of watched turns (exploring, looking "
+                                          "back, the final turn) [rad/s]")
 
 
 class ExecutiveNode(Node):
@@ -147,7 +151,8 @@ class ExecutiveNode(Node):
                          well_tracked_points=s.proximity_floor, max_recoveries=s.max_recoveries,
                          retrace_distance=s.retrace_distance, blocked_radius=self.robot.footprint.radius,
                          blacklist_radius=s.blacklist_radius, route_progress=s.route_progress,
-                         route_exploring=s.route_exploring, follower=fol)
+                         route_exploring=s.route_exploring, progress_along_route=s.progress_along_route,
+                         exploration_turn_speed=s.exploration_turn_speed, follower=fol)
 
     def counters(self) -> dict[str, int]:
         return dict(self.n)
