@@ -655,6 +655,27 @@ def test_progress_is_judged_along_the_optimistic_route_not_in_straight_line(rout
         assert out.cause is Cause.NO_PROGRESS and "3 rounds" in out.reason, out
 
 
+@pytest.mark.parametrize("along", [True, False])
+def test_progress_along_route_counts_a_round_closer_along_the_route_as_progress_too(along):
+    """progress_along_route (the default is route_progress off): going east is no progress in straight line but is
+    along the optimistic route, so the robot keeps going round; partial paths are still judged by where rounds
+    ended (with the dead end below the goal the robot goes into it first, as without route_progress)."""
+    w = World(_corridor_planner(dead_end=False))
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=3, look_around=False, progress_along_route=along))
+    out = w.run(nav)
+    if along:
+        assert out.success, out
+    else:
+        assert out.cause is Cause.NO_PROGRESS and "3 rounds" in out.reason and "straight line" not in out.reason, out
+    w = World(_corridor_planner(dead_end=True))
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=3, look_around=False, progress_along_route=along))
+    out = w.run(nav)
+    east = next((e[0] for e in w.log if e[1][0] >= 4.45), math.inf)
+    assert max(e[1][1] for e in w.log if e[0] < east) > 0.6
+    if along and not out.success:
+        assert "in straight line or the start and every earlier round's end" in out.reason, out
+
+
 def test_route_progress_compares_places_on_one_map_when_every_route_grows():
     """Every new map lengthens every optimistic route by 3 m (walls seen where the routes went): measured against
     the least route distance so far the robot would never get closer; against where earlier rounds ended, on the

@@ -239,3 +239,20 @@ def test_an_in_place_turn_into_unseen_space_gets_keyframes_before_the_count_fall
         a = np.array([r.associated for r in rs])
         low[peak] = a[12:].min() / a[0]
     assert low[1.0] > 0.45 and low[0.0] < 0.35, low
+
+
+@pytest.mark.parametrize("drop, expected", [(0.5, True), (0.0, False)])
+def test_a_collapse_of_the_inliers_since_the_last_frame_makes_a_keyframe(corridor_run, drop, expected, monkeypatch):
+    """keyframe_drop: in paper_env1 seed 7 a look-back near the corner went 399 -> 327 -> 257 -> 117 -> 23 inliers
+    (LOST) with no keyframe, the reference keyframe's count (its points seen by 3 keyframes) still asking for none
+    at 117. The rule on those numbers: the reference count 150 (117 >= 0.75 x 150: ORB-SLAM's test says no), no
+    close features (no "need close"), one frame since the last keyframe; 117 < 0.5 x 257 asks for one."""
+    seq, tr0, _, _ = corridor_run
+    tr = Tracker(seq.camera, VslamConfig(keyframe_drop=drop), local_ba="off")
+    tr.map, tr.ref_kf, tr.last_kf, tr.frames_since_kf = tr0.map, tr0.ref_kf, tr0.last_kf, 1
+    monkeypatch.setattr(tr.map, "tracked_points", lambda kf, min_obs: 150)  # the reference count of that trial
+    feats = type("F", (), {"depth": np.full(335, 5.0)})()  # beyond th_depth: none close
+    pids = np.full(335, -1)
+    pids[:117] = np.arange(117)
+    assert tr._need_keyframe(feats, pids, 117, last_inliers=257) is expected
+    assert tr._need_keyframe(feats, pids, 117, last_inliers=200) is False  # a fall to 0.58: the saw-tooth's kind
