@@ -93,6 +93,13 @@ class FollowerConfig:
     min_angular: float = 0.12  # [rad/s]
     max_cross_track: float = 0.25  # [m] further from the line: off the path
     max_heading_error: float = 1.2  # [rad] on a straight segment: off the path
+    # A motion that has not advanced by stall_distance / stall_angle for this long [s] while commanded is stalled
+    # (the robot pushed against an obstacle, a wheel blocked): the follower stops and says so (off the path), the
+    # navigator replans. In paper_env2 seed 4 an exploring turn beside the corridor wall met it and pushed on for
+    # 175 s, to the time limit. 0: off.
+    stall_timeout: float = 3.0
+    stall_distance: float = 0.02  # [m]
+    stall_angle: float = 0.05  # [rad]
 
     @classmethod
     def from_robot(cls, robot, **kw) -> FollowerConfig:
@@ -132,6 +139,8 @@ class PathFollower:
         self._v = 0.0
         self._w = 0.0
         self._entered = False
+        self._stall_ref: Pose2 | None = None  # the pose the stall watch measures progress from
+        self._stall_for = 0.0  # [s] commanded without advancing from it
 
     @property
     def done(self) -> bool:
@@ -155,6 +164,8 @@ class PathFollower:
                 self.index += 1
                 self._entered = False
                 continue
+            if not cmd.off_path:
+                cmd = self._stalled(cmd, pose, dt)
             if cmd.off_path:
                 self._v = self._w = 0.0
                 return cmd
@@ -163,8 +174,26 @@ class PathFollower:
         return Command(0.0, 0.0, done=True, segment=self.index)
 
     # ---- segments -----------------------------------------------------------------------------------
+    def _stalled(self, cmd: Command, pose: Pose2, dt: float) -> Command:
+        """`cmd`, or an off-path stop when the motion has not advanced for stall_timeout while commanded."""
+        c = self.cfg
+        ref = self._stall_ref
+        if c.stall_timeout <= 0 or (cmd.linear == 0.0 and cmd.angular == 0.0):
+            return cmd
+        if ref is None or math.hypot(pose[0] - ref[0], pose[1] - ref[1]) >= c.stall_distance \
+                or abs(wrap(pose[2] - ref[2])) >= c.stall_angle:
+            self._stall_ref, self._stall_for = pose, 0.0
+            return cmd
+        self._stall_for += dt
+        if self._stall_for < c.stall_timeout:
+            return cmd
+        what = "turn" if self.segments[self.index].motion is Motion.TURN else "straight motion"
+        return Command(0.0, 0.0, off_path=f"stalled: the {what} of segment {self.index} has not moved the robot "
+                       f"for {self._stall_for:.1f} s (blocked?)", segment=self.index)
+
     def _enter(self, seg: Segment, pose: Pose2) -> None:
         self._entered = True
+        self._stall_ref, self._stall_for = pose, 0.0
         self._last_theta = pose[2]
         self._rotated = 0.0
         if seg.motion is Motion.TURN:

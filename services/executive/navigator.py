@@ -1016,6 +1016,7 @@ class _Exploration:
         self.feature_floor = feature_floor
         self._last_features: tuple[float, int] | None = None  # (stamp, features) of the last frame looked at
         self.featureless = 0  # turns stopped by the features (a plain wall ahead)
+        self.stalled = ""  # why a turn stalled (the exploration ends there)
         self.resume = max(resume, floor)
         self.todo = list(targets)  # (heading, frontier centroid)
         self.faced = 0
@@ -1044,6 +1045,8 @@ class _Exploration:
         s = f"faced {self.faced} of {self.faced + todo}"
         if self.pauses:
             s += f", waited at the map-point floor {self.pauses} times ({self.resumed} went on)"
+        if self.stalled:
+            return s + f", {self.stalled}"
         if self.featureless:
             return s + ", stopped by the features (a plain view ahead)"
         return s + (", stopped at the map-point floor" if self.stopped_by_floor else "")
@@ -1090,6 +1093,13 @@ class _Exploration:
             if self._turn is None:
                 return None
         cmd = self._turn.step(pose, dt)
+        if cmd.off_path:  # stalled (an obstacle met while turning): no turning on into it; rotate back
+            self._turn = None
+            self.stalled = cmd.off_path
+            if self._returning:
+                return None  # rotating back stalled too: the exploration ends here
+            self._floor_stop(pose, obs.now)
+            return STOP if self._turn is not None else None
         if cmd.done:
             self._turn = None
             if self._returning:

@@ -99,6 +99,29 @@ def test_off_the_path_stops_and_says_why():
     assert c.off_path and "off the line" in c.off_path and c.linear == 0 and c.angular == 0
 
 
+@pytest.mark.parametrize("turn", [True, False])
+def test_a_motion_that_does_not_move_the_robot_stops_as_stalled(turn):
+    """The robot pushed against a wall (paper_env2 seed 4: an exploring turn pushed on for 175 s): a motion
+    commanded for stall_timeout without advancing stops off the path; a slow one that advances does not."""
+    path = ([Waypoint(0, 0, 0, Motion.START), Waypoint(0, 0, 2.0, Motion.TURN, 2.0)] if turn
+            else path_tft(0, 0, 0, 2.0, 0, 0))
+    f = PathFollower(path, CFG)
+    t, cmd = 0.0, None
+    while t < 10.0:
+        cmd = f.step((0.0, 0.0, 0.0), 0.05)
+        if cmd.off_path:
+            break
+        t += 0.05
+    assert cmd.off_path.startswith("stalled") and ("turn" in cmd.off_path) == turn, cmd
+    assert 2.9 <= t <= 3.2 and cmd.linear == 0 and cmd.angular == 0
+    off = FollowerConfig(stall_timeout=0.0)
+    f = PathFollower(path, off)
+    assert not any(f.step((0.0, 0.0, 0.0), 0.05).off_path for _ in range(200))
+    slow = FollowerConfig(turn_speed=0.12, max_linear=0.05)
+    end, cmds, _ = drive(PathFollower(path, slow), (0.0, 0.0, 0.0), steps=20000)
+    assert cmds[-1].done and not any(c.off_path for c in cmds)
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.floats(-3, 3), st.floats(-3, 3), st.floats(-3, 3), st.floats(-3, 3), st.booleans())
 def test_any_planner_motion_is_driven_to_its_end(x1, y1, th1, th0, backward):

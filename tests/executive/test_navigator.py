@@ -51,6 +51,7 @@ class World:
         self.plans: list = []
         self.lost_pose = None
         self.features = None  # pose -> ORB features of the frame (None: not known, -1)
+        self.block = None  # (pose, commanded next pose) -> the pose reached (an obstacle in the way)
 
     def observe(self) -> Observation:
         n = self.points(self.pose)
@@ -76,8 +77,8 @@ class World:
             c = s.command
             self.log.append((self.t, self.pose, c.linear, c.angular, nav.phase))
             x, y, th = self.pose
-            self.pose = (x + c.linear * math.cos(th) * DT, y + c.linear * math.sin(th) * DT,
-                         wrap(th + c.angular * DT))
+            nxt = (x + c.linear * math.cos(th) * DT, y + c.linear * math.sin(th) * DT, wrap(th + c.angular * DT))
+            self.pose = nxt if self.block is None else self.block(self.pose, nxt)
             self.t += DT
         raise AssertionError("navigator did not finish")
 
@@ -151,6 +152,22 @@ def test_proximity_exploration_stops_at_the_floor_and_rotates_back():
     assert max(headings) < math.radians(40) + 0.25  # stopped close after the floor was crossed
     explore_end = [e for e in w.log if e[4] is Phase.EXPLORING][-1][1]
     assert abs(wrap(explore_end[2] - 0.0)) < 0.1  # rotated back to where it started
+
+
+def test_an_exploring_turn_that_stalls_against_an_obstacle_rotates_back_and_the_mission_goes_on():
+    """paper_env2 seed 4: an exploring turn beside the corridor wall met it and pushed on until the time limit
+    (175 s). Here the robot cannot turn past +40 degrees (a wall): the turn stalls, is left as a floor stop and
+    rotated back, and the round goes on (NO_PROGRESS after one round here, long before the time limit)."""
+
+    w = _frontier_beyond_the_floor_world()
+    w.points = lambda p: 400
+    w.block = lambda p, n: (n[0], n[1], min(n[2], math.radians(40)))  # a wall: no turning past +40 degrees
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS and w.t < 40.0, (out, w.t)
+    exploring = [e for e in w.log if e[4] is Phase.EXPLORING]
+    assert abs(wrap(exploring[-1][1][2])) < 0.1  # rotated back to where it started
+    assert any(abs(h - math.radians(40)) < 0.2 for _, _, _, h in nav._floor_stops)
 
 
 def test_lost_stops_at_once_then_turning_back_recovers_and_the_mission_goes_on():
