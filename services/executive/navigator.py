@@ -150,6 +150,10 @@ class NavConfig:
     # only after such a turn; nav-lambda's measurement). Its floor is look_around_floor (or lambda, if larger).
     look_around: bool = True
     look_around_floor: int = 80
+    # ... and a later round there (still no frontier in sight) looks back the other way round: in paper_env2 seed 1
+    # the open side was the plain south wall (stopped by the features), and the rounds after it, with nothing to
+    # face, ended NO_PROGRESS in 20 s with 170 s left; the other side was the textured north wall. Off: once per place.
+    look_around_both_ways: bool = True
     # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
     # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
     # about (4.2, -0.2) toward the same heading
@@ -349,7 +353,8 @@ class Navigator:
         self._floor_stops: list[tuple[float, float, float, float]] = []  # where exploring turns hit the floor
         self._backoffs = 0
         self._round_ends: list[tuple[float, float]] = []  # where rounds of Algorithm 1 ended short of the goal
-        self._looked_around: list[tuple[float, float]] = []  # where rounds looked back (no frontier in sight)
+        # where rounds looked back (no frontier in sight), and which way round: (x, y, +1 left / -1 right)
+        self._looked_around: list[tuple[float, float, float]] = []
         self._optimistic_next = False  # the next plan request asks for the optimistic route
         self._asked_optimistic = False
         self._asked_from: Pose2 | None = None  # the start of the pending plan request
@@ -712,7 +717,8 @@ class Navigator:
             targets = self._look_around_targets(obs)
             if targets:
                 floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
-                self._looked_around.append(obs.pose.pose[:2])
+                left = wrap(targets[0][0] - obs.pose.pose[2]) > 0
+                self._looked_around.append((obs.pose.pose[0], obs.pose.pose[1], 1.0 if left else -1.0))
                 what = f"looking back {'left' if wrap(targets[0][0] - obs.pose.pose[2]) > 0 else 'right'} " \
                        "(no frontier cluster in sight)"
         self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, floor))
@@ -767,15 +773,16 @@ class Navigator:
 
     def _look_around_targets(self, obs: Observation) -> list[tuple[float, tuple[float, float] | None]]:
         """Two quarter turns the same way (half round), toward the side with more free space ahead of the camera
-        (a wall nearer than the camera's range loses tracking); none where a round already looked back, or
-        where both ways already met the floor."""
+        (a wall nearer than the camera's range loses tracking); where a round already looked back, the other way
+        round (look_around_both_ways) or none; none where both ways already met the floor."""
         p = obs.pose.pose
-        if any(_dist(p, q) <= self.cfg.revisit_radius for q in self._looked_around):
+        done = {q[2] for q in self._looked_around if _dist(p, q) <= self.cfg.revisit_radius}
+        if done and not self.cfg.look_around_both_ways:
             return []
         sides = []
         for sgn in (1.0, -1.0):
             h1, h2 = wrap(p[2] + sgn * math.pi / 2), wrap(p[2] + sgn * math.pi)
-            if self._beyond_a_floor_stop(p, h1):
+            if sgn in done or self._beyond_a_floor_stop(p, h1):
                 continue
             sides.append((-_free_ahead(obs.grid, p, h1), sgn, [(h1, None), (h2, None)]))
         if not sides:

@@ -86,6 +86,8 @@ class ExecutiveSettings(ServiceSettings):
                                   "enters unexplored space (off until benched: issue 12)")
     progress_along_route: bool = Field(False, description="a round also gets closer when it is closer along the "
                                        "planner's optimistic route (besides in straight line)")
+    look_around_both_ways: bool = Field(True, description="with no frontier in sight, a later round from a place "
+                                        "that looked back once looks back the other way round")
     exploration_turn_speed: float = Field(0.3, gt=0, description="yaw rate of watched turns (exploring, looking "
                                           "back, the final turn) [rad/s]")
 
@@ -152,7 +154,8 @@ class ExecutiveNode(Node):
                          retrace_distance=s.retrace_distance, blocked_radius=self.robot.footprint.radius,
                          blacklist_radius=s.blacklist_radius, route_progress=s.route_progress,
                          route_exploring=s.route_exploring, progress_along_route=s.progress_along_route,
-                         exploration_turn_speed=s.exploration_turn_speed, follower=fol)
+                         exploration_turn_speed=s.exploration_turn_speed,
+                         look_around_both_ways=s.look_around_both_ways, follower=fol)
 
     def counters(self) -> dict[str, int]:
         return dict(self.n)

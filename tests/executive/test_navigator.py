@@ -534,19 +534,28 @@ def _corridor_world(points=lambda p: 300) -> World:
                  grid=GridView(occ, 0.05, (-1.5, -1.5)))
 
 
-def test_with_no_frontier_in_sight_a_round_looks_back_the_open_way_once_per_place():
+@pytest.mark.parametrize("both_ways", [False, True])
+def test_with_no_frontier_in_sight_a_round_looks_back_the_open_way_first_once_per_place(both_ways):
+    """The open way first (right, away from the wall); with look_around_both_ways a later round from the same place
+    looks back the other way round (left, toward the wall), once each."""
     w = _corridor_world()
-    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=3))
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=3, look_around_both_ways=both_ways))
     out = w.run(nav)
     assert out.cause is Cause.NO_PROGRESS
     ex = [e for e in w.log if e[4] is Phase.EXPLORING]
-    assert min(e[1][2] for e in ex) < -1.4  # turned right (clockwise), away from the wall
-    assert max(e[1][2] for e in ex) < 0.1  # never toward the wall
+    first_left = next((e[0] for e in ex if e[1][2] > 0.1), math.inf)
+    assert min(e[1][2] for e in ex if e[0] < first_left) < -1.4  # turned right (clockwise) first, away from the wall
     assert any(abs(wrap(e[1][2] - math.pi)) < 0.15 for e in ex)  # looked back
     assert abs(wrap(ex[-1][1][2])) < 0.1  # then turned back
-    turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] < 0]
-    starts = [i for i, e in enumerate(turning) if i == 0 or turning[i - 1][0] < e[0] - 2 * DT]
-    assert len(starts) == 1, "looked back twice from the same place"
+    for sign in (-1, 1):
+        turning = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] * sign > 0]
+        starts = [i for i, e in enumerate(turning) if i == 0 or turning[i - 1][0] < e[0] - 2 * DT]
+        if sign < 0 or both_ways:  # a look-back is two quarter turns one way, then the rotation back the other way
+            assert len(starts) == (1 if not both_ways else 2), (sign, len(starts))
+    if both_ways:
+        assert first_left < math.inf and max(e[1][2] for e in ex) > 1.4  # looked back left too
+    else:
+        assert first_left == math.inf and max(e[1][2] for e in ex) < 0.1  # never toward the wall
 
 
 def test_looking_back_uses_its_own_floor():
@@ -559,7 +568,8 @@ def test_looking_back_uses_its_own_floor():
 
     for floor, looked in ((80, True), (90, False)):
         w = _corridor_world(pts)
-        nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2, look_around_floor=floor, floor_wait=0.3))
+        nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2, look_around_floor=floor, floor_wait=0.3,
+                                                  look_around_both_ways=False))  # the right side only
         w.run(nav)
         back = any(abs(wrap(e[1][2] - math.pi)) < 0.15 for e in w.log if e[4] is Phase.EXPLORING)
         assert back is looked, floor
