@@ -154,6 +154,12 @@ class NavConfig:
     # the open side was the plain south wall (stopped by the features), and the rounds after it, with nothing to
     # face, ended NO_PROGRESS in 20 s with 170 s left; the other side was the textured north wall. Off: once per place.
     look_around_both_ways: bool = True
+    # Before the first plan, look back from the start (as a round with no frontier in sight does: half a turn the
+    # open way, watched, and back). The robot starts facing along the corridor; the map behind it is unknown, and the
+    # optimistic route to a goal behind a wall then leads there (paper_env2 seed 1: the corridor's west end and its
+    # north wall never seen, the route went west round through them; the robot ended NO_PROGRESS 2.6 m from the
+    # start, its look-backs there facing the plain south wall or the north wall too close for depth).
+    survey_at_start: bool = False
     # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
     # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
     # about (4.2, -0.2) toward the same heading
@@ -579,6 +585,8 @@ class Navigator:
                 and obs.tracking.state.tracked:
             self._best = self._goal_distance(obs)
             self._start_place = (float(obs.pose.pose[0]), float(obs.pose.pose[1]))
+            if self.cfg.survey_at_start and self.cfg.look_around and self._survey(obs):
+                return self._exploring(obs, dt)
             self._set(Phase.PLANNING, "planning toward the goal")
             return self._planning(obs, dt)
         if obs.now - self.start_time > self.cfg.pose_timeout:
@@ -723,6 +731,18 @@ class Navigator:
                        "(no frontier cluster in sight)"
         self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, floor))
         self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
+
+    def _survey(self, obs: Observation) -> bool:
+        """Begin looking back from the start (survey_at_start); False when there is no way to."""
+        targets = self._look_around_targets(obs)
+        if not targets:
+            return False
+        left = wrap(targets[0][0] - obs.pose.pose[2]) > 0
+        self._looked_around.append((obs.pose.pose[0], obs.pose.pose[1], 1.0 if left else -1.0))
+        floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
+        self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, floor))
+        self._set(Phase.EXPLORING, f"looking back {'left' if left else 'right'} from the start before planning")
+        return True
 
     def _watched_turn_follower(self) -> FollowerConfig:
         """The follower of a watched turn: at the exploring turn speed (the floor is checked on every frame)."""

@@ -88,6 +88,8 @@ class ExecutiveSettings(ServiceSettings):
                                        "planner's optimistic route (besides in straight line)")
     look_around_both_ways: bool = Field(True, description="with no frontier in sight, a later round from a place "
                                         "that looked back once looks back the other way round")
+    survey_at_start: bool = Field(False, description="look back from the start (half a turn, watched, and back) "
+                                  "before the first plan")
     exploration_turn_speed: float = Field(0.3, gt=0, description="yaw rate of watched turns (exploring, looking "
                                           "back, the final turn) [rad/s]")
 
@@ -155,7 +157,8 @@ class ExecutiveNode(Node):
                          blacklist_radius=s.blacklist_radius, route_progress=s.route_progress,
                          route_exploring=s.route_exploring, progress_along_route=s.progress_along_route,
                          exploration_turn_speed=s.exploration_turn_speed,
-                         look_around_both_ways=s.look_around_both_ways, follower=fol)
+                         look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
+                         follower=fol)
 
     def counters(self) -> dict[str, int]:
         return dict(self.n)

@@ -558,6 +558,23 @@ def test_with_no_frontier_in_sight_a_round_looks_back_the_open_way_first_once_pe
         assert first_left == math.inf and max(e[1][2] for e in ex) < 0.1  # never toward the wall
 
 
+@pytest.mark.parametrize("survey", [True, False])
+def test_survey_at_start_looks_back_from_the_start_before_the_first_plan(survey):
+    """The open way (right, away from the wall at the robot's left), half round, and back; then plan and go."""
+    w = _corridor_world()
+    w.planner = direct
+    nav = Navigator(Goal(1.0, -0.5), NavConfig(survey_at_start=survey))
+    out = w.run(nav)
+    assert out.success, out
+    before = [e for e in w.log if e[4] is Phase.EXPLORING]
+    if survey:
+        assert min(e[1][2] for e in before) < -1.4 and any(abs(wrap(e[1][2] - math.pi)) < 0.15 for e in before)
+        assert abs(wrap(before[-1][1][2])) < 0.1  # turned back before the plan
+        assert w.plans and all(abs(e[1][0]) < 1e-6 for e in before)  # in place
+    else:
+        assert not before
+
+
 def test_looking_back_uses_its_own_floor():
     """Looking back, the count dips to 85 (under the proximity floor, above look_around_floor) at -90 degrees, over
     a few frames (a step from 300 to 85 in one frame is a fall the turn stops before: floor_anticipate)."""
