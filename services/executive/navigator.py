@@ -159,6 +159,9 @@ class NavConfig:
     # optimistic route to a goal behind a wall then leads there (paper_env2 seed 1: the corridor's west end and its
     # north wall never seen, the route went west round through them; the robot ended NO_PROGRESS 2.6 m from the
     # start, its look-backs there facing the plain south wall or the north wall too close for depth).
+    # Off: measured on this machine, paper_env2 seeds 1 and 3 went on to the time limit (seed 1: 18.0 m, optimistic
+    # subgoals in room B) but lost tracking there (223.5 s), seed 0 ended NO_PROGRESS as before (155 s), and
+    # paper_env1 seed 0 went from success to NO_PROGRESS (136 s); 0/4 against 1/4 (issue 12).
     survey_at_start: bool = False
     # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
     # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
@@ -223,6 +226,8 @@ class NavConfig:
     # it (their ends within revisit_radius of a round's end). In paper_env2 the way to the goal (through the doorway
     # 4.8 m east of it) leads away from it in straight line for 5 m: the robot ended NO_PROGRESS in the corridor
     # with 137 s left (seed 0: 8 rounds without getting closer than 4.02 m, never nearer the doorway than 1.9 m).
+    # Off: measured with keyframe_drop on this machine, paper_env2 seeds 0-4 ended exactly as without it (seed 0
+    # NO_PROGRESS at 104 s again, no nearer the doorway along the route either; issue 12).
     progress_along_route: bool = False
     route_match_radius: float = 0.3  # [m]
     route_places_max: int = 30  # round ends (the latest) asked about, besides the start
