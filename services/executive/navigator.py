@@ -732,8 +732,7 @@ class Navigator:
                 floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
                 left = wrap(targets[0][0] - obs.pose.pose[2]) > 0
                 self._looked_around.append((obs.pose.pose[0], obs.pose.pose[1], 1.0 if left else -1.0))
-                what = f"looking back {'left' if wrap(targets[0][0] - obs.pose.pose[2]) > 0 else 'right'} " \
-                       "(no frontier cluster in sight)"
+                what = f"looking back {'left' if left else 'right'} (no frontier cluster in sight)"
         self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, floor))
         self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
 
