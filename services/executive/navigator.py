@@ -724,29 +724,32 @@ class Navigator:
         assert obs.pose is not None
         targets = self._exploration_targets(obs)
         self.proximity_explorations += 1
-        floor = self.cfg.proximity_floor
-        what = f"toward {len(targets)} frontier clusters"
-        if not targets and self.cfg.look_around:
-            targets = self._look_around_targets(obs)
-            if targets:
-                floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
-                left = wrap(targets[0][0] - obs.pose.pose[2]) > 0
-                self._looked_around.append((obs.pose.pose[0], obs.pose.pose[1], 1.0 if left else -1.0))
-                what = f"looking back {'left' if left else 'right'} (no frontier cluster in sight)"
-        self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, floor))
-        self._set(Phase.EXPLORING, f"{why}; proximity exploration {what}")
+        back = self._look_around_targets(obs) if not targets and self.cfg.look_around else []
+        if back:
+            side = self._begin_look_back(obs, back)
+            self._set(Phase.EXPLORING, f"{why}; proximity exploration looking back {side} (no frontier cluster in sight)")
+            return
+        self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, self.cfg.proximity_floor))
+        self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
 
     def _survey(self, obs: Observation) -> bool:
         """Begin looking back from the start (survey_at_start); False when there is no way to."""
-        targets = self._look_around_targets(obs)
-        if not targets:
+        back = self._look_around_targets(obs)
+        if not back:
             return False
-        left = wrap(targets[0][0] - obs.pose.pose[2]) > 0
-        self._looked_around.append((obs.pose.pose[0], obs.pose.pose[1], 1.0 if left else -1.0))
-        floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
-        self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, floor))
-        self._set(Phase.EXPLORING, f"looking back {'left' if left else 'right'} from the start before planning")
+        side = self._begin_look_back(obs, back)
+        self._set(Phase.EXPLORING, f"looking back {side} from the start before planning")
         return True
+
+    def _begin_look_back(self, obs: Observation, targets) -> str:
+        """Begin the look-back toward `targets` (its own floor) and remember which way round it turns from here;
+        'left' or 'right'."""
+        p = obs.pose.pose
+        left = wrap(targets[0][0] - p[2]) > 0
+        self._looked_around.append((p[0], p[1], 1.0 if left else -1.0))
+        floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
+        self._explore = self._exploration(obs, p, targets, self._floor_here(obs, floor))
+        return "left" if left else "right"
 
     def _watched_turn_follower(self) -> FollowerConfig:
         """The follower of a watched turn: at the exploring turn speed (the floor is checked on every frame)."""
