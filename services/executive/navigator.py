@@ -132,6 +132,13 @@ class NavConfig:
     # slow decay into an unseen textured view (0.9 per frame; the keyframe brings it back) is not stopped earlier.
     # 0: off.
     floor_anticipate: float = 0.75
+    # ... and, linear, when the same drop once more (a_k - (a_k-1 - a_k)) goes under the floor, whatever the ratio:
+    # a plain region sweeping across the image at a constant turn rate takes about the same number per frame, so
+    # the ratio rule (a_k * a_k / a_k-1, never less than the linear one) sees the fall a frame late, and the stop
+    # takes a frame to act: paper_env1 seed 13, features 446 -> 376 -> 297 -> 232 -> 163 -> 94 -> 30 (LOST, 23
+    # associated) turning onto the plain outer wall, the ratio rule stopping at 94; seed 4 looking back, 133 -> 104 ->
+    # 87 -> 57 -> 22 associated (LOST), stopped at 57. Off: the ratio rule with its gate (under floor_anticipate).
+    anticipate_linear: bool = True
     # Every in-place turn that is watched (exploring, looking back, the final turn, a back-off's turn) also stops
     # and rotates back at once (no wait for a keyframe: a plain wall brings none) when the frame's ORB features
     # fall under this many, or fall fast (under floor_anticipate of the last frame's) and the same fall once more
@@ -571,11 +578,10 @@ class Navigator:
         last, w[2] = w[2], (t.stamp, t.associated, t.features)
         if t.associated < w[0]:
             return True
-        a = self.cfg.floor_anticipate
-        if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a):
+        a, lin = self.cfg.floor_anticipate, self.cfg.anticipate_linear
+        if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a, lin):
             return True
-        return (a > 0 and last is not None and last[0] < t.stamp and t.associated < a * last[1]
-                and t.associated * t.associated / last[1] < w[0])
+        return last is not None and last[0] < t.stamp and falls_under(t.associated, last[1], w[0], a, lin)
 
     def take_blacklist(self) -> list[tuple[float, float]] | None:
         """The blacklist if it changed since the last call (to publish), else None."""
@@ -766,7 +772,8 @@ class Navigator:
     def _exploration(self, obs: Observation, pose: Pose2, targets, floor: int, final: bool = False) -> _Exploration:
         ex = _Exploration(pose, targets, floor, obs.now, self._watched_turn_follower(), self.cfg.floor_wait,
                           max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
-                          self.cfg.floor_anticipate, final=final, feature_floor=self.cfg.feature_floor)
+                          self.cfg.floor_anticipate, final=final, feature_floor=self.cfg.feature_floor,
+                          linear=self.cfg.anticipate_linear)
         ex.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         return ex
 
@@ -1040,12 +1047,12 @@ class _Exploration:
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
-                 anticipate: float = 0.0, final: bool = False, feature_floor: int = 0):
+                 anticipate: float = 0.0, final: bool = False, feature_floor: int = 0, linear: bool = False):
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
         # the final turn to the goal heading: one target, given as a signed turn (either way round); when it
         # completes the robot stays there (no rotating back); a floor stop rotates back as usual
         self.final = final
-        self.anticipate = anticipate
+        self.anticipate, self.linear = anticipate, linear
         self._last_count: tuple[float, int] | None = None  # (stamp, associated) of the last new tracking frame
         self.feature_floor = feature_floor
         self._last_features: tuple[float, int] | None = None  # (stamp, features) of the last frame looked at
@@ -1151,15 +1158,14 @@ class _Exploration:
         last = self._last_features
         if last is None or last[0] < t.stamp:
             self._last_features = (t.stamp, t.features)
-        return features_failing(t, last, self.feature_floor, self.anticipate)
+        return features_failing(t, last, self.feature_floor, self.anticipate, self.linear)
 
     def _next_under_floor(self, t: TrackingInfo) -> bool:
-        """Whether the count falls fast (under `anticipate` of the last frame's) and that fall, once more, goes
-        under the floor."""
+        """Whether the count falls so that the next frame would be under the floor (`falls_under`)."""
         last, self._last_count = self._last_count, (t.stamp, t.associated)
-        if last is None or last[0] >= t.stamp or t.associated >= self.anticipate * last[1]:
+        if last is None or last[0] >= t.stamp:
             return False
-        return t.associated * t.associated / last[1] < self.floor
+        return falls_under(t.associated, last[1], self.floor, self.anticipate, self.linear)
 
     def _floor_stop(self, pose: Pose2, now: float) -> None:
         self.stopped_by_floor = True
@@ -1172,16 +1178,27 @@ class _Exploration:
         self._turn_started = now
 
 
-def features_failing(t: TrackingInfo, last: tuple[float, int] | None, floor: int, anticipate: float) -> bool:
-    """Whether a turn's frame `t` has fewer ORB features than `floor`, or they fall fast (under `anticipate` of the
-    last frame's, `last` = (stamp, features)) and that fall once more (f_k * f_k / f_k-1) goes under `floor`.
-    False when off (floor 0) or the features are not known (-1)."""
+def falls_under(count: int, last: int | None, floor: int, anticipate: float, linear: bool) -> bool:
+    """Whether a count that fell from `last` (the previous frame's) to `count` is under `floor` at the next frame
+    if it falls alike: the same ratio (count * count / last; only for a fast fall, under `anticipate` of last) or,
+    `linear`, the same drop (2 count - last; for any fall). False when off (anticipate 0) or last is unknown."""
+    if anticipate <= 0 or last is None or last <= 0 or count >= last:
+        return False
+    if linear:
+        return 2 * count - last < floor
+    return count < anticipate * last and count * count / last < floor
+
+
+def features_failing(t: TrackingInfo, last: tuple[float, int] | None, floor: int, anticipate: float,
+                     linear: bool = False) -> bool:
+    """Whether a turn's frame `t` has fewer ORB features than `floor`, or they fall so that the next frame would be
+    under it (`falls_under`; `last` = (stamp, features) of the last frame). False when off (floor 0) or the
+    features are not known (-1)."""
     if floor <= 0 or t.features < 0:
         return False
     if t.features < floor:
         return True
-    return (anticipate > 0 and last is not None and last[1] > 0 and last[0] < t.stamp
-            and t.features < anticipate * last[1] and t.features * t.features / last[1] < floor)
+    return last is not None and last[0] < t.stamp and falls_under(t.features, last[1], floor, anticipate, linear)
 
 
 def _turn_path(pose: Pose2, turn: float, fcfg: FollowerConfig) -> PathFollower:

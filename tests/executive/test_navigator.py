@@ -577,7 +577,8 @@ def test_survey_at_start_looks_back_from_the_start_before_the_first_plan(survey)
 
 def test_looking_back_uses_its_own_floor():
     """Looking back, the count dips to 85 (under the proximity floor, above look_around_floor) at -90 degrees, over
-    a few frames (a step from 300 to 85 in one frame is a fall the turn stops before: floor_anticipate)."""
+    a few frames. Which floor the turn keeps is tested alone: anticipation off (a ramp of 21 a frame into the dip at
+    85 is, by the linear rule, a fall to 64 next: the turn would stop there under either floor)."""
 
     def pts(p):
         d = abs(wrap(p[2] + math.pi / 2))
@@ -586,7 +587,8 @@ def test_looking_back_uses_its_own_floor():
     for floor, looked in ((80, True), (90, False)):
         w = _corridor_world(pts)
         nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2, look_around_floor=floor, floor_wait=0.3,
-                                                  look_around_both_ways=False))  # the right side only
+                                                  look_around_both_ways=False,  # the right side only
+                                                  floor_anticipate=0.0))
         w.run(nav)
         back = any(abs(wrap(e[1][2] - math.pi)) < 0.15 for e in w.log if e[4] is Phase.EXPLORING)
         assert back is looked, floor
