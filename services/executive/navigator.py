@@ -24,11 +24,12 @@ dead end and the way round. Proximity exploration turns slowly (the floor is che
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. A turn that meets the floor first stands still for `floor_wait`: turning into a view never seen, the count
 falls until the VSLAM makes its keyframe there, and the next frame associates the new points; the turn goes on when
-the count is back well above the floor (`floor_resume`). A count falling fast enough for the next frame to be under the
-floor (a turn onto a plain wall: it halves per frame) counts as at the floor one frame early (`floor_anticipate`). Every watched turn (exploring, looking back, the final turn,
-a back-off's) also stops and rotates back at once when the frame's ORB features fall under `feature_floor` or fast
-enough to be under it next frame: the associated count lags the view (keyframes keep it up while there are
-features), so a turn onto a plain wall shows in the features first. A round with no frontier cluster in sight looks back (half
+the count is back well above the floor (`floor_resume`). A count falling so that the same drop once more goes under
+the floor (a plain region sweeping across the image takes about as many per frame) counts as at the floor one frame
+early (`floor_anticipate`, `anticipate_linear`): the stop takes a frame to act. Every watched turn (exploring,
+looking back, the final turn, a back-off's) also stops and rotates back at once when the frame's ORB features fall
+under `feature_floor` or so that the next frame would be under it: the associated count lags the view (keyframes
+keep it up while there are features), so a turn onto a plain wall shows in the features first. A round with no frontier cluster in sight looks back (half
 a turn the open way and back, once per place), and a turn that lost tracking is not made again from about there.
 A goal with a heading whose position is reached but not its heading (the planner answers PARTIAL with a path to the goal's
 position and a free heading when the goal heading predicts fewer than lambda at every position and heading of the goal

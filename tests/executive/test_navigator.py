@@ -22,6 +22,7 @@ from executive.navigator import (
     Route,
     Tracking,
     TrackingInfo,
+    falls_under,
     features_failing,
 )
 from executive.pose import PoseEstimate, wrap
@@ -923,6 +924,44 @@ def test_a_turn_is_stopped_by_features_falling_fast_before_they_run_out(trace, s
             break
         last = (t.stamp, f)
     assert stopped == stop_at
+
+
+# paper_env1 seed 13 (features, an exploring turn onto the plain outer wall) and seed 4 (associated points, looking
+# back toward the far end of corridor 2): each next frame after the last listed was LOST; the stop acts a frame late
+_LINEAR_FEATURES = [691, 664, 620, 581, 527, 508, 446, 376, 297, 232, 163, 94, 30]
+_LINEAR_ASSOCIATED = [173, 152, 150, 146, 117, 188, 133, 104, 87, 57, 22]
+
+
+@pytest.mark.parametrize("linear,stop_at", [(True, 163), (False, 94)])
+def test_a_steady_fall_of_features_is_anticipated_by_the_linear_rule_a_frame_before_the_ratio_rule(linear, stop_at):
+    last, stopped = None, None
+    for k, f in enumerate(_LINEAR_FEATURES):
+        t = TrackingInfo(Tracking.OK, 300, float(k), f)
+        if features_failing(t, last, 100, 0.75, linear):
+            stopped = f
+            break
+        last = (t.stamp, f)
+    assert stopped == stop_at
+
+
+@pytest.mark.parametrize("linear,stop_at", [(True, 133), (False, 57)])
+def test_the_associated_count_is_anticipated_alike(linear, stop_at):
+    last = None
+    for a in _LINEAR_ASSOCIATED:
+        if a < 80 or falls_under(a, last, 80, 0.75, linear):
+            assert a == stop_at
+            return
+        last = a
+    raise AssertionError("never stopped")
+
+
+def test_falls_under_only_for_a_fall_and_when_on():
+    assert not falls_under(150, 100, 100, 0.75, True)  # rising
+    assert not falls_under(150, None, 100, 0.75, True)  # no last frame
+    assert not falls_under(101, 300, 100, 0.0, True)  # off
+    assert falls_under(120, 150, 100, 0.75, True)  # 120 - 30 = 90
+    assert not falls_under(120, 150, 100, 0.75, False)  # 0.8 of the last: not a fast fall for the ratio rule
+    assert falls_under(2 * 60, 2 * 90, 100, 0.75, False)  # 120 * 120 / 180 = 80
 
 
 def test_features_not_known_or_floor_off_never_stop_a_turn():
