@@ -150,6 +150,10 @@ class NavConfig:
     feature_floor: int = 100
     exploration_radius: float = 1.5  # r [m]
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
+    # [rad/s] an exploring (or looking-back) turn rotates back at this rate (at most the follower's turn speed):
+    # back through the views it has just tracked, where the map holds the keyframes it made on the way out. About
+    # 40 % of a round's exploring time is rotating back. 0: at the exploring turn speed.
+    return_turn_speed: float = 0.0
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
     # When no frontier cluster is in sight, a round's proximity exploration looks back instead: it turns half
     # round (in two quarter turns, the way whose side has more free space in front of the camera) and back, once
@@ -771,10 +775,13 @@ class Navigator:
         return floor
 
     def _exploration(self, obs: Observation, pose: Pose2, targets, floor: int, final: bool = False) -> _Exploration:
+        f = self.cfg.follower
+        back = replace(f, turn_speed=min(f.turn_speed, self.cfg.return_turn_speed)) if self.cfg.return_turn_speed > 0 \
+            else None
         ex = _Exploration(pose, targets, floor, obs.now, self._watched_turn_follower(), self.cfg.floor_wait,
                           max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
                           self.cfg.floor_anticipate, final=final, feature_floor=self.cfg.feature_floor,
-                          linear=self.cfg.anticipate_linear)
+                          linear=self.cfg.anticipate_linear, return_fcfg=back)
         ex.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         return ex
 
@@ -1048,8 +1055,10 @@ class _Exploration:
 
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
-                 anticipate: float = 0.0, final: bool = False, feature_floor: int = 0, linear: bool = False):
+                 anticipate: float = 0.0, final: bool = False, feature_floor: int = 0, linear: bool = False,
+                 return_fcfg: FollowerConfig | None = None):
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
+        self.return_fcfg = return_fcfg or fcfg  # of rotating back
         # the final turn to the goal heading: one target, given as a signed turn (either way round); when it
         # completes the robot stays there (no rotating back); a floor stop rotates back as usual
         self.final = final
@@ -1175,7 +1184,8 @@ class _Exploration:
 
     def _begin_return(self, pose: Pose2, now: float) -> None:
         self._returning = True
-        self._turn = _turn_path(pose, -self._net, self.fcfg) if abs(self._net) > self.fcfg.angle_tolerance else None
+        f = self.return_fcfg
+        self._turn = _turn_path(pose, -self._net, f) if abs(self._net) > f.angle_tolerance else None
         self._turn_started = now
 
 

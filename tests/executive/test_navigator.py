@@ -595,6 +595,20 @@ def test_looking_back_uses_its_own_floor():
         assert back is looked, floor
 
 
+@pytest.mark.parametrize("back_speed", [0.0, 0.6])
+def test_a_look_back_turns_out_slowly_and_rotates_back_at_the_return_turn_speed(back_speed):
+    w = _corridor_world()
+    nav = Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2, look_around_both_ways=False,
+                                              return_turn_speed=back_speed))
+    w.run(nav)
+    out = [abs(e[3]) for e in w.log if e[4] is Phase.EXPLORING and e[3] < 0]  # clockwise: the open way
+    back = [e[3] for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
+    slow = NavConfig().exploration_turn_speed
+    assert out and max(out) <= slow + 1e-9
+    assert back and max(back) <= max(slow, back_speed) + 1e-9 and (max(back) > 0.5) is (back_speed > 0)
+    assert abs(wrap(w.pose[2])) < 0.1  # back at the heading it started at
+
+
 def test_no_look_back_when_disabled():
     w = _corridor_world()
     w.run(Navigator(Goal(3.0, 0.0), NavConfig(no_progress_iterations=2, look_around=False)))
