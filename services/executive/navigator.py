@@ -24,12 +24,13 @@ dead end and the way round. Proximity exploration turns slowly (the floor is che
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. A turn that meets the floor first stands still for `floor_wait`: turning into a view never seen, the count
 falls until the VSLAM makes its keyframe there, and the next frame associates the new points; the turn goes on when
-the count is back well above the floor (`floor_resume`). A count falling so that the same drop once more goes under
-the floor (a plain region sweeping across the image takes about as many per frame) counts as at the floor one frame
-early (`floor_anticipate`, `anticipate_linear`): the stop takes a frame to act. Every watched turn (exploring,
-looking back, the final turn, a back-off's) also stops and rotates back at once when the frame's ORB features fall
-under `feature_floor` or so that the next frame would be under it: the associated count lags the view (keyframes
-keep it up while there are features), so a turn onto a plain wall shows in the features first. A round with no frontier cluster in sight looks back (half
+the count is back well above the floor (`floor_resume`). A count falling fast so that the same fall once more goes
+under the floor (a turn onto a plain wall: it halves per frame) counts as at the floor one frame early
+(`floor_anticipate`; `anticipate_linear`: the same drop once more, off by default): the stop takes a frame to act.
+Every watched turn (exploring, looking back, the final turn, a back-off's) also stops and rotates back at once when
+the frame's ORB features fall under `feature_floor` or so that the next frame would be under it: the associated count
+lags the view (keyframes keep it up while there are features), so a turn onto a plain wall shows in the features
+first. A round with no frontier cluster in sight looks back (half
 a turn the open way and back, once per place), and a turn that lost tracking is not made again from about there.
 A goal with a heading whose position is reached but not its heading (the planner answers PARTIAL with a path to the goal's
 position and a free heading when the goal heading predicts fewer than lambda at every position and heading of the goal
@@ -139,7 +140,11 @@ class NavConfig:
     # takes a frame to act: paper_env1 seed 13, features 446 -> 376 -> 297 -> 232 -> 163 -> 94 -> 30 (LOST, 23
     # associated) turning onto the plain outer wall, the ratio rule stopping at 94; seed 4 looking back, 133 -> 104 ->
     # 87 -> 57 -> 22 associated (LOST), stopped at 57. Off: the ratio rule with its gate (under floor_anticipate).
-    anticipate_linear: bool = True
+    # Off by default: measured on this machine (issue 12, seeds as bench-nav's), paper_env2 0/20 as without it, but
+    # tracking lost in 2 trials, not 14 (no_progress 14, time_limit 4): the turns stopped earlier and the robot
+    # stalled in the corridor instead; paper_env1 2/16 (seeds 0-15; without it 7/16 of those): 0, 3, 9, 11, 14 went
+    # from success to no_progress, 6 to time_limit, 2 to tracking_lost; 1 and 4 from failures to success.
+    anticipate_linear: bool = False
     # Every in-place turn that is watched (exploring, looking back, the final turn, a back-off's turn) also stops
     # and rotates back at once (no wait for a keyframe: a plain wall brings none) when the frame's ORB features
     # fall under this many, or fall fast (under floor_anticipate of the last frame's) and the same fall once more
