@@ -145,6 +145,11 @@ class NavConfig:
     # stalled in the corridor instead; paper_env1 2/16 (seeds 0-15; without it 7/16 of those): 0, 3, 9, 11, 14 went
     # from success to no_progress, 6 to time_limit, 2 to tracking_lost; 1 and 4 from failures to success.
     anticipate_linear: bool = False
+    # A watched turn (exploring, looking back, the final turn) goes on at this fraction of its speed while the linear
+    # rule (above) says the next frame would be under the floor, on the associated count or the features, and the
+    # rule in force does not stop it yet: it still turns as far, but a frame turns less, so the stop that acts a
+    # frame late overshoots less (paper_env1 seeds 13 and 4, above: the frame after the stop was LOST). 0: off.
+    anticipate_slow: float = 0.0
     # Every in-place turn that is watched (exploring, looking back, the final turn, a back-off's turn) also stops
     # and rotates back at once (no wait for a keyframe: a plain wall brings none) when the frame's ORB features
     # fall under this many, or fall fast (under floor_anticipate of the last frame's) and the same fall once more
@@ -786,7 +791,7 @@ class Navigator:
         ex = _Exploration(pose, targets, floor, obs.now, self._watched_turn_follower(), self.cfg.floor_wait,
                           max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
                           self.cfg.floor_anticipate, final=final, feature_floor=self.cfg.feature_floor,
-                          linear=self.cfg.anticipate_linear, return_fcfg=back)
+                          linear=self.cfg.anticipate_linear, return_fcfg=back, slow=self.cfg.anticipate_slow)
         ex.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         return ex
 
@@ -1061,9 +1066,12 @@ class _Exploration:
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
                  anticipate: float = 0.0, final: bool = False, feature_floor: int = 0, linear: bool = False,
-                 return_fcfg: FollowerConfig | None = None):
+                 return_fcfg: FollowerConfig | None = None, slow: float = 0.0):
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
         self.return_fcfg = return_fcfg or fcfg  # of rotating back
+        self.slow = slow  # fraction of the turn speed while the linear rule says the next frame is under the floor
+        self._slowed, self._slow_stamp = False, -math.inf
+        self.slowed_frames = 0
         # the final turn to the goal heading: one target, given as a signed turn (either way round); when it
         # completes the robot stays there (no rotating back); a floor stop rotates back as usual
         self.final = final
@@ -1112,6 +1120,7 @@ class _Exploration:
         self._net += wrap(pose[2] - self._last_theta)
         self._last_theta = pose[2]
         t = obs.tracking
+        self._judge_slow(t)
         if self._paused_since is not None:
             if t is not None and t.stamp > self._paused_stamp and t.associated >= self.resume:
                 self._paused_since = None  # the count came back: go on toward the same heading
@@ -1167,7 +1176,23 @@ class _Exploration:
             if self.final:
                 return None  # at the goal heading: no rotating back
             return self.step(obs, dt)
+        if self._slowed and not self._returning:
+            return replace(cmd, angular=cmd.angular * self.slow)
         return cmd
+
+    def _judge_slow(self, t: TrackingInfo | None) -> None:
+        """On each new frame of a turn out: whether the linear rule says the next frame would be under the floor
+        (associated) or the feature floor (`slow`; judged on the last frame's values, before the floor checks
+        take this one's)."""
+        if self.slow <= 0 or t is None or t.stamp <= self._slow_stamp:
+            return
+        self._slow_stamp = t.stamp
+        lf, lc = self._last_features, self._last_count
+        feat = (self.feature_floor > 0 and t.features >= 0 and lf is not None and lf[0] < t.stamp
+                and falls_under(t.features, lf[1], self.feature_floor, 1.0, True))
+        assoc = lc is not None and lc[0] < t.stamp and falls_under(t.associated, lc[1], self.floor, 1.0, True)
+        self._slowed = not self._returning and self._turn is not None and (feat or assoc)
+        self.slowed_frames += self._slowed
 
     def _featureless(self, t: TrackingInfo) -> bool:
         last = self._last_features

@@ -983,6 +983,28 @@ def test_features_not_known_or_floor_off_never_stop_a_turn():
     assert not features_failing(TrackingInfo(Tracking.OK, 300, 1.0, 10), (0.0, 900), 0, 0.75)
 
 
+@pytest.mark.parametrize("slow", [0.0, 0.5])
+def test_a_turn_the_linear_rule_warns_of_goes_on_slower_as_far_as_before(slow):
+    """A frontier at +90 degrees; past +30 degrees the features fall by 40 a degree (34 a control step): the linear
+    rule warns at about 134 (134 - 34 = 100), the ratio rule does not (a fall to 0.8 of the last), and the floor (100)
+    stops the turn. With anticipate_slow the turn goes on at half speed from the warning to the stop."""
+    stops = {}
+    for s in sorted({0.0, slow}):
+        w = World(_one_partial_path_then_nothing(), frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
+        w.features = lambda p: max(0, int(600 - 40 * (math.degrees(wrap(p[2])) - 30.0)))  # noqa: E731
+        nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, anticipate_slow=s))
+        w.run(nav)
+        out = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
+        stops[s] = max(e[1][2] for e in w.log)
+        falling = [e for e in out if 100 < w.features(e[1]) < 600]  # past +30 degrees, before the stop
+        half = [e for e in falling if e[3] <= 0.15 + 1e-9]
+        assert bool(half) is (s > 0)  # half speed between the warning and the stop, only when asked
+        if s > 0:
+            assert all(w.features(e[1]) < 140 for e in half)  # ... and only after the warning
+        assert nav.frames_lost == 0
+    assert math.degrees(stops[slow] - stops[0.0]) == pytest.approx(0.0, abs=1.0)  # as far as before
+
+
 @pytest.mark.parametrize("feature_floor", [100, 0])
 def test_an_exploring_turn_onto_a_plain_wall_stops_on_the_features_while_the_count_is_still_high(feature_floor):
     """A frontier at +90 degrees; past +30 degrees the view's features halve every 3 degrees (a plain wall), while
