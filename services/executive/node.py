@@ -92,6 +92,12 @@ class ExecutiveSettings(ServiceSettings):
                                   "before the first plan")
     exploration_turn_speed: float = Field(0.3, gt=0, description="yaw rate of watched turns (exploring, looking "
                                           "back, the final turn) [rad/s]")
+    return_turn_speed: float = Field(0.0, ge=0, description="yaw rate of an exploring or looking-back turn's "
+                                     "rotation back [rad/s]; 0: the exploring turn speed")
+    anticipate_linear: bool = Field(False, description="a watched turn stops a frame early when the same drop once "
+                                    "more would be under the floor (not the same ratio; off: measured worse, issue 12)")
+    anticipate_slow: float = Field(0.0, ge=0, le=1, description="a watched turn goes on at this fraction of its "
+                                   "speed while the same drop once more would be under the floor (0: off)")
 
 
 class ExecutiveNode(Node):
@@ -156,7 +162,8 @@ class ExecutiveNode(Node):
                          retrace_distance=s.retrace_distance, blocked_radius=self.robot.footprint.radius,
                          blacklist_radius=s.blacklist_radius, route_progress=s.route_progress,
                          route_exploring=s.route_exploring, progress_along_route=s.progress_along_route,
-                         exploration_turn_speed=s.exploration_turn_speed,
+                         exploration_turn_speed=s.exploration_turn_speed, return_turn_speed=s.return_turn_speed,
+                         anticipate_linear=s.anticipate_linear, anticipate_slow=s.anticipate_slow,
                          look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
                          follower=fol)
 
