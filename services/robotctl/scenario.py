@@ -1,7 +1,7 @@
 """`robotctl scenario run`: the paper's experiment (Table I) in the lockstep simulator, scored from ground truth.
 
     robotctl scenario run --world W [--goal NAME] --trials N --seed S [--naive] [--workers K] [--json]
-                          [--plot FILE.png] [--log-level info] [--set SERVICE.FIELD=VALUE ...]
+                          [--plot FILE.png] [--trace FILE.csv] [--log-level info] [--set SERVICE.FIELD=VALUE ...]
 
 Trial i uses seed S+i and runs in a process of its own: the stack's nodes (camera ingest, VSLAM, mapper,
 planner, motor bridge, executive) on the in-process lockstep bus with the simulator, deterministic for its
@@ -30,6 +30,9 @@ def register(sub) -> None:
     r.add_argument("--json", action="store_true", help="JSON Lines on stdout: one per trial, then the summary")
     r.add_argument("--plot", default=None, metavar="FILE.png",
                    help="one picture per trial (FILE-SEED.png when more than one trial)")
+    r.add_argument("--trace", default=None, metavar="FILE.csv",
+                   help="one per-frame CSV per trial (FILE-SEED.csv when more than one trial): tracking state, "
+                        "associated map points, ORB features, keyframe, the executive's phase, true and VSLAM pose")
     r.add_argument("--time-limit", type=float, default=240.0, help="[s] of simulated time per trial")
     r.add_argument("--lambda", dest="lam", type=int, default=60, help="feature threshold lambda")
     r.add_argument("--proximity-floor", type=int, default=100)
@@ -80,7 +83,7 @@ def cmd_run(args) -> int:
           f"seeds {args.seed}..{args.seed + args.trials - 1}, {args.workers} worker(s)", file=sys.stderr)
     results, summary = run_trials(cfg, args.trials, args.workers, args.plot,
                                   on_result=lambda r, i, n: print(progress_line(r, i, n), file=sys.stderr, flush=True),
-                                  log_level=args.log_level)
+                                  log_level=args.log_level, trace=args.trace)
     if args.json:
         print_json_lines(results, summary)
     else:

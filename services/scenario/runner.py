@@ -23,7 +23,7 @@ from scenario.trial import TrialConfig
 LOG_LEVELS = ("error", "warning", "info", "debug")
 
 
-def _trial_in_child(cfg: TrialConfig, plot: str | None, log_level: str = "error") -> dict:
+def _trial_in_child(cfg: TrialConfig, plot: str | None, log_level: str = "error", trace: str | None = None) -> dict:
     import logging
 
     handler = logging.StreamHandler(sys.stderr)
@@ -44,16 +44,22 @@ def _trial_in_child(cfg: TrialConfig, plot: str | None, log_level: str = "error"
 
         plot_trial(res, cfg, plot)
         out["plot"] = plot
+    if trace:
+        from scenario.trace import write_trace
+
+        write_trace(res.record, trace)
+        out["trace"] = trace
     return out
 
 
-def plot_name(plot: str | None, seed: int, n: int) -> str | None:
+def plot_name(plot: str | None, seed: int, n: int, suffix: str = ".png") -> str | None:
+    """A trial's output file: `plot` itself for one trial, else FILE-SEED.SUFFIX."""
     if not plot:
         return None
     if n == 1:
         return plot
     p = Path(plot)
-    return str(p.with_name(f"{p.stem}-{seed}{p.suffix or '.png'}"))
+    return str(p.with_name(f"{p.stem}-{seed}{p.suffix or suffix}"))
 
 
 def route_length(world: str, goal: str) -> float | None:
@@ -69,20 +75,24 @@ def route_length(world: str, goal: str) -> float | None:
 
 def run_configs(cfgs: list[TrialConfig], workers: int = 1, plots: list[str | None] | None = None,
                 on_result: Callable[[dict, int, int], None] | None = None,
-                start_before: float | None = None, log_level: str = "error") -> list[dict | None]:
+                start_before: float | None = None, log_level: str = "error",
+                traces: list[str | None] | None = None) -> list[dict | None]:
     """Each configuration as a trial in a fresh process, `workers` at a time; records in the given order.
 
     `start_before` (time.monotonic()): no trial starts after it; the running ones finish, and the record of
     each configuration that did not run is None (without `start_before` every record is there). `log_level`:
-    the services' log records at or above it go to stderr, stamped with the seed and the simulated time."""
+    the services' log records at or above it go to stderr, stamped with the seed and the simulated time. `traces`:
+    a per-frame CSV for each configuration (None: none)."""
     if log_level not in LOG_LEVELS:
         raise ValueError(f"log level must be one of {', '.join(LOG_LEVELS)}, not {log_level!r}")
     results: dict[int, dict] = {}
     plots = plots or [None] * len(cfgs)
+    traces = traces or [None] * len(cfgs)
     ctx = mp.get_context("spawn")
     single_threaded_math()  # the spawned trials inherit it: numpy loads there with one BLAS thread
     with cf.ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx, max_tasks_per_child=1) as pool:
-        futs = {pool.submit(_trial_in_child, c, pl, log_level): (i, c) for i, (c, pl) in enumerate(zip(cfgs, plots, strict=True))}
+        futs = {pool.submit(_trial_in_child, c, pl, log_level, tr): (i, c)
+                for i, (c, pl, tr) in enumerate(zip(cfgs, plots, traces, strict=True))}
         pending = set(futs)
         while pending:
             timeout = None if start_before is None else max(0.0, start_before - time.monotonic())
@@ -112,12 +122,12 @@ def _collect(f: cf.Future, futs: dict, results: dict[int, dict], total: int,
 
 def run_trials(base: TrialConfig, trials: int, workers: int = 1, plot: str | None = None,
                on_result: Callable[[dict, int, int], None] | None = None,
-               log_level: str = "error") -> tuple[list[dict], dict]:
+               log_level: str = "error", trace: str | None = None) -> tuple[list[dict], dict]:
     """Run `trials` trials (seeds base.seed + i); returns (per-trial records in seed order, summary)."""
     cfgs = [dataclasses.replace(base, seed=base.seed + i) for i in range(trials)]
     t0 = time.monotonic()
     ordered = run_configs(cfgs, workers, [plot_name(plot, c.seed, trials) for c in cfgs], on_result,
-                          log_level=log_level)
+                          log_level=log_level, traces=[plot_name(trace, c.seed, trials, ".csv") for c in cfgs])
     s = summary(ordered, route_length(base.world, base.goal))
     s.update({"world": base.world, "goal": base.goal, "naive": base.naive, "seed": base.seed,
               "wall_time_s": round(time.monotonic() - t0, 1), "workers": workers, "parameters": base.params()})

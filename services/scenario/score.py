@@ -43,6 +43,8 @@ class TrialRecord:
     frame_truth: dict[int, Pose2] = field(default_factory=dict)  # frame time [ms] -> true pose
     vslam: list[tuple[float, Pose2]] = field(default_factory=list)  # (frame time, pose in map), trusted ones
     tracking: list[tuple[float, str, int]] = field(default_factory=list)  # (frame time, state, associated)
+    # (frame time, ORB features, keyframe, the executive's phase then): what `--trace` writes besides the above
+    frame_details: list[tuple[float, int, bool, str]] = field(default_factory=list)
     collisions: list[tuple[float, str]] = field(default_factory=list)
     mission_state: str = ""  # succeeded / failed / canceled / active (time ran out)
     mission_cause: str = ""

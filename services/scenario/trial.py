@@ -335,12 +335,19 @@ def run_trial(cfg: TrialConfig, progress: Callable[[float], None] | None = None,
     ev.subscribe("robot/vslam/pose", slam.VslamPose, lambda m: rec.vslam.append(
         (from_timestamp(m.header.stamp), (m.pose2d_map_base.x, m.pose2d_map_base.y, m.pose2d_map_base.theta))),
         qos=Qos.RELIABLE)
-    ev.subscribe("robot/vslam/tracking", slam.TrackingState, lambda m: rec.tracking.append(
-        (from_timestamp(m.header.stamp), slam.TrackingStateCode.Name(m.state).removeprefix("TRACKING_STATE_").lower(),
-         int(m.associated_map_points))), qos=Qos.RELIABLE)
+    phase = [""]  # the executive's, from its last status
+
+    def on_tracking(m: slam.TrackingState) -> None:
+        t = from_timestamp(m.header.stamp)
+        rec.tracking.append((t, slam.TrackingStateCode.Name(m.state).removeprefix("TRACKING_STATE_").lower(),
+                             int(m.associated_map_points)))
+        rec.frame_details.append((t, int(m.features), bool(m.keyframe), phase[0]))
+
+    ev.subscribe("robot/vslam/tracking", slam.TrackingState, on_tracking, qos=Qos.RELIABLE)
     seen_paths: set = set()
 
     def on_status(m: mission.MissionStatus) -> None:
+        phase[0] = m.phase
         if m.path.states:
             key = tuple((round(s.pose.x, 3), round(s.pose.y, 3)) for s in m.path.states)
             if key not in seen_paths:

@@ -4,8 +4,10 @@ firmware core) and executive in lockstep with the simulator, one process per tri
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
+import math
 import os
 import re
 import subprocess
@@ -48,7 +50,7 @@ def cli_run(near_world, tmp_path_factory):
     p = subprocess.run([str(Path(sys.executable).with_name("robotctl")), "scenario", "run", "--world", str(near_world),
                         "--goal", "near", "--trials", "2", "--seed", "5", "--workers", "2", "--json",
                         "--time-limit", "25", "--services", ",".join(SERVICES), "--plot", str(out / "trial.png"),
-                        "--log-level", "info"],
+                        "--trace", str(out / "trial.csv"), "--log-level", "info"],
                        capture_output=True, text=True, timeout=600, cwd=REPO, env=env)
     assert p.returncode == 0, p.stderr
     return p, out
@@ -81,11 +83,31 @@ def test_json_lines_one_per_trial_then_the_summary(cli_run):
     assert not re.search(r" DEBUG: ", p.stderr)
 
 
+def test_a_per_frame_trace_per_trial(cli_run):
+    """`--trace`: one CSV per trial, a row per tracked frame at the camera rate, the executive's phase on it, the
+    true and the VSLAM pose in the world frame agreeing as the scorer found (max_pose_error_m)."""
+    p, _ = cli_run
+    for line in p.stdout.strip().splitlines()[:2]:
+        r = json.loads(line)
+        assert r["trace"].endswith(f"trial-{r['seed']}.csv")
+        with open(r["trace"], newline="") as f:
+            rows = list(csv.DictReader(f))
+        assert len(rows) >= 10 * r["time_s"] * 0.9  # 10 Hz
+        t = [float(x["t"]) for x in rows]
+        assert t == sorted(t) and 0.08 < t[1] - t[0] < 0.12
+        assert {x["state"] for x in rows} == {"ok"} and all(int(x["features"]) > 0 for x in rows)
+        assert any(x["keyframe"] == "1" for x in rows) and "following" in {x["phase"] for x in rows}
+        errs = [float(x["pose_error_m"]) for x in rows if x["pose_error_m"]]
+        assert errs and max(errs) == pytest.approx(r["max_pose_error_m"], abs=0.002)
+        last = rows[-1]
+        assert math.hypot(float(last["true_x"]) - float(last["vslam_x"]), float(last["true_y"]) - float(last["vslam_y"])) < 0.2
+
+
 def test_deterministic_per_seed_and_blind_to_ground_truth(cli_run, near_world):
     p, _ = cli_run
     first = json.loads(p.stdout.splitlines()[0])
     again, with_truth = run_configs([cfg(near_world, 5), cfg(near_world, 5, publish_truth=True)], workers=2)
-    drop = ("wall_time_s", "plot")
+    drop = ("wall_time_s", "plot", "trace")
     norm = [{k: v for k, v in r.items() if k not in drop} for r in (first, again, with_truth)]
     assert norm[0] == norm[1], "the same seed gave another run"
     assert norm[1] == norm[2], "ground truth on the bus changed the outcome"
