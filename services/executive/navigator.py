@@ -162,8 +162,12 @@ class NavConfig:
     exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
     # [rad/s] an exploring (or looking-back) turn rotates back at this rate (at most the follower's turn speed):
     # back through the views it has just tracked, where the map holds the keyframes it made on the way out. About
-    # 40 % of a round's exploring time is rotating back. 0: at the exploring turn speed.
-    return_turn_speed: float = 0.0
+    # 40 % of a round's exploring time is rotating back. 0: at the exploring turn speed. Measured on this machine
+    # (issue 12, bench-nav's seeds 0-19, constrained), 0.6 against 0: paper_env1 9/20 against 8/20 (successes
+    # 1,2,4,7,11,16,17,18,19 in 114-213 s, mean 166 s; tracking_lost 7, no_progress 3, goal_missed 1, time_limit 0
+    # against 3), paper_env2 1/20 against 0/20 (seed 9: 16.72 m in 238.7 s; tracking_lost 9 against 14, no_progress
+    # 10 against 6). The one loss traced (paper_env2 seed 15, --trace) was on a turn out, not on the way back.
+    return_turn_speed: float = 0.6
     far_targets: int = 2  # frontier clusters beyond r faced when none lies within r
     # When no frontier cluster is in sight, a round's proximity exploration looks back instead: it turns half
     # round (in two quarter turns, the way whose side has more free space in front of the camera) and back, once

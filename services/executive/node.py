@@ -92,8 +92,8 @@ class ExecutiveSettings(ServiceSettings):
                                   "before the first plan")
     exploration_turn_speed: float = Field(0.3, gt=0, description="yaw rate of watched turns (exploring, looking "
                                           "back, the final turn) [rad/s]")
-    return_turn_speed: float = Field(0.0, ge=0, description="yaw rate of an exploring or looking-back turn's "
-                                     "rotation back [rad/s]; 0: the exploring turn speed")
+    return_turn_speed: float = Field(0.6, ge=0, description="yaw rate of an exploring or looking-back turn's "
+                                     "rotation back [rad/s], at most turn_speed; 0: the exploring turn speed")
     anticipate_linear: bool = Field(False, description="a watched turn stops a frame early when the same drop once "
                                     "more would be under the floor (not the same ratio; off: measured worse, issue 12)")
     anticipate_slow: float = Field(0.0, ge=0, le=1, description="a watched turn goes on at this fraction of its "
