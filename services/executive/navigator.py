@@ -149,6 +149,9 @@ class NavConfig:
     # rule (above) says the next frame would be under the floor, on the associated count or the features, and the
     # rule in force does not stop it yet: it still turns as far, but a frame turns less, so the stop that acts a
     # frame late overshoots less (paper_env1 seeds 13 and 4, above: the frame after the stop was LOST). 0: off.
+    # Off by default: 0.5 measured on this machine with return_turn_speed 0.6 (issue 12, bench-nav's seeds), against
+    # that alone: paper_env2 0/20 against 1/20 (tracking_lost 8 against 9, no_progress 9, time_limit 3), paper_env1
+    # 5/10 on seeds 0-9 against 4/10 (successes 1, 3, 4, 6, 8; tracking_lost 0, 9): no difference to tell.
     anticipate_slow: float = 0.0
     # Every in-place turn that is watched (exploring, looking back, the final turn, a back-off's turn) also stops
     # and rotates back at once (no wait for a keyframe: a plain wall brings none) when the frame's ORB features
