@@ -1078,7 +1078,6 @@ class _Exploration:
         self.return_fcfg = return_fcfg or fcfg  # of rotating back
         self.slow = slow  # fraction of the turn speed while the linear rule says the next frame is under the floor
         self._slowed, self._slow_stamp = False, -math.inf
-        self.slowed_frames = 0
         # the final turn to the goal heading: one target, given as a signed turn (either way round); when it
         # completes the robot stays there (no rotating back); a floor stop rotates back as usual
         self.final = final
@@ -1198,8 +1197,7 @@ class _Exploration:
         feat = (self.feature_floor > 0 and t.features >= 0 and lf is not None and lf[0] < t.stamp
                 and falls_under(t.features, lf[1], self.feature_floor, 1.0, True))
         assoc = lc is not None and lc[0] < t.stamp and falls_under(t.associated, lc[1], self.floor, 1.0, True)
-        self._slowed = not self._returning and self._turn is not None and (feat or assoc)
-        self.slowed_frames += self._slowed
+        self._slowed = self._turn is not None and (feat or assoc)  # applied to turns out only (step)
 
     def _featureless(self, t: TrackingInfo) -> bool:
         last = self._last_features

@@ -52,13 +52,13 @@ def _trial_in_child(cfg: TrialConfig, plot: str | None, log_level: str = "error"
     return out
 
 
-def plot_name(plot: str | None, seed: int, n: int, suffix: str = ".png") -> str | None:
-    """A trial's output file: `plot` itself for one trial, else FILE-SEED.SUFFIX."""
-    if not plot:
+def trial_file(name: str | None, seed: int, n: int, suffix: str = ".png") -> str | None:
+    """A trial's output file (plot, trace): `name` itself for one trial, else NAME-SEED.SUFFIX."""
+    if not name:
         return None
     if n == 1:
-        return plot
-    p = Path(plot)
+        return name
+    p = Path(name)
     return str(p.with_name(f"{p.stem}-{seed}{p.suffix or suffix}"))
 
 
@@ -126,8 +126,8 @@ def run_trials(base: TrialConfig, trials: int, workers: int = 1, plot: str | Non
     """Run `trials` trials (seeds base.seed + i); returns (per-trial records in seed order, summary)."""
     cfgs = [dataclasses.replace(base, seed=base.seed + i) for i in range(trials)]
     t0 = time.monotonic()
-    ordered = run_configs(cfgs, workers, [plot_name(plot, c.seed, trials) for c in cfgs], on_result,
-                          log_level=log_level, traces=[plot_name(trace, c.seed, trials, ".csv") for c in cfgs])
+    ordered = run_configs(cfgs, workers, [trial_file(plot, c.seed, trials) for c in cfgs], on_result,
+                          log_level=log_level, traces=[trial_file(trace, c.seed, trials, ".csv") for c in cfgs])
     s = summary(ordered, route_length(base.world, base.goal))
     s.update({"world": base.world, "goal": base.goal, "naive": base.naive, "seed": base.seed,
               "wall_time_s": round(time.monotonic() - t0, 1), "workers": workers, "parameters": base.params()})

@@ -20,7 +20,7 @@ def trace_rows(rec) -> list[dict]:
     empty cells where a frame has no true pose or no trusted VSLAM pose."""
     vslam = {frame_key(t): p for t, p in rec.vslam}
     rows = []
-    for (t, state, assoc), (_, features, kf, phase) in zip(rec.tracking, rec.frame_details, strict=False):
+    for (t, state, assoc), (_, features, kf, phase) in zip(rec.tracking, rec.frame_details, strict=True):
         k = frame_key(t)
         row = {"t": f"{t:.3f}", "state": state, "associated": assoc, "features": features, "keyframe": int(kf),
                "phase": phase}

@@ -975,7 +975,7 @@ def test_falls_under_only_for_a_fall_and_when_on():
     assert not falls_under(101, 300, 100, 0.0, True)  # off
     assert falls_under(120, 150, 100, 0.75, True)  # 120 - 30 = 90
     assert not falls_under(120, 150, 100, 0.75, False)  # 0.8 of the last: not a fast fall for the ratio rule
-    assert falls_under(2 * 60, 2 * 90, 100, 0.75, False)  # 120 * 120 / 180 = 80
+    assert falls_under(120, 180, 100, 0.75, False)  # 120 * 120 / 180 = 80
 
 
 def test_features_not_known_or_floor_off_never_stop_a_turn():
@@ -983,13 +983,12 @@ def test_features_not_known_or_floor_off_never_stop_a_turn():
     assert not features_failing(TrackingInfo(Tracking.OK, 300, 1.0, 10), (0.0, 900), 0, 0.75)
 
 
-@pytest.mark.parametrize("slow", [0.0, 0.5])
-def test_a_turn_the_linear_rule_warns_of_goes_on_slower_as_far_as_before(slow):
+def test_a_turn_the_linear_rule_warns_of_goes_on_slower_as_far_as_before():
     """A frontier at +90 degrees; past +30 degrees the features fall by 40 a degree (34 a control step): the linear
     rule warns at about 134 (134 - 34 = 100), the ratio rule does not (a fall to 0.8 of the last), and the floor (100)
     stops the turn. With anticipate_slow the turn goes on at half speed from the warning to the stop."""
     stops = {}
-    for s in sorted({0.0, slow}):
+    for s in (0.0, 0.5):
         w = World(_one_partial_path_then_nothing(), frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
         w.features = lambda p: max(0, int(600 - 40 * (math.degrees(wrap(p[2])) - 30.0)))  # noqa: E731
         nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, anticipate_slow=s))
@@ -1002,7 +1001,7 @@ def test_a_turn_the_linear_rule_warns_of_goes_on_slower_as_far_as_before(slow):
         if s > 0:
             assert all(w.features(e[1]) < 140 for e in half)  # ... and only after the warning
         assert nav.frames_lost == 0
-    assert math.degrees(stops[slow] - stops[0.0]) == pytest.approx(0.0, abs=1.0)  # as far as before
+    assert math.degrees(stops[0.5] - stops[0.0]) == pytest.approx(0.0, abs=1.0)  # as far as before
 
 
 @pytest.mark.parametrize("feature_floor", [100, 0])
