@@ -231,6 +231,12 @@ class NavConfig:
     backoff_turn_watched: bool = True
     revisit_radius: float = 0.5  # [m] a partial path ending this near where a round ended is asked for again,
     # the optimistic route this time (no shuttling back to a dead end)
+    # ... and so is one (planned toward the goal in straight line) whose end is farther from the goal along the
+    # planner's optimistic route than its start by more than this [m], when the plan reply gives both: it leads
+    # back toward a dead end the map already shows (paper_env2 seed 0: at the corridor's east end, 1 m from the
+    # doorway, the next plan's partial path went 2.3 m back west toward the corridor point under the goal, not
+    # near any earlier round end, and the robot followed it). 0: off (only revisit_radius).
+    route_backtrack: float = 0.0
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
     # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)
     no_shuttle: bool = True
@@ -462,12 +468,14 @@ class Navigator:
             self._backoffs = 0
             self._backing_off = False
             at_goal = bool(res.path) and self._at_goal_position((res.path[-1].x, res.path[-1].y))  # the final turn is the executive's
-            if not res.reaches_goal and not at_goal and not self._asked_optimistic and res.path \
-                    and self._revisits(res.path[-1], res):
-                self._optimistic_next = True
-                self.reason = ("the partial path ends where a round already ended; asking for the optimistic route "
-                               "instead")
-                return
+            if not res.reaches_goal and not at_goal and not self._asked_optimistic and res.path:
+                back = self._backtracks(res)
+                if back is not None or self._revisits(res.path[-1], res):
+                    self._optimistic_next = True
+                    self.reason = ("the partial path ends where a round already ended" if back is None else
+                                   f"the partial path leads {back:.2f} m away from the goal along the optimistic "
+                                   f"route") + "; asking for the optimistic route instead"
+                    return
             if not res.reaches_goal and not at_goal and self._asked_optimistic and res.path \
                     and self._revisits(res.path[-1], res) and self.cfg.no_shuttle:
                 # the optimistic route leads back to where a round ended too: following either would shuttle
@@ -518,6 +526,15 @@ class Navigator:
                 and res.route_start is not None and math.isfinite(res.route_start.distance):
             return res.route_end.distance > res.route_start.distance - self.cfg.progress_epsilon
         return any(math.hypot(end.x - x, end.y - y) <= self.cfg.revisit_radius for x, y in self._round_ends)
+
+    def _backtracks(self, res: PlanResult) -> float | None:
+        """How much farther from the goal along the optimistic route a partial path's end is than its start, when
+        that is more than route_backtrack (both from the same plan reply, on one map); None otherwise."""
+        a, b = res.route_start, res.route_end
+        if self.cfg.route_backtrack <= 0 or a is None or b is None or not math.isfinite(a.distance):
+            return None
+        back = b.distance - a.distance
+        return back if back > self.cfg.route_backtrack else None
 
     def _route_here(self, obs: Observation) -> Route | None:
         """The optimistic route from where the robot stands: the last plan's, from its start or its path's end,

@@ -86,6 +86,9 @@ class ExecutiveSettings(ServiceSettings):
                                   "enters unexplored space (off until benched: issue 12)")
     progress_along_route: bool = Field(False, description="a round also gets closer when it is closer along the "
                                        "planner's optimistic route (besides in straight line)")
+    route_backtrack: float = Field(0.0, ge=0, description="a partial path whose end is farther from the goal "
+                                   "along the planner's optimistic route than its start by more than this [m] is "
+                                   "asked for again as the optimistic route (0: off)")
     look_around_both_ways: bool = Field(True, description="with no frontier in sight, a later round from a place "
                                         "that looked back once looks back the other way round")
     survey_at_start: bool = Field(False, description="look back from the start (half a turn, watched, and back) "
@@ -162,6 +165,7 @@ class ExecutiveNode(Node):
                          retrace_distance=s.retrace_distance, blocked_radius=self.robot.footprint.radius,
                          blacklist_radius=s.blacklist_radius, route_progress=s.route_progress,
                          route_exploring=s.route_exploring, progress_along_route=s.progress_along_route,
+                         route_backtrack=s.route_backtrack,
                          exploration_turn_speed=s.exploration_turn_speed, return_turn_speed=s.return_turn_speed,
                          anticipate_linear=s.anticipate_linear, anticipate_slow=s.anticipate_slow,
                          look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
