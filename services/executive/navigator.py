@@ -20,7 +20,8 @@ error at the end of a path) is answered by backing off along the robot's axis (n
 view) and replanning. A partial path that ends where a round already ended (within `revisit_radius`: the state
 nearest a goal behind a wall, in the dead end below it) is asked for again with the optimistic route (the planner's
 known place nearest the goal along routes that may cross unexplored space), so the robot does not shuttle between the
-dead end and the way round. Proximity exploration turns slowly (the floor is checked on every frame), faces the
+dead end and the way round; with `route_backtrack` (off by default) so is one whose end is farther from the goal along
+that route than its start. Proximity exploration turns slowly (the floor is checked on every frame), faces the
 nearest clusters beyond r when none lies within it, and does not repeat a turn that met the floor from the same
 place. A turn that meets the floor first stands still for `floor_wait`: turning into a view never seen, the count
 falls until the VSLAM makes its keyframe there, and the next frame associates the new points; the turn goes on when
@@ -236,6 +237,11 @@ class NavConfig:
     # back toward a dead end the map already shows (paper_env2 seed 0: at the corridor's east end, 1 m from the
     # doorway, the next plan's partial path went 2.3 m back west toward the corridor point under the goal, not
     # near any earlier round end, and the robot followed it). 0: off (only revisit_radius).
+    # Off by default: 0.25 measured on this machine (issue 12, bench-nav's seeds 0-19, constrained), paper_env2 1/20
+    # as without it (seed 9, the same trial), tracking_lost 12 against 9, no_progress 7 against 10: seeds 1, 2, 7, 8
+    # got to the corridor's east end below the doorway (6.0-6.1 m from the goal) and lost tracking there; seed 0
+    # went west to the unexplored corridor end behind the start instead (the optimistic route's way round while
+    # that end is unknown) and ended NO_PROGRESS. paper_env1 not measured.
     route_backtrack: float = 0.0
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
     # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)

@@ -767,6 +767,30 @@ def test_a_partial_path_no_nearer_along_the_optimistic_route_is_asked_for_again_
         assert not out.success and north > 0.6, (out, north)
 
 
+@pytest.mark.parametrize("backtrack", [0.25, 0.0])
+def test_a_partial_path_leading_back_along_the_optimistic_route_is_asked_for_again_optimistically(backtrack):
+    """Plain plans lead 1 m west and up to the corridor's north side (nearer the goal in straight line, never where a
+    round ended, 1 m farther along the optimistic route); optimistic ones 1 m east, the way round. With
+    route_backtrack the navigator asks for the optimistic route each time and goes round; without it the robot
+    follows the plain paths west."""
+    def planner(world, start, goal):
+        x, y = start[0], start[1]
+        if x >= 4.5:
+            return direct(world, start, goal)
+        end = (x + 1.0, 0.0) if world.plans[-1].optimistic else (x - 1.0, 0.8)
+        return PlanResult(PlanStatus.PARTIAL, tft(start, *end), False, "partial", _route(x, y), _route(*end))
+
+    w = World(planner)
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(look_around=False, route_backtrack=backtrack, time_limit=150.0))
+    out = w.run(nav)
+    west = min(e[1][0] for e in w.log)
+    if backtrack:
+        assert out.success and west > -0.1, (out, west)
+        assert not w.plans[0].optimistic and w.plans[1].optimistic, w.plans[:2]
+    else:
+        assert not out.success and west < -0.9 and not any(p.optimistic for p in w.plans), (out, west)
+
+
 def test_the_route_of_a_place_is_the_last_plans_from_its_start_or_to_its_end():
     """The progress test takes the optimistic route of the place the robot stands at: the plan's start (a round
     ending there) or its path's end (a round ending at the end of the path), within route_match_radius."""
