@@ -2,10 +2,14 @@
 
 The stand-in (replay.standin) paces the bytes at the board's baud rate in simulated time, exactly as on
 its pty; this line only carries them, and makes the motor bridge's reader thread take part in the lockstep:
-bytes are handed to the reader up to the end of the last complete frame (a 0 delimiter of the COBS framing),
-and `quiet()` tells the lockstep hub when the reader has taken everything and is waiting for more (its
-previous read's frames have been decoded and published). So the bridge sees every telemetry frame at the
-same simulated instant in every run, whatever the machine's load.
+bytes the board wrote are handed to the reader only from `quiet()`, which the lockstep hub calls when its
+FIFO is empty (every other callback of the step has run), up to the end of the last complete frame (a 0
+delimiter of the COBS framing), and `quiet()` returns when the reader has taken everything and is waiting for
+more (its frames decoded and published). So the bridge decodes every telemetry frame at the same point of
+the same step in every run, whatever the machine's load: handed over at once, the reader thread ran whenever
+the interpreter let it (while the main thread rendered, or at a GIL switch in a long callback), its odometry
+landed at a different place in the FIFO and read the clock before or after the step's `clock.set`, and two
+runs of one seed could part (paper_env2 seed 0 with two trials compiling at once, issue 12).
 
 The host side is the pyserial-like `Port` the motor bridge opens through its `port_factory`.
 """
@@ -20,7 +24,8 @@ class MemorySerial:
         self.name = name
         self._cv = threading.Condition()
         self._to_host = bytearray()
-        self._releasable = 0  # bytes of _to_host up to and including the last frame delimiter
+        self._complete = 0  # bytes of _to_host up to and including the last frame delimiter
+        self._releasable = 0  # ... of those, the ones handed to the reader (by quiet())
         self._to_board = bytearray()
         self._busy = False  # the reader took bytes and has not come back for more yet
         self._reading = False  # the reader is waiting in read()
@@ -41,9 +46,8 @@ class MemorySerial:
             n0 = len(self._to_host)
             self._to_host += data
             i = data.rfind(0)
-            if i >= 0:  # a frame ended in these bytes: the reader may take everything up to it
-                self._releasable = n0 + i + 1
-                self._cv.notify_all()
+            if i >= 0:  # a frame ended in these bytes: the reader may take everything up to it, at quiet()
+                self._complete = n0 + i + 1
             self.bytes_to_host += len(data)
         return len(data)
 
@@ -73,6 +77,7 @@ class MemorySerial:
             out = bytes(self._to_host[:k])
             del self._to_host[:k]
             self._releasable -= k
+            self._complete -= k
             self._busy = True
             return out
 
@@ -85,7 +90,7 @@ class MemorySerial:
     def reset_input_buffer(self) -> None:
         with self._cv:
             self._to_host.clear()
-            self._releasable = 0
+            self._releasable = self._complete = 0
 
     def close(self) -> None:
         with self._cv:
@@ -94,9 +99,12 @@ class MemorySerial:
 
     # ---- the lockstep -----------------------------------------------------------------------------
     def quiet(self) -> bool:
-        """Wait until the reader has taken every complete frame and is back waiting for bytes (True), or the
-        line is closed (True)."""
+        """Hand the reader every complete frame the board wrote, and wait until it has taken them all and is
+        back waiting for bytes (True), or the line is closed (True)."""
         with self._cv:
+            if self._complete > self._releasable:
+                self._releasable = self._complete
+                self._cv.notify_all()
             while not self._closed and (self._releasable > 0 or self._busy or not self._reading):
                 if not self._cv.wait(timeout=10.0):
                     raise TimeoutError(f"{self.name}: the reader did not come back within 10 s")
