@@ -163,7 +163,11 @@ class NavConfig:
     # more points kept: 217 -> 142 -> 86 -> 47 -> 33 while 128 and 115 were associated). 0: off.
     feature_floor: int = 100
     exploration_radius: float = 1.5  # r [m]
-    exploration_turn_speed: float = 0.3  # [rad/s] the floor is checked on every frame: slow enough to stop near it
+    # [rad/s] the floor is checked on every frame: slow enough to stop near it. 0.2 measured on this machine (issue
+    # 12, bench-nav's seeds 0-19, constrained): paper_env2 0/20 against 1/20, tracking_lost 5 against 9, but
+    # no_progress 13 and time_limit 2 (seed 9, the one success, lost tracking at 198.5 s): as anticipate_linear,
+    # fewer losses, more stalls.
+    exploration_turn_speed: float = 0.3
     # [rad/s] an exploring (or looking-back) turn rotates back at this rate (at most the follower's turn speed):
     # back through the views it has just tracked, where the map holds the keyframes it made on the way out. About
     # 40 % of a round's exploring time is rotating back. 0: at the exploring turn speed. Measured on this machine
