@@ -8,8 +8,9 @@ delimiter of the COBS framing), and `quiet()` returns when the reader has taken 
 more (its frames decoded and published). So the bridge decodes every telemetry frame at the same point of
 the same step in every run, whatever the machine's load: handed over at once, the reader thread ran whenever
 the interpreter let it (while the main thread rendered, or at a GIL switch in a long callback), its odometry
-landed at a different place in the FIFO and read the clock before or after the step's `clock.set`, and two
-runs of one seed could part (paper_env2 seed 0 with two trials compiling at once, issue 12).
+landed at a different place in the FIFO and read the clock before or after the step's `clock.set`, so two
+runs of one seed could part (the likely cause of the one such parting seen, paper_env2 seed 0 with two trials
+compiling at once, issue 12; it did not recur on demand, before or after).
 
 The host side is the pyserial-like `Port` the motor bridge opens through its `port_factory`.
 """
