@@ -245,7 +245,8 @@ class NavConfig:
     # as without it (seed 9, the same trial), tracking_lost 12 against 9, no_progress 7 against 10: seeds 1, 2, 7, 8
     # got to the corridor's east end below the doorway (6.0-6.1 m from the goal) and lost tracking there; seed 0
     # went west to the unexplored corridor end behind the start instead (the optimistic route's way round while
-    # that end is unknown) and ended NO_PROGRESS. paper_env1 not measured.
+    # that end is unknown) and ended NO_PROGRESS. paper_env1 9/20 as without it (path ratio 1.22 against 1.28;
+    # seed 7 success -> time_limit, seed 12 tracking_lost -> success, 16 of 20 trials unchanged).
     route_backtrack: float = 0.0
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
     # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)
