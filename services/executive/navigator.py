@@ -197,10 +197,28 @@ class NavConfig:
     # subgoals in room B) but lost tracking there (223.5 s), seed 0 ended NO_PROGRESS as before (155 s), and
     # paper_env1 seed 0 went from success to NO_PROGRESS (136 s); 0/4 against 1/4 (issue 12).
     survey_at_start: bool = False
+    # Every plan asks for the optimistic route (PlanRequest.prefer_optimistic_route): a goal not in valid space is
+    # planned toward the known place nearest it along routes that may cross unexplored space (the planner falls
+    # back to the state nearest the goal in straight line when that place is no nearer than the start), as nav2
+    # plans through unknown space, rather than toward the state nearest it in straight line (the paper's rule,
+    # which in paper_env2 leads to the corridor point under the goal, a dead end, first). Off: the straight line
+    # first, the optimistic route when a partial path ends where a round already ended (revisit_radius).
+    route_first: bool = False
     # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
     # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
     # about (4.2, -0.2) toward the same heading
     remember_exploring_losses: bool = True
+    # An exploring turn toward a frontier cluster is judged against the floor stops when it begins, from the heading
+    # it begins at (a round faces its clusters one after the other; the round's list is judged from the heading
+    # the round began at): the short way round, unless that way passes a heading where a turn from about there
+    # (blacklist_radius), the same way round, met the floor or the features; then the other way round, unless that
+    # passes one too (the cluster is left out). Of the ways left, one that passes no stop made within this radius
+    # [m] comes first (a corridor's plain wall is as plain a metre further on). paper_env2 seed 3: from the corridor
+    # point under the goal, the cluster behind the start (west, heading -169) was faced after the one east (-8),
+    # so its turn went clockwise through the plain south wall and was stopped by the features at -104 to -108 in
+    # four rounds running (48 s), the round's own check having judged the counter-clockwise way from heading 24;
+    # the robot never looked west. 0: off (the turns the short way; only the round's list is judged).
+    turn_memory_radius: float = 0.0
     time_limit: float = 240.0  # [s] of robot time per mission
     no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
     progress_epsilon: float = 0.10  # [m] closer than the best so far by this much counts as progress
@@ -663,7 +681,7 @@ class Navigator:
             return Step(STOP)
         self._plan_pending = True
         self.plans += 1
-        self._asked_optimistic, self._optimistic_next = self._optimistic_next, False
+        self._asked_optimistic, self._optimistic_next = self._optimistic_next or self.cfg.route_first, False
         self._asked_from = obs.pose.pose
         places = ()
         if self.cfg.route_progress or self.cfg.progress_along_route:
@@ -826,7 +844,8 @@ class Navigator:
         ex = _Exploration(pose, targets, floor, obs.now, self._watched_turn_follower(), self.cfg.floor_wait,
                           max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
                           self.cfg.floor_anticipate, final=final, feature_floor=self.cfg.feature_floor,
-                          linear=self.cfg.anticipate_linear, return_fcfg=back, slow=self.cfg.anticipate_slow)
+                          linear=self.cfg.anticipate_linear, return_fcfg=back, slow=self.cfg.anticipate_slow,
+                          choose=self._exploring_turn if self.cfg.turn_memory_radius > 0 and not final else None)
         ex.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         return ex
 
@@ -923,7 +942,8 @@ class Navigator:
             if obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), fr.target):
                 continue
             h = math.atan2(c[1] - p[1], c[0] - p[0])
-            if self._beyond_a_floor_stop(p, h):
+            if self._beyond_a_floor_stop(p, h) and (self.cfg.turn_memory_radius <= 0
+                                                    or self._exploring_turn(p, (h, c)) is None):
                 continue
             out.append((abs(wrap(h - p[2])), h, c))
             if math.isinf(r1) and len(out) >= self.cfg.far_targets:
@@ -931,19 +951,34 @@ class Navigator:
         out.sort(key=lambda o: o[0])
         return [(h, c) for _, h, c in out]
 
-    def _beyond_a_floor_stop(self, p: Pose2, h: float, turn: float | None = None) -> bool:
+    def _beyond_a_floor_stop(self, p: Pose2, h: float, turn: float | None = None, radius: float | None = None) -> bool:
         """Whether turning (the short way, or by `turn` when given) from p's heading to h passes a heading where an
-        exploring turn from about here, the same way round, already met the map-point floor (it would only meet it
-        again)."""
+        exploring turn from about here (within `radius`, default blacklist_radius), the same way round, already met
+        the map-point floor (it would only meet it again)."""
         turn = wrap(h - p[2]) if turn is None else turn
+        radius = self.cfg.blacklist_radius if radius is None else radius
         for x, y, th_from, th_stop in self._floor_stops:
-            if math.hypot(p[0] - x, p[1] - y) > self.cfg.blacklist_radius:
+            if math.hypot(p[0] - x, p[1] - y) > radius:
                 continue
             stop = wrap(th_stop - p[2])  # where it stopped, relative to the heading now
+            if self.cfg.turn_memory_radius > 0 and abs(turn) > math.pi and stop * turn < 0:
+                stop += math.copysign(2.0 * math.pi, turn)  # a turn the long way reaches it past half a turn
             if abs(wrap(th_stop - th_from)) > 1e-3 and (stop * turn > 0) and abs(stop) <= abs(turn) + 1e-9 \
                     and (wrap(th_stop - th_from) * turn > 0):
                 return True
         return False
+
+    def _exploring_turn(self, p: Pose2, target: tuple[float, tuple[float, float] | None]) -> float | None:
+        """turn_memory_radius: the signed turn from p toward an exploring turn's target (heading, frontier centroid
+        or None): the short way round, or the other way round for a frontier's when the short way passes a floor
+        stop from about here, preferring a way that passes none made within turn_memory_radius; None when every
+        way passes one (the target is left out)."""
+        h, c = target
+        short = wrap(h - p[2])
+        ways = [short] if c is None else [short, short - math.copysign(2.0 * math.pi, short)]
+        ways = [t for t in ways if not self._beyond_a_floor_stop(p, h, t)]
+        clear = [t for t in ways if not self._beyond_a_floor_stop(p, h, t, self.cfg.turn_memory_radius)]
+        return (clear or ways or [None])[0]
 
     def _count_attempt(self, c: tuple[float, float]) -> None:
         a = next((a for a in self._attempts if _dist(c, a) < self.cfg.blacklist_radius), None)
@@ -1101,7 +1136,11 @@ class _Exploration:
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
                  anticipate: float = 0.0, final: bool = False, feature_floor: int = 0, linear: bool = False,
-                 return_fcfg: FollowerConfig | None = None, slow: float = 0.0):
+                 return_fcfg: FollowerConfig | None = None, slow: float = 0.0, choose=None):
+        # choose(pose, target) -> signed turn toward the target, or None to leave it out (turn_memory_radius);
+        # None: the short way round
+        self.choose = choose
+        self.skipped = 0  # targets left out when their turn was to begin (choose)
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
         self.return_fcfg = return_fcfg or fcfg  # of rotating back
         self.slow = slow  # fraction of the turn speed while the linear rule says the next frame is under the floor
@@ -1133,6 +1172,7 @@ class _Exploration:
         self.turned = False  # a turn was started
         self.floor_stops: list[tuple[float, float, float, float]] = []  # (x, y, turned from, stopped at)
         self._turn_from = start[2]
+        self._turn_total, self._net_at_turn = 0.0, 0.0  # the signed turn being made, and _net when it began
 
     def turning_out(self) -> bool:
         """Turning (or waiting at the floor) toward a target, not rotating back."""
@@ -1141,6 +1181,8 @@ class _Exploration:
     def summary(self) -> str:
         todo = len(self.todo) + (1 if self._target is not None and not self._returning else 0)
         s = f"faced {self.faced} of {self.faced + todo}"
+        if self.skipped:
+            s += f" ({self.skipped} left out: every way round passes a floor stop)"
         if self.pauses:
             s += f", waited at the map-point floor {self.pauses} times ({self.resumed} went on)"
         if self.stalled:
@@ -1159,7 +1201,12 @@ class _Exploration:
             if t is not None and t.stamp > self._paused_stamp and t.associated >= self.resume:
                 self._paused_since = None  # the count came back: go on toward the same heading
                 self.resumed += 1
-                left = self._target[0] - self._net if self.final else wrap(self._target[0] - pose[2])
+                if self.final:
+                    left = self._target[0] - self._net
+                elif self.choose is not None:  # the rest of the turn, the way round it was begun
+                    left = self._turn_total - (self._net - self._net_at_turn)
+                else:
+                    left = wrap(self._target[0] - pose[2])
                 self._turn = _turn_path(pose, left, self.fcfg)
                 self._turn_started = obs.now
             elif obs.now - self._paused_since >= self.wait or (t is not None and t.associated < self.wait_min):
@@ -1180,14 +1227,23 @@ class _Exploration:
                 return STOP
             self._floor_stop(pose, obs.now)
         if self._turn is None:
-            if not self._returning and self.todo:
-                self._target = self.todo.pop(0)
-                turn = self._target[0] if self.final else wrap(self._target[0] - pose[2])
+            while not self._returning and self.todo and self._turn is None:
+                target = self.todo.pop(0)
+                if self.final:
+                    turn = target[0]
+                elif self.choose is not None:
+                    turn = self.choose(pose, target)
+                else:
+                    turn = wrap(target[0] - pose[2])
+                if turn is None:
+                    self.skipped += 1
+                    continue
+                self._target, self._turn_total, self._net_at_turn = target, turn, self._net
                 self._turn = _turn_path(pose, turn, self.fcfg)
                 self._turn_from = pose[2]
                 self.turned = True
                 self._turn_started = obs.now
-            elif not self._returning:
+            if not self._returning and self._turn is None:
                 self._begin_return(pose, obs.now)
             if self._turn is None:
                 return None

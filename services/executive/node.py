@@ -91,6 +91,13 @@ class ExecutiveSettings(ServiceSettings):
                                    "asked for again as the optimistic route (0: off)")
     look_around_both_ways: bool = Field(True, description="with no frontier in sight, a later round from a place "
                                         "that looked back once looks back the other way round")
+    turn_memory_radius: float = Field(0.0, ge=0, description="exploring turns judged against the floor stops as "
+                                      "each begins, taking the other way round when the short way passes one from "
+                                      "about there, and preferring a way past no stop made within this radius [m] "
+                                      "(0: off)")
+    route_first: bool = Field(False, description="every plan asks for the optimistic route (toward the known "
+                              "place nearest the goal along routes through unexplored space), not the straight "
+                              "line first")
     survey_at_start: bool = Field(False, description="look back from the start (half a turn, watched, and back) "
                                   "before the first plan")
     exploration_turn_speed: float = Field(0.3, gt=0, description="yaw rate of watched turns (exploring, looking "
@@ -165,10 +172,11 @@ class ExecutiveNode(Node):
                          retrace_distance=s.retrace_distance, blocked_radius=self.robot.footprint.radius,
                          blacklist_radius=s.blacklist_radius, route_progress=s.route_progress,
                          route_exploring=s.route_exploring, progress_along_route=s.progress_along_route,
-                         route_backtrack=s.route_backtrack,
+                         route_backtrack=s.route_backtrack, turn_memory_radius=s.turn_memory_radius,
                          exploration_turn_speed=s.exploration_turn_speed, return_turn_speed=s.return_turn_speed,
                          anticipate_linear=s.anticipate_linear, anticipate_slow=s.anticipate_slow,
                          look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
+                         route_first=s.route_first,
                          follower=fol)
 
     def counters(self) -> dict[str, int]:

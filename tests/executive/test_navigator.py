@@ -1045,3 +1045,43 @@ def test_an_exploring_turn_onto_a_plain_wall_stops_on_the_features_while_the_cou
     assert min(w.features(e[1]) for e in w.log) >= 60
     ex = [e for e in w.log if e[4] is Phase.EXPLORING]
     assert ex and abs(wrap(ex[-1][1][2])) < 0.1  # rotated back to where it started
+
+
+def _plain_south_world() -> World:
+    """Nothing to plan, the robot at the origin heading +20 degrees; frontier clusters east (heading -10) and west
+    (heading -165); facing south (-150 .. -40 degrees, a plain wall) the associated count falls under the floor."""
+    def points(p):
+        return 80 if math.radians(-150) < wrap(p[2]) < math.radians(-40) else 400
+
+    return World(lambda *a: PlanResult(PlanStatus.NO_VALID_PATH, message="nothing"), points,
+                 start=(0.0, 0.0, math.radians(20)),
+                 frontiers=[Frontier((1.0, -0.18), (0.6, -0.1)), Frontier((-1.0, -0.27), (-0.6, -0.16))])
+
+
+def _episodes(log, inside) -> int:
+    """How many times the robot's heading entered the band `inside(heading)` while exploring."""
+    n, was = 0, False
+    for e in log:
+        now = e[4] is Phase.EXPLORING and inside(wrap(e[1][2]))
+        n += now and not was
+        was = now
+    return n
+
+
+@pytest.mark.parametrize("memory", [0.0, 1.5])
+def test_an_exploring_turn_whose_short_way_met_the_floor_goes_the_other_way_round(memory):
+    """The west cluster is faced after the east one: from there its short way is clockwise, through the plain south
+    wall (the round's own list judged it from +20 degrees, counter-clockwise). Without turn_memory_radius every
+    round makes that turn again; with it, the turn that met the floor is made once and the later rounds go round
+    the other way, through the north, and face the west cluster."""
+    w = _plain_south_world()
+    nav = Navigator(Goal(0.0, 3.0), NavConfig(no_progress_iterations=4, blacklist_attempts=10, look_around=False,
+                                               turn_memory_radius=memory))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS and nav.proximity_explorations >= 3, out
+    south = _episodes(w.log, lambda h: math.radians(-150) < h < math.radians(-35))
+    west = _episodes(w.log, lambda h: abs(h) > math.radians(160))
+    if memory:
+        assert south == 1 and west >= 2, (south, west)
+    else:
+        assert south >= 3 and west == 0, (south, west)
