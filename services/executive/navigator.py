@@ -311,6 +311,13 @@ class NavConfig:
     # round. This many attempts per mission (0: off, the position is planned for with the goal heading only).
     final_turn_attempts: int = 2
     blacklist_attempts: int = 2
+    # Attempts counted per place (within revisit_radius of where the robot stood when it faced the cluster): a
+    # cluster faced blacklist_attempts times from about here is left out from here only (not published); from
+    # elsewhere it is faced again. A frontier seen obliquely from afar does not go away however often it is faced:
+    # in paper_env2 seed 8 (route_first) the doorway's frontier, faced twice from 1.2 m west of it, was blacklisted,
+    # and at the doorway itself the robot found no frontier in sight and ended NO_PROGRESS with 146 s left. Off:
+    # blacklisted everywhere (explore_lite style).
+    blacklist_per_place: bool = False
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)
 
@@ -417,7 +424,7 @@ class Navigator:
         self._last_lost_stamp = -math.inf
         self._well: Pose2 | None = None  # last well-tracked pose
         self._trail: list[Pose2] = []  # well-tracked poses, >= 5 cm apart, newest last (to retrace)
-        self._attempts: list[list] = []  # [x, y, attempts] per frontier faced
+        self._attempts: list[list] = []  # [x, y, attempts] per frontier faced (+ [px, py]: per place)
         self._explore: _Exploration | None = None
         self._recovery: _Recovery | None = None
         self.recoveries = 0
@@ -732,7 +739,7 @@ class Navigator:
         assert ex is not None and obs.pose is not None
         cmd = ex.step(obs, dt)
         for c in ex.faced_centroids:  # a frontier counts as tried once a turn has faced it (not when only aimed at)
-            self._count_attempt(c)
+            self._count_attempt(c, obs.pose.pose)
         ex.faced_centroids.clear()
         if cmd is None and ex.final:
             self._explore = None
@@ -919,7 +926,7 @@ class Navigator:
             c = fr.centroid
             if _dist(e, c) > self.cfg.route_entry_radius:
                 break
-            if _dist(p, c) < 1e-3 or any(_dist(c, b) < self.cfg.blacklist_radius for b in self.blacklist):
+            if _dist(p, c) < 1e-3 or self._blacklisted(c, p):
                 continue
             if obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), fr.target):
                 continue
@@ -937,7 +944,7 @@ class Navigator:
             c = fr.centroid
             if not r0 <= _dist(p, c) < r1 or _dist(p, c) < 1e-3:
                 continue
-            if any(_dist(c, b) < self.cfg.blacklist_radius for b in self.blacklist):
+            if self._blacklisted(c, p):
                 continue
             if obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), fr.target):
                 continue
@@ -980,8 +987,23 @@ class Navigator:
         clear = [t for t in ways if not self._beyond_a_floor_stop(p, h, t, self.cfg.turn_memory_radius)]
         return (clear or ways or [None])[0]
 
-    def _count_attempt(self, c: tuple[float, float]) -> None:
-        a = next((a for a in self._attempts if _dist(c, a) < self.cfg.blacklist_radius), None)
+    def _blacklisted(self, c: tuple[float, float], p) -> bool:
+        """Whether the frontier cluster at c is blacklisted, or (blacklist_per_place) left out from about p."""
+        r = self.cfg.blacklist_radius
+        return any(_dist(c, b) < r for b in self.blacklist) or any(
+            _dist(c, a) < r and _dist(p, a[3:5]) <= self.cfg.revisit_radius and a[2] >= self.cfg.blacklist_attempts
+            for a in self._attempts if len(a) > 3)
+
+    def _count_attempt(self, c: tuple[float, float], p=None) -> None:
+        if self.cfg.blacklist_per_place and p is not None:
+            a = next((a for a in self._attempts if len(a) > 3 and _dist(c, a) < self.cfg.blacklist_radius
+                      and _dist(p, a[3:5]) <= self.cfg.revisit_radius), None)
+            if a is None:
+                a = [c[0], c[1], 0, p[0], p[1]]
+                self._attempts.append(a)
+            a[2] += 1  # left out from about here once it has enough (_blacklisted); never published
+            return
+        a = next((a for a in self._attempts if len(a) == 3 and _dist(c, a) < self.cfg.blacklist_radius), None)
         if a is None:
             a = [c[0], c[1], 0]
             self._attempts.append(a)

@@ -95,6 +95,8 @@ class ExecutiveSettings(ServiceSettings):
                                       "each begins, taking the other way round when the short way passes one from "
                                       "about there, and preferring a way past no stop made within this radius [m] "
                                       "(0: off)")
+    blacklist_per_place: bool = Field(False, description="frontier clusters faced blacklist_attempts times from "
+                                      "about one place are left out from there only, not blacklisted everywhere")
     route_first: bool = Field(False, description="every plan asks for the optimistic route (toward the known "
                               "place nearest the goal along routes through unexplored space), not the straight "
                               "line first")
@@ -176,7 +178,7 @@ class ExecutiveNode(Node):
                          exploration_turn_speed=s.exploration_turn_speed, return_turn_speed=s.return_turn_speed,
                          anticipate_linear=s.anticipate_linear, anticipate_slow=s.anticipate_slow,
                          look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
-                         route_first=s.route_first,
+                         route_first=s.route_first, blacklist_per_place=s.blacklist_per_place,
                          follower=fol)
 
     def counters(self) -> dict[str, int]:

@@ -56,6 +56,9 @@ class CoreConfig:
     workspace: tuple[float, float, float, float] | None = None
     optimistic: bool = True  # goal in unexplored space and no way nearer it: toward the place nearest it optimistically
     report_route: bool = True  # a plan short of the goal reports the optimistic route (PlannerCore.plan)
+    # walls are grown by this much [m] for the optimistic route (None: occupied_radius); the route only picks
+    # the way, every state of a path keeps occupied_radius
+    route_radius: float | None = None
 
 
 class PlannerCore:
@@ -167,7 +170,8 @@ class PlannerCore:
         """The optimistic route field toward q's goal on this grid (one per request: cached on the query)."""
         key = (grid.map_id, grid.version, q.goal[0], q.goal[1])
         if self._field_key != key:
-            self._field_cache = optroute.route_field(grid, self.config.occupied_radius, q.goal[:2], UNKNOWN_FACTOR)
+            radius = self.config.occupied_radius if self.config.route_radius is None else self.config.route_radius
+            self._field_cache = optroute.route_field(grid, radius, q.goal[:2], UNKNOWN_FACTOR)
             self._field_key = key
         return self._field_cache
 

@@ -36,6 +36,8 @@ class PlannerSettings(ServiceSettings):
     unknown_blocked: bool = Field(True, description="states may not be in unexplored or frontier cells")
     unknown_radius: float | None = Field(None, ge=0, description="keep the centre this far from unexplored/frontier "
                                          "cells [m] (default: the footprint's radius: a wall not mapped yet may be there)")
+    route_radius: float | None = Field(None, gt=0, description="walls grown by this much for the optimistic route "
+                                       "[m] (default: footprint radius + clearance, as for paths)")
     rrt_range: float = Field(1.0, gt=0, description="longest RRT* edge [m]")
     check_step: float = Field(0.02, gt=0, description="search motion-check step [m]")
     check_angle_step_deg: float = Field(2.0, gt=0, description="search motion-check step [deg]")
@@ -90,7 +92,7 @@ class PlannerNode(Node):
                          unknown_blocked=s.unknown_blocked, unknown_radius=fp.radius if s.unknown_radius is None else s.unknown_radius, rrt=rrt,
                          mam=s.mam_config(),
                          cache=s.mam_cache, cost_weight=s.cost_weight,
-                         workspace=tuple(s.workspace) if s.workspace else None)
+                         workspace=tuple(s.workspace) if s.workspace else None, route_radius=s.route_radius)
         self.core = PlannerCore(cfg, mam.camera_from_robot_yaml(s.robot_description))
         if s.warm_up:
             self.log.info("warming up (the first plan compiles the MAM's and the planner's kernels) ...")

@@ -1085,3 +1085,28 @@ def test_an_exploring_turn_whose_short_way_met_the_floor_goes_the_other_way_roun
         assert south == 1 and west >= 2, (south, west)
     else:
         assert south >= 3 and west == 0, (south, west)
+
+
+@pytest.mark.parametrize("per_place", [False, True])
+def test_a_frontier_faced_in_vain_is_left_out_from_that_place_only_with_blacklist_per_place(per_place):
+    """A frontier north of the corridor, faced again and again from the west end without going away. The
+    planner moves the robot 1 m east on its fourth request: with blacklist_per_place the frontier is faced again
+    from there (and never published); without it, it was blacklisted at the west end and is not."""
+    calls = {"n": 0}
+
+    def planner(world, start, goal):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
+        return PlanResult(PlanStatus.NO_VALID_PATH, message="nothing")
+
+    w = World(planner, frontiers=[Frontier((0.5, 1.0), (0.5, 0.6))])
+    nav = Navigator(Goal(3.0, 3.0), NavConfig(no_progress_iterations=6, look_around=False,
+                                               blacklist_per_place=per_place))
+    out = w.run(nav)
+    assert out.cause is Cause.NO_PROGRESS, out
+    east = [e for e in w.log if e[4] is Phase.EXPLORING and e[1][0] > 0.9 and e[3] > 0]  # turning toward it there
+    if per_place:
+        assert east and nav.blacklist == [] and nav.take_blacklist() is None
+    else:
+        assert not east and nav.blacklist == [(0.5, 1.0)]

@@ -124,3 +124,27 @@ def test_the_places_go_from_the_executive_into_the_plan_query():
     req = exec_convert.plan_request(ask, None, "m", "", 1.0, 0, 0, 0)
     q = convert.plan_query(planning.PlanRequest.FromString(req.SerializeToString()), 1.0)
     assert q.route_places == ((0.0, 0.0), (1.5, -0.5))
+
+
+def test_route_radius_grows_the_walls_of_the_optimistic_route_alone():
+    """A doorway 0.4 m wide in a wall: closed to the route with walls grown by the planner's radius (0.213 m), open
+    with route_radius 0.15; the path itself keeps the full radius either way."""
+    occ = np.full((60, 60), CELL_FREE, np.uint8)
+    occ[30, :] = CELL_OCCUPIED  # a wall along y = 1.5 ...
+    occ[30, 26:34] = CELL_FREE  # ... with a gap x 1.3 .. 1.7
+    occ[31:, :] = CELL_UNEXPLORED  # beyond it nothing seen yet
+    grid = PlanningGrid(occ, 0.05, (0.0, 0.0), map_id="door", version=1)
+    goal, start = (1.5, 2.6, 0.0), (1.5, 0.5, math.pi / 2)
+    q = PlanQuery(start, goal, time_budget=0.0, iteration_budget=300, seed=1, prefer_optimistic=True)
+    routes = {}
+    for rr in (None, 0.15):
+        core = PlannerCore(CoreConfig(0.213, 0, route_radius=rr, mam=MAM), camera())
+        try:
+            r = core.plan(q, grid, None, ("test", 1), lam=0)
+            routes[rr] = r.route_start.distance
+            wall = np.argwhere(occ == CELL_OCCUPIED) * 0.05 + 0.025  # (y, x) of the occupied cells' centres
+            assert all(np.hypot(wall[:, 1] - s.x, wall[:, 0] - s.y).min() >= 0.213 - 0.026 for s in r.states)
+        except NoValidPath as e:
+            routes[rr] = e.route_start.distance if e.route_start is not None else math.inf
+    # through the gap: 1 m in explored space, 1.05 m beyond it at UNKNOWN_FACTOR; the walls grown by 0.213 close it
+    assert abs(routes[0.15] - (1.0 + UNKNOWN_FACTOR * 1.05)) < 0.2 and math.isinf(routes[None]), routes
