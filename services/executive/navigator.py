@@ -204,6 +204,13 @@ class NavConfig:
     # which in paper_env2 leads to the corridor point under the goal, a dead end, first). Off: the straight line
     # first, the optimistic route when a partial path ends where a round already ended (revisit_radius).
     route_first: bool = False
+    # The look-back from the start (survey_at_start) that completes its half turn stays facing back (no rotating
+    # back): the robot then faces the textured start wall, the planner's cheapest motion away from it is straight
+    # backward (turning is free, and the least turn is tried first), and the VSLAM keeps the view it mapped as the
+    # robot backs along the corridor, as the feature-aware drive of the world files does (paper_env2's `detour`:
+    # backward along the corridor facing west, then clockwise through the north wall's view to the doorway). A
+    # look-back stopped at the floor rotates back as before.
+    survey_stay: bool = False
     # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
     # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
     # about (4.2, -0.2) toward the same heading
@@ -819,7 +826,9 @@ class Navigator:
         if not back:
             return False
         side = self._begin_look_back(obs, back)
-        self._set(Phase.EXPLORING, f"looking back {side} from the start before planning")
+        self._explore.stay = self.cfg.survey_stay
+        self._set(Phase.EXPLORING, f"looking back {side} from the start before planning"
+                  + (" (staying there if the turn completes)" if self.cfg.survey_stay else ""))
         return True
 
     def _begin_look_back(self, obs: Observation, targets) -> str:
@@ -1162,6 +1171,7 @@ class _Exploration:
         # choose(pose, target) -> signed turn toward the target, or None to leave it out (turn_memory_radius);
         # None: the short way round
         self.choose = choose
+        self.stay = False  # when every target was faced, end there (no rotating back): survey_stay
         self.skipped = 0  # targets left out when their turn was to begin (choose)
         self.start, self.floor, self.fcfg, self.wait, self.wait_min = start, floor, fcfg, wait, wait_min
         self.return_fcfg = return_fcfg or fcfg  # of rotating back
@@ -1285,8 +1295,8 @@ class _Exploration:
             if self._target is not None and self._target[1] is not None:
                 self.faced_centroids.append(self._target[1])
             self._target = None
-            if self.final:
-                return None  # at the goal heading: no rotating back
+            if self.final or (self.stay and not self.todo):
+                return None  # at the goal heading (or the survey's last target, survey_stay): no rotating back
             return self.step(obs, dt)
         if self._slowed and not self._returning:
             return replace(cmd, angular=cmd.angular * self.slow)

@@ -97,6 +97,8 @@ class ExecutiveSettings(ServiceSettings):
                                       "(0: off)")
     blacklist_per_place: bool = Field(False, description="frontier clusters faced blacklist_attempts times from "
                                       "about one place are left out from there only, not blacklisted everywhere")
+    survey_stay: bool = Field(False, description="a look-back from the start that completes stays facing back "
+                              "(no rotating back)")
     route_first: bool = Field(False, description="every plan asks for the optimistic route (toward the known "
                               "place nearest the goal along routes through unexplored space), not the straight "
                               "line first")
@@ -179,6 +181,7 @@ class ExecutiveNode(Node):
                          anticipate_linear=s.anticipate_linear, anticipate_slow=s.anticipate_slow,
                          look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
                          route_first=s.route_first, blacklist_per_place=s.blacklist_per_place,
+                         survey_stay=s.survey_stay,
                          follower=fol)
 
     def counters(self) -> dict[str, int]:
