@@ -211,6 +211,13 @@ class NavConfig:
     # backward along the corridor facing west, then clockwise through the north wall's view to the doorway). A
     # look-back stopped at the floor rotates back as before.
     survey_stay: bool = False
+    # A round that ends after the robot has driven this far [m] since the last look-back (or the start) looks back
+    # (half a turn the open way, watched, as a round with no frontier in sight does) before facing frontiers: the
+    # map then holds points seen facing back along the way, and the planner can back into a corner looking at them
+    # (the feature-aware route; the MAM predicts ~0 for a heading never looked along: recorded paper_env2 route_first
+    # run, 1.2 m west of the doorway, >= 60 predicted only for headings 0-60 degrees, 0 from 75 to 345). With
+    # survey_stay such a look-back that completes stays facing back too. 0: off.
+    look_back_every: float = 0.0
     # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
     # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
     # about (4.2, -0.2) toward the same heading
@@ -451,6 +458,7 @@ class Navigator:
         self._route_places: tuple[float, ...] = ()  # the last plan reply's route distances of the asked places
         self._places_asked: tuple[tuple[float, float], ...] = ()  # ... and those places
         self._start_place: tuple[float, float] | None = None  # where the mission started
+        self._looked_back_at = 0.0  # self.travelled at the last look-back of look_back_every
         self._final_turns: list[float] = []  # the final turns to the goal heading started (signed) [rad]
         # the turn of a turning back-off being watched: [floor, turn started (frame stamp), last count or None,
         # heading it started from, heading it turns to]
@@ -810,6 +818,16 @@ class Navigator:
                              f"than {best} (last: {why})")
                 return
         assert obs.pose is not None
+        if self.cfg.look_back_every > 0 and self.travelled - self._looked_back_at >= self.cfg.look_back_every:
+            back = self._look_around_targets(obs)
+            if back:
+                self._looked_back_at = self.travelled
+                self.proximity_explorations += 1
+                side = self._begin_look_back(obs, back)
+                self._explore.stay = self.cfg.survey_stay
+                self._set(Phase.EXPLORING, f"{why}; looking back {side} ({self.cfg.look_back_every:g} m driven since "
+                          "the last look-back)")
+                return
         targets = self._exploration_targets(obs)
         self.proximity_explorations += 1
         back = self._look_around_targets(obs) if not targets and self.cfg.look_around else []

@@ -99,6 +99,8 @@ class ExecutiveSettings(ServiceSettings):
                                       "about one place are left out from there only, not blacklisted everywhere")
     survey_stay: bool = Field(False, description="a look-back from the start that completes stays facing back "
                               "(no rotating back)")
+    look_back_every: float = Field(0.0, ge=0, description="a round ending this far [m] of driving after the last "
+                                   "look-back looks back (half a turn, watched) before facing frontiers (0: off)")
     route_first: bool = Field(False, description="every plan asks for the optimistic route (toward the known "
                               "place nearest the goal along routes through unexplored space), not the straight "
                               "line first")
@@ -181,7 +183,7 @@ class ExecutiveNode(Node):
                          anticipate_linear=s.anticipate_linear, anticipate_slow=s.anticipate_slow,
                          look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
                          route_first=s.route_first, blacklist_per_place=s.blacklist_per_place,
-                         survey_stay=s.survey_stay,
+                         survey_stay=s.survey_stay, look_back_every=s.look_back_every,
                          follower=fol)
 
     def counters(self) -> dict[str, int]:

@@ -1110,3 +1110,43 @@ def test_a_frontier_faced_in_vain_is_left_out_from_that_place_only_with_blacklis
         assert east and nav.blacklist == [] and nav.take_blacklist() is None
     else:
         assert not east and nav.blacklist == [(0.5, 1.0)]
+
+
+@pytest.mark.parametrize("stay", [False, True])
+def test_a_completed_survey_stays_facing_back_with_survey_stay(stay):
+    """survey_stay: the half turn of the look-back from the start completes, and the robot plans from there, facing
+    back (the first plan's start heading is about pi); a survey stopped at the floor rotates back as before."""
+    w = _corridor_world()
+    w.planner = direct
+    nav = Navigator(Goal(1.0, -0.5), NavConfig(survey_at_start=True, survey_stay=stay))
+    out = w.run(nav)
+    assert out.success, out
+    first = w.plans[0].start
+    assert (abs(wrap(first[2] - math.pi)) < 0.1) if stay else (abs(wrap(first[2])) < 0.1), first
+    # stopped at the floor beyond -60 degrees: rotated back whatever survey_stay says
+    w = _corridor_world(points=lambda p: 40 if wrap(p[2]) < math.radians(-60) else 300)
+    w.planner = direct
+    nav = Navigator(Goal(1.0, -0.5), NavConfig(survey_at_start=True, survey_stay=stay, floor_wait=0.0))
+    out = w.run(nav)
+    assert out.success and abs(wrap(w.plans[0].start[2])) < 0.1, (out, w.plans[0].start)
+
+
+@pytest.mark.parametrize("every", [0.0, 1.5])
+def test_look_back_every_looks_back_along_the_way_though_frontiers_are_in_sight(every):
+    """Partial paths 1 m east each round, a frontier cluster always in sight ahead-left: no round looks back,
+    unless look_back_every: then the round that ends 2 m from the start (1.5 m driven since the start) does, the
+    one after it (1 m since) does not, the next (2 m since) does."""
+    def planner(world, start, goal):
+        return PlanResult(PlanStatus.PARTIAL, tft(start, start[0] + 1.0, 0.0), False)
+
+    w = World(planner)
+    w.frontiers = [Frontier((5.0, 1.0), (5.0, 0.8))]
+    nav = Navigator(Goal(10.0, 3.0), NavConfig(no_progress_iterations=3, look_back_every=every, time_limit=60.0,
+                                               blacklist_attempts=100))  # the frontier stays in sight
+    w.run(nav, seconds=70.0)
+    back = [e for e in w.log if e[4] is Phase.EXPLORING and abs(wrap(e[1][2])) > 2.8]
+    if every:
+        places = sorted({round(e[1][0]) for e in back})
+        assert places[:2] == [2, 4] and all(abs(e[1][0] - round(e[1][0])) < 0.15 for e in back), places
+    else:
+        assert not back
