@@ -203,6 +203,15 @@ class NavConfig:
     # plans through unknown space, rather than toward the state nearest it in straight line (the paper's rule,
     # which in paper_env2 leads to the corridor point under the goal, a dead end, first). Off: the straight line
     # first, the optimistic route when a partial path ends where a round already ended (revisit_radius).
+    # Off by default: measured on this machine (issue 12, paper_env2, seeds 0-19, constrained) only with
+    # survey_at_start (without it the route's cheapest way is the unexplored corridor end behind the start), with
+    # turn_memory_radius 1.5, route_exploring and progress_along_route: 0/20 against the bench's 1/20 (no_progress
+    # 13, tracking_lost 6, pose_error 1). The robots get to the corridor's east end quickly (the subgoals step east,
+    # 1 m per round, to the doorway in 45-75 s) and stop there: 1.2 m west of the doorway the MAM predicts 60 or more
+    # only facing 0-60 degrees and nothing from 75 to 345 (`python -m planner.snapshots mam`), east of there under
+    # 60 for every heading; the doorway's frontier is hidden by the near jamb from beside the north wall; and the
+    # route flips back west when the doorway closes on the route's grid (see planner route_radius). With
+    # blacklist_per_place and the planner's route_radius 0.163 as well: 0/20 (no_progress 11, tracking_lost 9).
     route_first: bool = False
     # The look-back from the start (survey_at_start) that completes its half turn stays facing back (no rotating
     # back): the robot then faces the textured start wall, the planner's cheapest motion away from it is straight
@@ -210,6 +219,10 @@ class NavConfig:
     # robot backs along the corridor, as the feature-aware drive of the world files does (paper_env2's `detour`:
     # backward along the corridor facing west, then clockwise through the north wall's view to the doorway). A
     # look-back stopped at the floor rotates back as before.
+    # Off by default: measured with survey_at_start and route_first on this machine (issue 12, paper_env2, seeds
+    # 0-19, constrained): 0/20 (no_progress 13, tracking_lost 6, pose_error 1). Seed 1 backed along the whole corridor
+    # facing west (200-400 associated) and went through the doorway into room B (to (8.1, 3.7)), its VSLAM pose
+    # drifting 0.27 m off the truth on the way (a pose_error failure); most others stalled within 2 m of the start.
     survey_stay: bool = False
     # A round that ends after the robot has driven this far [m] since the last look-back (or the start) looks back
     # (half a turn the open way, watched, as a round with no frontier in sight does) before facing frontiers: the
@@ -232,6 +245,9 @@ class NavConfig:
     # so its turn went clockwise through the plain south wall and was stopped by the features at -104 to -108 in
     # four rounds running (48 s), the round's own check having judged the counter-clockwise way from heading 24;
     # the robot never looked west. 0: off (the turns the short way; only the round's list is judged).
+    # Off by default: 1.5 measured on this machine (issue 12, bench-nav's seeds 0-19, constrained): paper_env2 0/20
+    # against 1/20, tracking_lost 13 against 9 (the long way round turns through more views never seen), no_progress
+    # 7; paper_env1 7/20 against 9/20 (successes 0, 1, 4, 11, 17, 18, 19; tracking_lost 9, no_progress 4).
     turn_memory_radius: float = 0.0
     time_limit: float = 240.0  # [s] of robot time per mission
     no_progress_iterations: int = 8  # plan-follow-explore rounds without getting closer
@@ -330,7 +346,8 @@ class NavConfig:
     # elsewhere it is faced again. A frontier seen obliquely from afar does not go away however often it is faced:
     # in paper_env2 seed 8 (route_first) the doorway's frontier, faced twice from 1.2 m west of it, was blacklisted,
     # and at the doorway itself the robot found no frontier in sight and ended NO_PROGRESS with 146 s left. Off:
-    # blacklisted everywhere (explore_lite style).
+    # blacklisted everywhere (explore_lite style). Off by default: measured only with route_first and the rest (see
+    # there): no success either way.
     blacklist_per_place: bool = False
     blacklist_radius: float = 0.3  # [m]
     follower: FollowerConfig = field(default_factory=FollowerConfig)

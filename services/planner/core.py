@@ -57,7 +57,10 @@ class CoreConfig:
     optimistic: bool = True  # goal in unexplored space and no way nearer it: toward the place nearest it optimistically
     report_route: bool = True  # a plan short of the goal reports the optimistic route (PlannerCore.plan)
     # walls are grown by this much [m] for the optimistic route (None: occupied_radius); the route only picks
-    # the way, every state of a path keeps occupied_radius
+    # the way, every state of a path keeps occupied_radius. In a paper_env2 run with the executive's route_first the
+    # doorway (0.9 m) closed on the route field as the jambs' cells were seen, and the subgoal went back west to an
+    # unexplored corner by the start, 5 m away, and back again. 0.163 (the footprint's radius) measured with
+    # route_first and the rest: no success either way (issue 12), so the default stays.
     route_radius: float | None = None
 
 

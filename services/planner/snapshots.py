@@ -6,7 +6,12 @@ executive, on simulated time, deterministic for its seed), with an evaluator bus
 writes `robot/map/grid`, `robot/vslam/map_points` and `robot/vslam/pose` as they travel into an MCAP file
 (`replay.recorder.Recorder`, zstd chunks, no Foxglove views), log time = simulated time. The trial's start
 and goal (world frame, and the goal in `map`) and its outcome are the file's `planner_snapshots` metadata.
-Files go to `services/planner/snapshots/<world>.mcap`.
+Files go to `services/planner/snapshots/<world>.mcap`. `record --set SERVICE.FIELD=VALUE` records a trial with
+a service's setting changed, as `robotctl scenario run --set` runs one (to look at an A/B's maps).
+
+Inspecting (`mam FILE --t T --at X,Y ...`): what the planner's MAM predicts from the recorded map points at each
+given place (map frame) for every heading (15 degree steps), as a table: where the planner can go, and facing which
+way, on the map it had then (`mam_profile`).
 
 Loading (`load`): the MCAP is replayed in log-time order into the planner's own stores
 (`planner.mapstate`, the node's code path: full snapshots and deltas, version checked), and at each
@@ -21,6 +26,8 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from mam.types import MapPointSet
 from planner.grid import PlanningGrid
@@ -44,8 +51,10 @@ class Snapshot:
     meta: dict = field(default_factory=dict)
 
 
-def record(world: str, seed: int, out: Path, time_limit: float = 240.0, naive: bool = False) -> dict:
-    """Run one trial and record the planner's map inputs into `out`; returns the trial's JSON record."""
+def record(world: str, seed: int, out: Path, time_limit: float = 240.0, naive: bool = False,
+           settings: tuple[tuple[str, str, object], ...] = ()) -> dict:
+    """Run one trial and record the planner's map inputs into `out`; returns the trial's JSON record. `settings`:
+    TrialConfig.settings (a service's own settings, as `robotctl scenario run --set` gives them)."""
     from replay.recorder import Recorder
     from replay.world import load_world
     from runtime.bus import Role
@@ -53,7 +62,7 @@ def record(world: str, seed: int, out: Path, time_limit: float = 240.0, naive: b
     from scenario.score import world_to_map
     from scenario.trial import TrialConfig, jittered_start, run_trial
 
-    cfg = TrialConfig(world=world, seed=seed, time_limit=time_limit, naive=naive)
+    cfg = TrialConfig(world=world, seed=seed, time_limit=time_limit, naive=naive, settings=tuple(settings))
     w = load_world(world)
     start = jittered_start(w, seed, cfg)
     gx, gy, gth = w.goal(cfg.goal)
@@ -126,6 +135,25 @@ def load(path: Path, times: list[float] | None = None, every: float = 10.0) -> l
     return out
 
 
+def mam_profile(snap: Snapshot, places, headings_deg=tuple(range(0, 360, 15)), camera=None, config=None) -> np.ndarray:
+    """Predicted associated map points (int64, (len(places), len(headings_deg))) of the planner's MAM on the
+    snapshot's map points, at each place (x, y in map) for each heading [deg]. camera / config: the planner
+    node's (the robot description's camera, PlannerSettings' MAM configuration) unless given."""
+    import mam
+    from planner.node import PlannerSettings
+
+    if camera is None or config is None:
+        ps = PlannerSettings()
+        camera = camera or mam.camera_from_robot_yaml(ps.robot_description)
+        config = config or ps.mam_config()
+    model = mam.MapPointAssociationModel(snap.points, camera, config)
+    h = np.radians(np.asarray(headings_deg, dtype=np.float64))
+    out = np.zeros((len(places), h.size), np.int64)
+    for i, (x, y) in enumerate(places):
+        out[i] = model.predict(np.column_stack([np.full(h.size, float(x)), np.full(h.size, float(y)), h]))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="verb", required=True)
@@ -135,6 +163,13 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--time-limit", type=float, default=240.0)
     r.add_argument("--out", default=str(DIR))
     r.add_argument("--naive", action="store_true", help="the naive trial (lambda 0): the robot gets further")
+    r.add_argument("--set", dest="settings", action="append", default=[], metavar="SERVICE.FIELD=VALUE",
+                   help="a service's setting for the trial, as robotctl scenario run --set")
+    m = sub.add_parser("mam", help="the MAM's prediction per heading at places of one snapshot")
+    m.add_argument("file")
+    m.add_argument("--t", type=float, required=True, help="simulated time of the snapshot [s]")
+    m.add_argument("--at", action="append", default=[], metavar="X,Y",
+                   help="a place in map [m] (default: the robot's pose then)")
     s = sub.add_parser("show", help="list the snapshots of recordings")
     s.add_argument("files", nargs="*")
     s.add_argument("--every", type=float, default=10.0)
@@ -142,13 +177,43 @@ def main(argv: list[str] | None = None) -> int:
     if a.verb == "record":
         import logging
 
+        from scenario.trial import SettingError, TrialConfig, check_settings, parse_setting
+
         logging.basicConfig(level=logging.ERROR, format="%(name)s: %(message)s")
+        try:
+            settings = tuple(parse_setting(t) for t in a.settings)
+            check_settings(TrialConfig(settings=settings))
+        except SettingError as e:
+            print(f"planner.snapshots: {e}", file=sys.stderr)
+            return 2
         d = Path(a.out)
         d.mkdir(parents=True, exist_ok=True)
         for w in a.worlds.split(","):
             p = d / f"{w}{'-naive' if a.naive else ''}.mcap"
-            res = record(w, a.seed, p, a.time_limit, a.naive)
+            res = record(w, a.seed, p, a.time_limit, a.naive, settings)
             print(json.dumps({"file": str(p), "bytes": p.stat().st_size, **res}), flush=True)
+        return 0
+    if a.verb == "mam":
+        snaps = load(Path(a.file), times=[a.t])
+        if not snaps:
+            print(f"planner.snapshots: no snapshot at t={a.t:g} s in {a.file} (no grid, map points or pose yet)",
+                  file=sys.stderr)
+            return 2
+        sn = snaps[0]
+        try:
+            places = [tuple(float(v) for v in p.split(",")) for p in a.at] or [sn.pose[:2]]
+            if any(len(p) != 2 for p in places):
+                raise ValueError
+        except ValueError:
+            print(f"planner.snapshots: --at wants X,Y in metres, got {a.at}", file=sys.stderr)
+            return 2
+        heads = tuple(range(0, 360, 15))
+        prof = mam_profile(sn, places, heads)
+        print(f"{Path(a.file).name} t={sn.t:.1f}: {len(sn.points.ids)} map points, robot at ({sn.pose[0]:.2f}, "
+              f"{sn.pose[1]:.2f}, {math.degrees(sn.pose[2]):.0f} deg); predicted associated map points per heading")
+        print(f"{'place':>13} " + " ".join(f"{h:>4}" for h in heads))
+        for (x, y), row in zip(places, prof, strict=True):
+            print(f"{f'{x:.2f},{y:.2f}':>13} " + " ".join(f"{int(v):>4}" for v in row))
         return 0
     files = [Path(f) for f in a.files] or sorted(DIR.glob("*.mcap"))
     for p in files:

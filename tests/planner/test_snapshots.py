@@ -46,3 +46,21 @@ def test_stop_at_first_ends_the_search_at_the_first_exact_solution():
     r = planner(config=RrtConfig(stop_at_first=True, simplify_time=0.0)).plan(q)
     assert r.exact and r.first_solution_time >= 0 and math.isfinite(r.length)
     assert r.iterations <= r.stats["first_solution_iteration"] + 1 < 1500
+
+
+def test_the_mam_profile_of_a_snapshot_predicts_the_views_the_robot_took_not_the_ones_behind_it(capsys):
+    """paper_env2's recording at 20 s: the robot drove east facing east; the MAM on its map points predicts well over
+    lambda facing the way it looks, and next to nothing facing back (a view never taken)."""
+    path = snapshots.DIR / "paper_env2.mcap"
+    sn = snapshots.load(path, times=[20.0])[0]
+    heads = tuple(range(0, 360, 15))
+    prof = snapshots.mam_profile(sn, [sn.pose[:2]], heads)
+    assert prof.shape == (1, len(heads)) and prof.dtype == np.int64
+    ahead = int(round(math.degrees(sn.pose[2]) / 15.0)) % len(heads)
+    behind = (ahead + len(heads) // 2) % len(heads)
+    assert prof[0, ahead] >= 60 and prof[0, behind] < prof[0, ahead] / 4, prof
+    assert snapshots.main(["mam", str(path), "--t", "20", "--at", f"{sn.pose[0]},{sn.pose[1]}"]) == 0
+    out = capsys.readouterr().out
+    assert "predicted associated map points per heading" in out and str(int(prof[0, ahead])) in out
+    assert snapshots.main(["mam", str(path), "--t", "20", "--at", "2"]) == 2  # a clear error, not a traceback
+    assert snapshots.main(["record", "--set", "executive.no_such_field=1"]) == 2
