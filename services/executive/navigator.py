@@ -214,7 +214,7 @@ class NavConfig:
     # blacklist_per_place and the planner's route_radius 0.163 as well: 0/20 (no_progress 11, tracking_lost 9).
     route_first: bool = False
     # The look-back from the start (survey_at_start) that completes its half turn stays facing back (no rotating
-    # back): the robot then faces the textured start wall, the planner's cheapest motion away from it is straight
+    # back; so do the look-backs of look_back_every): the robot then faces the textured start wall, the planner's cheapest motion away from it is straight
     # backward (turning is free, and the least turn is tried first), and the VSLAM keeps the view it mapped as the
     # robot backs along the corridor, as the feature-aware drive of the world files does (paper_env2's `detour`:
     # backward along the corridor facing west, then clockwise through the north wall's view to the doorway). A
@@ -230,6 +230,9 @@ class NavConfig:
     # (the feature-aware route; the MAM predicts ~0 for a heading never looked along: recorded paper_env2 route_first
     # run, 1.2 m west of the doorway, >= 60 predicted only for headings 0-60 degrees, 0 from 75 to 345). With
     # survey_stay such a look-back that completes stays facing back too. 0: off.
+    # Off by default: 1.5 measured with survey_at_start, survey_stay and route_first on this machine (issue 12,
+    # bench-nav's seeds 0-19, constrained): paper_env2 0/20 (tracking_lost 12, no_progress 7, pose_error 1), paper_env1
+    # 5/20 against 9/20 (successes 5, 11, 15, 16, 19; tracking_lost 7, no_progress 7, goal_missed 1).
     look_back_every: float = 0.0
     # A tracking loss during an exploring turn is remembered as a floor stop (the same turn from within
     # blacklist_radius of there is not made again): paper_env1 seed 1 lost tracking twice, 18 s apart, turning from
