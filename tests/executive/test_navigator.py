@@ -123,13 +123,13 @@ def test_partial_paths_proximity_exploration_and_replanning_until_success():
     assert Phase.EXPLORING in phases and phases.index(Phase.EXPLORING) > phases.index(Phase.FOLLOWING)
 
 
-def _one_partial_path_then_nothing():
-    """A planner: one partial path 1 m ahead, then nothing known."""
+def _one_partial_path_then_nothing(on: int = 1):
+    """A planner: one partial path 1 m ahead (on its `on`-th request; nothing before), then nothing known."""
     calls = {"n": 0}
 
     def planner(world, start, goal):
         calls["n"] += 1
-        if calls["n"] == 1:
+        if calls["n"] == on:
             return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
         return PlanResult(PlanStatus.NO_VALID_PATH, message="still unknown")
 
@@ -1092,15 +1092,7 @@ def test_a_frontier_faced_in_vain_is_left_out_from_that_place_only_with_blacklis
     """A frontier north of the corridor, faced again and again from the west end without going away. The
     planner moves the robot 1 m east on its fourth request: with blacklist_per_place the frontier is faced again
     from there (and never published); without it, it was blacklisted at the west end and is not."""
-    calls = {"n": 0}
-
-    def planner(world, start, goal):
-        calls["n"] += 1
-        if calls["n"] == 4:
-            return PlanResult(PlanStatus.PARTIAL, tft(start, 1.0, 0.0), False)
-        return PlanResult(PlanStatus.NO_VALID_PATH, message="nothing")
-
-    w = World(planner, frontiers=[Frontier((0.5, 1.0), (0.5, 0.6))])
+    w = World(_one_partial_path_then_nothing(on=4), frontiers=[Frontier((0.5, 1.0), (0.5, 0.6))])
     nav = Navigator(Goal(3.0, 3.0), NavConfig(no_progress_iterations=6, look_around=False,
                                                blacklist_per_place=per_place))
     out = w.run(nav)
