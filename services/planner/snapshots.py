@@ -7,7 +7,8 @@ writes `robot/map/grid`, `robot/vslam/map_points` and `robot/vslam/pose` as they
 (`replay.recorder.Recorder`, zstd chunks, no Foxglove views), log time = simulated time. The trial's start
 and goal (world frame, and the goal in `map`) and its outcome are the file's `planner_snapshots` metadata.
 Files go to `services/planner/snapshots/<world>.mcap`. `record --set SERVICE.FIELD=VALUE` records a trial with
-a service's setting changed, as `robotctl scenario run --set` runs one (to look at an A/B's maps).
+a service's setting changed, as `robotctl scenario run --set` runs one (to look at an A/B's maps); each trial runs
+in a spawned process with single-threaded math, as the scenario runner's, so it is the trial that command gives.
 
 Inspecting (`mam FILE --t T --at X,Y ...`): what the planner's MAM predicts from the recorded map points at each
 given place (map frame) for every heading (15 degree steps), as a table: where the planner can go, and facing which
@@ -54,7 +55,11 @@ class Snapshot:
 def record(world: str, seed: int, out: Path, time_limit: float = 240.0, naive: bool = False,
            settings: tuple[tuple[str, str, object], ...] = ()) -> dict:
     """Run one trial and record the planner's map inputs into `out`; returns the trial's JSON record. `settings`:
-    TrialConfig.settings (a service's own settings, as `robotctl scenario run --set` gives them)."""
+    TrialConfig.settings (a service's own settings, as `robotctl scenario run --set` gives them). The trial is the
+    one `robotctl scenario run` gives for the seed only in a process whose math libraries run one thread each
+    (`runtime.threads.single_threaded_math` before numpy loads, as the scenario runner's trial processes have it):
+    multi-threaded BLAS sums in another order, and the trial drifts apart (paper_env2 seed 3: no_progress at 88.1 s
+    in-process against 87.55 s). `main` runs it so, in a spawned process."""
     from replay.recorder import Recorder
     from replay.world import load_world
     from runtime.bus import Role
@@ -188,9 +193,15 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         d = Path(a.out)
         d.mkdir(parents=True, exist_ok=True)
+        import multiprocessing as mp
+
+        from runtime.threads import single_threaded_math
+
+        single_threaded_math()  # the spawned trial process inherits it: numpy loads there with one BLAS thread
         for w in a.worlds.split(","):
             p = d / f"{w}{'-naive' if a.naive else ''}.mcap"
-            res = record(w, a.seed, p, a.time_limit, a.naive, settings)
+            with mp.get_context("spawn").Pool(1) as pool:  # a fresh process per trial, as the scenario runner
+                res = pool.apply(record, (w, a.seed, p, a.time_limit, a.naive, settings))
             print(json.dumps({"file": str(p), "bytes": p.stat().st_size, **res}), flush=True)
         return 0
     if a.verb == "mam":
