@@ -458,7 +458,8 @@ class Navigator:
         self._last_lost_stamp = -math.inf
         self._well: Pose2 | None = None  # last well-tracked pose
         self._trail: list[Pose2] = []  # well-tracked poses, >= 5 cm apart, newest last (to retrace)
-        self._attempts: list[list] = []  # [x, y, attempts] per frontier faced (+ [px, py]: per place)
+        self._attempts: list[list] = []  # [x, y, attempts] per frontier faced
+        self._place_attempts: list[list] = []  # [x, y, attempts, px, py] per frontier and place (blacklist_per_place)
         self._explore: _Exploration | None = None
         self._recovery: _Recovery | None = None
         self.recoveries = 0
@@ -843,8 +844,7 @@ class Navigator:
             if back:
                 self._looked_back_at = self.travelled
                 self.proximity_explorations += 1
-                side = self._begin_look_back(obs, back)
-                self._explore.stay = self.cfg.survey_stay
+                side = self._begin_look_back(obs, back, stay=self.cfg.survey_stay)
                 self._set(Phase.EXPLORING, f"{why}; looking back {side} ({self.cfg.look_back_every:g} m driven since "
                           "the last look-back)")
                 return
@@ -863,20 +863,20 @@ class Navigator:
         back = self._look_around_targets(obs)
         if not back:
             return False
-        side = self._begin_look_back(obs, back)
-        self._explore.stay = self.cfg.survey_stay
+        side = self._begin_look_back(obs, back, stay=self.cfg.survey_stay)
         self._set(Phase.EXPLORING, f"looking back {side} from the start before planning"
                   + (" (staying there if the turn completes)" if self.cfg.survey_stay else ""))
         return True
 
-    def _begin_look_back(self, obs: Observation, targets) -> str:
-        """Begin the look-back toward `targets` (its own floor) and remember which way round it turns from here;
-        'left' or 'right'."""
+    def _begin_look_back(self, obs: Observation, targets, stay: bool = False) -> str:
+        """Begin the look-back toward `targets` (its own floor; `stay`: no rotating back once it completes) and
+        remember which way round it turns from here; 'left' or 'right'."""
         p = obs.pose.pose
         left = wrap(targets[0][0] - p[2]) > 0
         self._looked_around.append((p[0], p[1], 1.0 if left else -1.0))
         floor = max(self.cfg.look_around_floor, self.goal.min_map_points)
         self._explore = self._exploration(obs, p, targets, self._floor_here(obs, floor))
+        self._explore.stay = stay
         return "left" if left else "right"
 
     def _watched_turn_follower(self) -> FollowerConfig:
@@ -1039,18 +1039,20 @@ class Navigator:
         r = self.cfg.blacklist_radius
         return any(_dist(c, b) < r for b in self.blacklist) or any(
             _dist(c, a) < r and _dist(p, a[3:5]) <= self.cfg.revisit_radius and a[2] >= self.cfg.blacklist_attempts
-            for a in self._attempts if len(a) > 3)
+            for a in self._place_attempts)
 
-    def _count_attempt(self, c: tuple[float, float], p=None) -> None:
-        if self.cfg.blacklist_per_place and p is not None:
-            a = next((a for a in self._attempts if len(a) > 3 and _dist(c, a) < self.cfg.blacklist_radius
+    def _count_attempt(self, c: tuple[float, float], p) -> None:
+        """A turn faced the frontier cluster at c from p: count it (and blacklist it, or with blacklist_per_place
+        leave it out from about p, once it has blacklist_attempts)."""
+        if self.cfg.blacklist_per_place:
+            a = next((a for a in self._place_attempts if _dist(c, a) < self.cfg.blacklist_radius
                       and _dist(p, a[3:5]) <= self.cfg.revisit_radius), None)
             if a is None:
                 a = [c[0], c[1], 0, p[0], p[1]]
-                self._attempts.append(a)
+                self._place_attempts.append(a)
             a[2] += 1  # left out from about here once it has enough (_blacklisted); never published
             return
-        a = next((a for a in self._attempts if len(a) == 3 and _dist(c, a) < self.cfg.blacklist_radius), None)
+        a = next((a for a in self._attempts if _dist(c, a) < self.cfg.blacklist_radius), None)
         if a is None:
             a = [c[0], c[1], 0]
             self._attempts.append(a)

@@ -151,12 +151,12 @@ def mam_profile(snap: Snapshot, places, headings_deg=tuple(range(0, 360, 15)), c
         ps = PlannerSettings()
         camera = camera or mam.camera_from_robot_yaml(ps.robot_description)
         config = config or ps.mam_config()
-    model = mam.MapPointAssociationModel(snap.points, camera, config)
+    model = mam.MapPointAssociationModel(snap.points, camera, config,
+                                         snap.grid.mam_grid() if config.occlusion else None)  # as PlannerCore's
+    xy = np.asarray(places, dtype=np.float64).reshape(-1, 2)
     h = np.radians(np.asarray(headings_deg, dtype=np.float64))
-    out = np.zeros((len(places), h.size), np.int64)
-    for i, (x, y) in enumerate(places):
-        out[i] = model.predict(np.column_stack([np.full(h.size, float(x)), np.full(h.size, float(y)), h]))
-    return out
+    poses = np.column_stack([np.repeat(xy, h.size, axis=0), np.tile(h, len(xy))])
+    return model.predict(poses).reshape(len(xy), h.size)
 
 
 def main(argv: list[str] | None = None) -> int:
