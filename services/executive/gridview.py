@@ -40,9 +40,10 @@ class GridView:
         out[inside] = self.occupancy[r[inside], c[inside]]
         return out
 
-    def line_of_sight(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
+    def line_of_sight(self, a: tuple[float, float], b: tuple[float, float], through_unknown: bool = False) -> bool:
         """No occupied or unexplored cell on the segment a-b (sampled at a quarter cell); the end cell b itself
-        may be anything (a frontier cluster's centre lies at the edge of what is known)."""
+        may be anything (a frontier cluster's centre lies at the edge of what is known). through_unknown: only
+        occupied cells block (nothing known to be in the way)."""
         d = math.hypot(b[0] - a[0], b[1] - a[1])
         n = max(2, int(math.ceil(d / (0.25 * self.resolution))) + 1)
         f = np.linspace(0.0, 1.0, n)
@@ -51,7 +52,8 @@ class GridView:
         rb, cb, _ = self.cells(np.array([b[0]]), np.array([b[1]]))
         r, c, _ = self.cells(xs, ys)
         not_end = ~((r == rb[0]) & (c == cb[0]))
-        return not bool(np.any(((st == OCCUPIED) | (st == UNEXPLORED)) & not_end))
+        blocks = (st == OCCUPIED) if through_unknown else ((st == OCCUPIED) | (st == UNEXPLORED))
+        return not bool(np.any(blocks & not_end))
 
     def clearance(self, x: float, y: float, within: float = 1.0) -> float:
         """Distance [m] from (x, y) to the nearest occupied cell (its box), `within` at most (inf beyond)."""

@@ -69,6 +69,7 @@ from executive.gridview import UNEXPLORED as _UNEXPLORED
 from executive.gridview import GridView
 from executive.missions import Cause
 from executive.pose import Pose2, PoseEstimate, wrap
+from executive.viewpoint import choose_viewpoint
 
 
 class Phase(StrEnum):
@@ -336,6 +337,27 @@ class NavConfig:
     # robot hugging the wall beside a doorway has no route target (paper_env2 seed 5; issue 12)
     route_exploring: bool = False
     route_entry_radius: float = 0.6  # [m]
+    # When a round ends within viewpoint_range [m] of where the optimistic route from here enters unexplored space,
+    # and that entry is not in line of sight (a doorway in the wall the robot stands beside is hidden by its near
+    # jamb; a corner behind the start never looked at), the round first plans (under the feature constraint) to the
+    # nearest known-free place within this many metres of the entry, viewpoint_clearance from the walls, that sees it
+    # (executive/viewpoint.py), and there faces the entry before the other frontier clusters; once per entry
+    # (route_entry_radius). Proximity exploration turns toward what is in line of sight only; from beside the
+    # corridor's north wall paper_env2's doorway never is. 0: off.
+    route_viewpoint: float = 0.0
+    viewpoint_range: float = 1.5  # [m]
+    viewpoint_clearance: float = 0.3  # [m]
+    # A round that ends with the optimistic route from here entering unexplored space first advances toward that
+    # entry, watched: it turns toward it and drives straight through known free space (clear of walls by
+    # blocked_radius + 5 cm, ending 0.4 m short of the entry) up to this far [m], at advance_speed and the exploring
+    # turn speed, stopping as an exploring turn does when the live associated count is under the proximity floor (or
+    # falls fast enough to be under it at the next frame) or the features fail; then the round explores from there.
+    # The MAM predicts only from views already taken, so a constrained plan cannot extend where driving on would
+    # show the VSLAM new views of a textured wall it makes keyframes of (paper_env2, recorded route_first run at
+    # 60 s: nothing >= 60 predicted beyond 1 m east of the robot, the corridor's north wall textured all along). Once
+    # per place (revisit_radius). 0: off.
+    watched_advance: float = 0.0
+    advance_speed: float = 0.1  # [m/s]
     # A goal with a heading whose position is reached (within tolerance_xy) but not its heading (the planner
     # leaves the final turn to the executive when the goal heading predicts fewer than lambda: a view never taken)
     # is finished by a watched final turn: in place, at the exploring turn speed, stopping at the proximity floor
@@ -485,6 +507,12 @@ class Navigator:
         # heading it started from, heading it turns to]
         self._backoff_watch: list | None = None
         self._backoff_refused: list[tuple[float, float, float]] = []  # (x, y, heading) of back-off turns stopped
+        self._viewpoint_entries: list[tuple[float, float]] = []  # route entries a viewpoint was chosen for
+        self._viewpoint: tuple[tuple[float, float], tuple[float, float]] | None = None  # (place, entry) to plan to
+        self._viewpoint_asked: tuple[float, float] | None = None  # the entry of the pending viewpoint plan
+        self._to_viewpoint: tuple[float, float] | None = None  # the entry whose viewpoint the follower drives to
+        self._advances: list[tuple[float, float]] = []  # where watched advances began
+        self._advance_watch: list | None = None  # [floor, last frame stamp, (stamp, associated, features) or None]
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -528,6 +556,11 @@ class Navigator:
                 self._set(Phase.FOLLOWING, f"backing off {self.cfg.backoff_distance:g} m from the obstacle before "
                           f"replanning ({res.message})")
                 return
+        entry, self._viewpoint_asked = self._viewpoint_asked, None
+        if entry is not None and res.status not in (PlanStatus.START_OCCUPIED, PlanStatus.GOAL_OCCUPIED,
+                                                    PlanStatus.NO_MAP, PlanStatus.FAILED):
+            self._viewpoint_result(res, obs, entry)
+            return
         if res.route_start is not None or res.route_end is not None:
             self._routes = []
             self._route_places = tuple(res.route_places) if len(res.route_places) == len(self._places_asked) else ()
@@ -724,6 +757,14 @@ class Navigator:
             return Step(STOP)
         self._plan_pending = True
         self.plans += 1
+        self._to_viewpoint = self._advance_watch = None
+        if self._viewpoint is not None:  # route_viewpoint: a plan to the place that sees the route's entry
+            (vx, vy), self._viewpoint_asked = self._viewpoint
+            self._viewpoint = None
+            self._asked_optimistic, self._asked_from, self._places_asked = False, obs.pose.pose, ()
+            goal = Goal(vx, vy, tolerance_xy=self.goal.tolerance_xy, min_map_points=self.goal.min_map_points)
+            return Step(STOP, plan=PlanAsk(obs.pose.pose, goal, self.plans))
+        self._viewpoint_asked = None
         self._asked_optimistic, self._optimistic_next = self._optimistic_next or self.cfg.route_first, False
         self._asked_from = obs.pose.pose
         places = ()
@@ -755,6 +796,12 @@ class Navigator:
             self._set(Phase.FOLLOWING, f"the back-off turn toward {psi:+.2f} rad met the map-point floor "
                       f"({obs.tracking.associated} associated): rotating back to {th0:+.2f} rad, then replanning")
             return Step(STOP)
+        if self._advance_watch is not None and self._advance_meets_floor(obs):
+            self._advance_watch = None
+            t = obs.tracking
+            self._round_exploration(obs, f"the watched advance stopped at the map-point floor ({t.associated} "
+                                         f"associated, {t.features} features)")
+            return Step(STOP)
         cmd = f.step(obs.pose.pose, dt)
         if cmd.off_path:
             self._set(Phase.PLANNING, f"replanning: {cmd.off_path}")
@@ -766,6 +813,14 @@ class Navigator:
         if cmd.done:
             if self._reached(obs):
                 return self._finish(True, Cause.REACHED, self._reached_words(obs))
+            if self._advance_watch is not None:
+                self._advance_watch = None
+                self._round_exploration(obs, "at the end of a watched advance")
+                return Step(STOP)
+            if self._to_viewpoint is not None:
+                entry, self._to_viewpoint = self._to_viewpoint, None
+                self._round_exploration(obs, "at the viewpoint of the route's entry", self._entry_target(obs, entry))
+                return Step(STOP)
             self._iteration_end(obs, "end of a partial path")
             return Step(STOP)
         return Step(cmd)
@@ -839,6 +894,14 @@ class Navigator:
                              f"than {best} (last: {why})")
                 return
         assert obs.pose is not None
+        if self.cfg.route_viewpoint > 0 and self._begin_viewpoint(obs, why):
+            return
+        if self.cfg.watched_advance > 0 and self._begin_advance(obs, why):
+            return
+        self._round_exploration(obs, why)
+
+    def _round_exploration(self, obs: Observation, why: str, first=None) -> None:
+        """The proximity exploration of a round (or its look-back); `first`: a target faced before the others."""
         if self.cfg.look_back_every > 0 and self.travelled - self._looked_back_at >= self.cfg.look_back_every:
             back = self._look_around_targets(obs)
             if back:
@@ -849,6 +912,8 @@ class Navigator:
                           "the last look-back)")
                 return
         targets = self._exploration_targets(obs)
+        if first is not None:
+            targets = [first] + [t for t in targets if t[1] is None or first[1] is None or _dist(t[1], first[1]) > 1e-9]
         self.proximity_explorations += 1
         back = self._look_around_targets(obs) if not targets and self.cfg.look_around else []
         if back:
@@ -857,6 +922,95 @@ class Navigator:
             return
         self._explore = self._exploration(obs, obs.pose.pose, targets, self._floor_here(obs, self.cfg.proximity_floor))
         self._set(Phase.EXPLORING, f"{why}; proximity exploration toward {len(targets)} frontier clusters")
+
+    def _begin_viewpoint(self, obs: Observation, why: str) -> bool:
+        """route_viewpoint: when the optimistic route from here enters unexplored space out of line of sight within
+        viewpoint_range, ask for a plan to a place that sees the entry (once per entry); False when it does not."""
+        route = self._route_here(obs)
+        if route is None or route.entry is None or obs.grid is None or obs.pose is None or obs.pose.dead_reckoning:
+            return False
+        p, e = obs.pose.pose, route.entry
+        if _dist(p, e) > self.cfg.viewpoint_range or obs.grid.line_of_sight((p[0], p[1]), e, through_unknown=True):
+            return False
+        if any(_dist(e, q) <= self.cfg.route_entry_radius for q in self._viewpoint_entries):
+            return False
+        self._viewpoint_entries.append(e)
+        vp = choose_viewpoint(obs.grid, (p[0], p[1]), e, self.cfg.route_viewpoint, self.cfg.viewpoint_clearance)
+        if vp is None:
+            return False
+        self._viewpoint = (vp, e)
+        self._set(Phase.PLANNING, f"{why}; the optimistic route enters unexplored space at ({e[0]:.2f}, {e[1]:.2f}), "
+                  f"out of sight: planning to ({vp[0]:.2f}, {vp[1]:.2f}), which sees it")
+        return True
+
+    def _begin_advance(self, obs: Observation, why: str) -> bool:
+        """watched_advance: turn toward the optimistic route's entry and drive toward it through known free space,
+        watched on the live count (see NavConfig); False when there is no route, no room, or it advanced from here."""
+        route = self._route_here(obs)
+        if route is None or route.entry is None or obs.grid is None or obs.pose is None or obs.pose.dead_reckoning:
+            return False
+        x, y, th = obs.pose.pose
+        if any(math.hypot(x - a, y - b) <= self.cfg.revisit_radius for a, b in self._advances):
+            return False
+        e = route.entry
+        length = min(self.cfg.watched_advance, _dist((x, y), e) - 0.4)
+        if length < 0.2:
+            return False
+        h = math.atan2(e[1] - y, e[0] - x)
+        f = np.arange(1, int(length / 0.05) + 1) * 0.05
+        xs, ys = x + f * math.cos(h), y + f * math.sin(h)
+        good = obs.grid.state_at(xs, ys) == _FREE
+        for i in range(len(f)):
+            good[i] = good[i] and not obs.grid.blocked(xs[i:i + 1], ys[i:i + 1], self.cfg.blocked_radius + 0.05)[0]
+        n = int(np.argmin(good)) if not good.all() else len(f)
+        if n == 0 or f[n - 1] < 0.2:
+            return False
+        self._advances.append((x, y))
+        tx, ty = float(xs[n - 1]), float(ys[n - 1])
+        fcfg = replace(self._watched_turn_follower(), max_linear=min(self.cfg.follower.max_linear,
+                                                                     self.cfg.advance_speed))
+        fol = PathFollower([Waypoint(x, y, th, Motion.START), Waypoint(x, y, h, Motion.TURN, wrap(h - th)),
+                            Waypoint(tx, ty, h, Motion.FORWARD)], fcfg)
+        if not fol.segments:
+            return False
+        self._follower = fol
+        self._following_since = obs.now
+        self._advance_watch = [self._floor_here(obs, self.cfg.proximity_floor),
+                               obs.tracking.stamp if obs.tracking is not None else -math.inf, None]
+        self._set(Phase.FOLLOWING, f"{why}; advancing {f[n - 1]:.2f} m toward where the optimistic route enters "
+                  f"unexplored space ({e[0]:.2f}, {e[1]:.2f}), watched (floor {self._advance_watch[0]})")
+        return True
+
+    def _advance_meets_floor(self, obs: Observation) -> bool:
+        """During a watched advance: whether this frame's count is under the floor, or falls fast enough to be
+        under it at the next frame, or the features fail (as exploring turns judge it)."""
+        w, t = self._advance_watch, obs.tracking
+        if w is None or t is None or t.stamp <= w[1]:
+            return False
+        last, w[1], w[2] = w[2], t.stamp, (t.stamp, t.associated, t.features)
+        if t.associated < w[0]:
+            return True
+        a, lin = self.cfg.floor_anticipate, self.cfg.anticipate_linear
+        if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a, lin):
+            return True
+        return last is not None and falls_under(t.associated, last[1], w[0], a, lin)
+
+    def _viewpoint_result(self, res: PlanResult, obs: Observation, entry: tuple[float, float]) -> None:
+        """The planner's answer to a viewpoint plan: follow it, or (no path, or none needed) explore from here with
+        the entry first when it is in sight. The round was counted when it ended."""
+        self._plan_failures = 0
+        f = PathFollower(list(res.path), self.cfg.follower) if res.status in (PlanStatus.OK, PlanStatus.PARTIAL) \
+            else None
+        if f is None or not f.segments:
+            what = "no motion to the viewpoint" if f is not None else f"no path to the viewpoint ({res.message})"
+            self._round_exploration(obs, what, self._entry_target(obs, entry))
+            return
+        self.path = list(res.path)
+        self.planned_paths.append(self.path)
+        self._follower, self._to_viewpoint = f, entry
+        self._following_since = obs.now
+        self._set(Phase.FOLLOWING, f"following a {'' if res.reaches_goal else 'partial '}path of {len(f.segments)} "
+                  "motions to the viewpoint of the route's entry")
 
     def _survey(self, obs: Observation) -> bool:
         """Begin looking back from the start (survey_at_start); False when there is no way to."""
@@ -956,7 +1110,7 @@ class Navigator:
         costs nothing, and standing with nothing to explore only waits for the maps to change)."""
         near = self._targets(obs, 0.0, self.cfg.exploration_radius)
         targets = near or self._targets(obs, self.cfg.exploration_radius, math.inf)[: self.cfg.far_targets]
-        first = self._route_target(obs) if self.cfg.route_exploring else None
+        first = self._route_target(obs) if self.cfg.route_exploring or self.cfg.route_viewpoint > 0 else None
         if first is None:
             return targets
         return [first] + [t for t in targets if t[1] is None or first[1] is None or _dist(t[1], first[1]) > 1e-9]
@@ -966,9 +1120,15 @@ class Navigator:
         space: the nearest frontier cluster within route_entry_radius of it (not blacklisted, in line of sight),
         else the entry itself in line of sight; None when there is neither, or it lies beyond a floor stop."""
         route = self._route_here(obs)
-        if route is None or route.entry is None or obs.pose is None:
+        if route is None or route.entry is None:
             return None
-        p, e = obs.pose.pose, route.entry
+        return self._entry_target(obs, route.entry)
+
+    def _entry_target(self, obs: Observation, e: tuple[float, float]) -> tuple[float, tuple[float, float] | None] | None:
+        """_route_target's (heading, centroid or None) for the route entry e."""
+        if obs.pose is None:
+            return None
+        p = obs.pose.pose
         for fr in sorted(obs.frontiers, key=lambda f: _dist(e, f.centroid)):
             c = fr.centroid
             if _dist(e, c) > self.cfg.route_entry_radius:
@@ -979,7 +1139,10 @@ class Navigator:
                 continue
             h = math.atan2(c[1] - p[1], c[0] - p[0])
             return None if self._beyond_a_floor_stop(p, h) else (h, c)
-        if _dist(p, e) < 1e-3 or (obs.grid is not None and not obs.grid.line_of_sight((p[0], p[1]), e)):
+        # with route_viewpoint, nothing known in the way is enough: the depth camera is blind within 0.4 m, so an
+        # entry just ahead of the robot lies behind cells it cannot have seen
+        if _dist(p, e) < 1e-3 or (obs.grid is not None and not obs.grid.line_of_sight(
+                (p[0], p[1]), e, through_unknown=self.cfg.route_viewpoint > 0)):
             return None
         h = math.atan2(e[1] - p[1], e[0] - p[0])
         return None if self._beyond_a_floor_stop(p, h) else (h, None)

@@ -84,6 +84,12 @@ class ExecutiveSettings(ServiceSettings):
                                  "optimistic route, not in straight line (off until benched: issue 12)")
     route_exploring: bool = Field(False, description="exploring turns face first where the optimistic route "
                                   "enters unexplored space (off until benched: issue 12)")
+    route_viewpoint: float = Field(0.0, ge=0, description="a round whose optimistic route enters unexplored space "
+                                   "out of sight within 1.5 m first drives (planned) to a place within this many m of "
+                                   "the entry that sees it, and faces it there; once per entry (0: off)")
+    watched_advance: float = Field(0.0, ge=0, description="a round with an optimistic route first drives up to "
+                                   "this many m toward where it enters unexplored space, slowly, stopped at the "
+                                   "map-point floor on the live count (0: off)")
     progress_along_route: bool = Field(False, description="a round also gets closer when it is closer along the "
                                        "planner's optimistic route (besides in straight line)")
     route_backtrack: float = Field(0.0, ge=0, description="a partial path whose end is farther from the goal "
@@ -184,6 +190,7 @@ class ExecutiveNode(Node):
                          look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
                          route_first=s.route_first, blacklist_per_place=s.blacklist_per_place,
                          survey_stay=s.survey_stay, look_back_every=s.look_back_every,
+                         route_viewpoint=s.route_viewpoint, watched_advance=s.watched_advance,
                          follower=fol)
 
     def counters(self) -> dict[str, int]:
