@@ -20,8 +20,9 @@ def choose_viewpoint(grid: GridView, here: tuple[float, float], entry: tuple[flo
                      clearance: float, near: float = 0.6, spread: float = 0.15, step: float = 0.1,
                      ) -> tuple[float, float] | None:
     """The nearest place to `here` (straight line) on a `step` lattice round `entry`, `near` .. `reach` [m] from it,
-    on a known-free cell at least `clearance` [m] from every occupied cell, from which `entry` and the two points
-    `spread` [m] either side of it (across the line of sight) are in line of sight; None when there is none."""
+    on a known-free cell at least `clearance` [m] from every occupied cell, from which no occupied cell hides `entry`
+    or the two points `spread` [m] either side of it (across the line of sight: the opening, not its edge; unexplored
+    cells do not hide, the entry lies where the known ends); None when there is none."""
     if not (reach > near >= 0.0 and step > 0.0):
         raise ValueError(f"need reach > near >= 0 and step > 0, got reach={reach!r} near={near!r} step={step!r}")
     ex, ey = entry
@@ -41,6 +42,6 @@ def choose_viewpoint(grid: GridView, here: tuple[float, float], entry: tuple[flo
         n = math.hypot(ux, uy)
         side = (-uy / n * spread, ux / n * spread)
         ends = (entry, (ex + side[0], ey + side[1]), (ex - side[0], ey - side[1]))
-        if all(grid.line_of_sight(c, e) for e in ends):
+        if all(grid.line_of_sight(c, e, through_unknown=True) for e in ends):
             return c
     return None
