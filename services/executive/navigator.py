@@ -344,6 +344,7 @@ class NavConfig:
     # (executive/viewpoint.py), and there faces the entry before the other frontier clusters; once per entry
     # (route_entry_radius). Proximity exploration turns toward what is in line of sight only; from beside the
     # corridor's north wall paper_env2's doorway never is. 0: off.
+    # Off by default: measured only with watched_advance (below).
     route_viewpoint: float = 0.0
     viewpoint_range: float = 1.5  # [m]
     viewpoint_clearance: float = 0.3  # [m]
@@ -356,6 +357,13 @@ class NavConfig:
     # show the VSLAM new views of a textured wall it makes keyframes of (paper_env2, recorded route_first run at
     # 60 s: nothing >= 60 predicted beyond 1 m east of the robot, the corridor's north wall textured all along). Once
     # per place (revisit_radius). 0: off.
+    # Off by default: measured on this machine (issue 12, bench-nav's seeds, constrained). 0.75 with route_viewpoint
+    # 2.0, survey_at_start and route_first: paper_env2 0/20 (no_progress 10, tracking_lost 10); the robots reach the
+    # corridor's east end by the doorway in about 60-100 s (17 of 20 ended 4.6-5.7 m from the goal, the doorway is
+    # about 5.3 m from it) and stall there or lose tracking turning there: beside the wall west of the near jamb the
+    # MAM predicts >= 60 only facing 15-60 degrees, 0.4 m off the wall nothing (recorded seed 0 at 90 s), and the
+    # turns toward the doorway meet the floor. 0.75 alone: paper_env1 1/6 on
+    # seeds 0-5 (seed 0; 1-5 tracking_lost) against the bench's 3/6 (1, 2, 4), so it was stopped there.
     watched_advance: float = 0.0
     advance_speed: float = 0.1  # [m/s]
     # A goal with a heading whose position is reached (within tolerance_xy) but not its heading (the planner
