@@ -173,3 +173,14 @@ def test_no_planner_fails_the_mission_with_a_clear_reason(tmp_path):
         assert "robot/planner/plan" in m.reason
     finally:
         r.close()
+
+
+def test_the_round_probes_settings_reach_the_navigator(tmp_path):
+    r = NavRig(tmp_path, route_viewpoint=2.0, watched_advance=0.75)
+    try:
+        cfg = r.node._nav_config()
+        assert (cfg.route_viewpoint, cfg.watched_advance) == (2.0, 0.75)
+    finally:
+        r.close()
+    with pytest.raises(ValueError, match="watched_advance"):
+        ExecutiveSettings(state_dir=tmp_path, watched_advance=-1.0)
