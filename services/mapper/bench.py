@@ -19,10 +19,10 @@ simulator's true grid (`World.occupancy_grid`, 0.05 m, cells aligned with the ma
   (hollow objects, which return no depth, excluded);
 - `false_occupied_cells`: cells mapped occupied further than one cell from any true occupied cell.
 `--tilt DEG --lift M` give the mapper the poses a drifting VSLAM reports (base_link pitched nose-up and
-raised; x, y and heading true); `--level` turns the mapper's level_pose on (off by default).
+raised; x, y and heading true); the mapper levels them (level_pose, its default) unless `--no-level`.
 Prints a table, then as the very last line one JSON object.
 
-Run: python -m mapper.bench [--worlds maze paper_env1] [--widths 160 320] [--rate 20] [--tilt 2 --lift 0.05 [--level]]
+Run: python -m mapper.bench [--worlds maze paper_env1] [--widths 160 320] [--rate 20] [--tilt 2 --lift 0.05 [--no-level]]
 """
 
 from __future__ import annotations
@@ -209,10 +209,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tilt", type=float, default=0.0,
                     help="[deg] the poses given to the mapper pitched nose-up by this (a drifting VSLAM's)")
     ap.add_argument("--lift", type=float, default=0.0, help="[m] and raised by this")
-    ap.add_argument("--level", action="store_true", help="the mapper levels the poses (level_pose; off by default)")
+    ap.add_argument("--no-level", action="store_true",
+                    help="the mapper takes the poses as they are (level_pose off; on by default)")
     a = ap.parse_args(argv)
     robot = load_robot()
-    settings = MapperSettings(level_pose=True) if a.level else MapperSettings()
+    settings = MapperSettings(level_pose=not a.no_level)
     print("mapper benchmark: true poses, noisy simulated depth; per-frame pipeline = check + back-projection, "
           "OctoMap insert, footprint, depth slice, projection + layers, frontier clusters, encoded delta")
     rows = {}

@@ -13,8 +13,8 @@ jumped (`pose_jump`), a malformed pose (`bad_pose`), an unreadable frame (`bad_f
 `bad_depth_size`) or no valid depth at all (`no_valid_depth`); single NaN, zero or out-of-range
 pixels are dropped (`depth_pixels_rejected`). With `level_pose` a VSLAM pose is levelled
 (`core.level_camera_pose`): its x, y and heading kept, base_link on the floor, since the VSLAM map's height,
-roll and pitch drift. `LevelledMapperSettings` is the same with it on, for a trial's A/B
-(`robotctl scenario run --services camera_ingest,vslam,mapper=mapper.node:MapperNode:LevelledMapperSettings,...`).
+roll and pitch drift; on by default (`level_pose=false` maps with the VSLAM's full 6-DoF pose).
+`LevelledMapperSettings` (level_pose on) is kept for commands written before it was the default.
 """
 
 from __future__ import annotations
@@ -49,9 +49,9 @@ class MapperSettings(ServiceSettings):
     resolution: float = Field(0.05, gt=0, le=0.5, description="grid cell and voxel edge [m]")
     band_min: float = Field(0.05, ge=0, description="lowest height projected onto the grid [m] (floor noise below)")
     band_max: float = Field(0.0, ge=0, description="highest height [m]; 0: the robot's height, rounded up to a voxel")
-    level_pose: bool = Field(False, description="vslam: keep the pose's x, y and heading only, base_link on the "
-                                                "floor (the VSLAM map's height, roll and pitch drift); off until a "
-                                                "bench-nav A/B (LevelledMapperSettings turns it on in a trial)")
+    level_pose: bool = Field(True, description="vslam: keep the pose's x, y and heading only, base_link on the "
+                                               "floor (the VSLAM map's height, roll and pitch drift: a 1 deg tilt "
+                                               "puts the floor 3 m ahead in the height band, a phantom wall)")
     max_range: float = Field(4.0, gt=0, description="rays are cut at this range [m] (free space only beyond)")
     ray_budget: int = Field(4000, ge=0, description="most rays per frame after one-per-voxel reduction (0: all)")
     prob_hit: float = Field(0.7, gt=0.5, lt=1)
@@ -98,7 +98,8 @@ class MapperSettings(ServiceSettings):
 
 
 class LevelledMapperSettings(MapperSettings):
-    """MapperSettings with level_pose on (a scenario trial's `--services mapper=...:LevelledMapperSettings`)."""
+    """MapperSettings with level_pose on (the default since issue 12's A/B; kept for `--services
+    mapper=...:LevelledMapperSettings` commands)."""
 
     level_pose: bool = True
 

@@ -105,6 +105,10 @@ class TrialConfig:
                     "ratio_forget": PlannerSettings.model_fields["mam_ratio_forget"].default,
                     "forget_prior": [m.forget_prior_found, m.forget_prior_visible],
                     "occlusion": PlannerSettings.model_fields["occlusion"].default}  # the trial does not set it
+        from mapper.node import MapperSettings  # the mapper levels the VSLAM pose (its default) unless --set says not
+
+        level = MapperSettings.model_fields["level_pose"].default
+        d["level_pose"] = next((bool(v) for svc, k, v in self.settings if (svc, k) == ("mapper", "level_pose")), level)
         return d
 
 
