@@ -147,6 +147,13 @@ class NavConfig:
     # stalled in the corridor instead; paper_env1 2/16 (seeds 0-15; without it 7/16 of those): 0, 3, 9, 11, 14 went
     # from success to no_progress, 6 to time_limit, 2 to tracking_lost; 1 and 4 from failures to success.
     anticipate_linear: bool = False
+    # ... the linear rule for the ORB features only (feature_floor, below), whatever anticipate_linear says: the
+    # features do not dip turning into an unseen textured view (the associated count does, until the keyframe), so
+    # a linear fall of the features is a plain wall coming into view, and the stop that takes a frame to act must
+    # begin a frame earlier (paper_env1 seed 1, looking back onto the plain outer wall 1 m away at 0.3 rad/s:
+    # features 433 -> 377 -> 329 -> 246 -> 171 -> 88 -> 28, LOST; the ratio rule stopped at 88, the linear one stops
+    # at 171; seed 13: 446 -> 376 -> 297 -> 232 -> 163 -> 94 -> 30, stopped at 94, the linear rule at 163).
+    features_linear: bool = False
     # A watched turn (exploring, looking back, the final turn) goes on at this fraction of its speed while the linear
     # rule (above) says the next frame would be under the floor, on the associated count or the features, and the
     # rule in force does not stop it yet: it still turns as far, but a frame turns less, so the stop that acts a
@@ -373,6 +380,16 @@ class NavConfig:
     # floor_anticipate). A turn that meets the floor for good rotates back; the next attempt goes the other way
     # round. This many attempts per mission (0: off, the position is planned for with the goal heading only).
     final_turn_attempts: int = 2
+    # A goal reached within its tolerances but farther from its position than tolerance_xy - goal_refine [m] is
+    # planned for once more before the mission ends (goal_refine_attempts times at most): the robot is judged by
+    # where it truly is, its own pose is a few cm off, and a path that ends on the tolerance's edge leaves no room
+    # for that. The first plan often ends there because the goal's own cells were unexplored when it was made
+    # (the planner then ends at the nearest valid position within tolerance_xy; paper_env1 seed 0: the path ended
+    # 0.131 m from the goal, the robot said 0.145 m after its final turn, the truth was 0.16 m, goal_missed). Once
+    # the robot stands there the map around the goal is known. The refining plan is followed only when it reaches
+    # the goal within tolerance_xy - goal_refine; otherwise (or when it fails) the mission ends as reached. 0: off.
+    goal_refine: float = 0.05
+    goal_refine_attempts: int = 1
     blacklist_attempts: int = 2
     # Attempts counted per place (within revisit_radius of where the robot stood when it faced the cluster): a
     # cluster faced blacklist_attempts times from about here is left out from here only (not published); from
@@ -521,6 +538,8 @@ class Navigator:
         self._to_viewpoint: tuple[float, float] | None = None  # the entry whose viewpoint the follower drives to
         self._advances: list[tuple[float, float]] = []  # where watched advances began
         self._advance_watch: list | None = None  # [floor, last frame stamp, (stamp, associated, features) or None]
+        self._refines = 0  # plans asked for to get nearer a goal already reached within its tolerances
+        self._refining = False  # the pending plan request is one of them
 
     # ---- public ---------------------------------------------------------------------------------
     @property
@@ -563,6 +582,10 @@ class Navigator:
                 self._following_since = obs.now
                 self._set(Phase.FOLLOWING, f"backing off {self.cfg.backoff_distance:g} m from the obstacle before "
                           f"replanning ({res.message})")
+                return
+        if self._refining:
+            self._refining = False
+            if self._refine_result(res, obs):
                 return
         entry, self._viewpoint_asked = self._viewpoint_asked, None
         if entry is not None and res.status not in (PlanStatus.START_OCCUPIED, PlanStatus.GOAL_OCCUPIED,
@@ -731,7 +754,8 @@ class Navigator:
         if t.associated < w[0]:
             return True
         a, lin = self.cfg.floor_anticipate, self.cfg.anticipate_linear
-        if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a, lin):
+        if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a,
+                            lin or self.cfg.features_linear):
             return True
         return last is not None and last[0] < t.stamp and falls_under(t.associated, last[1], w[0], a, lin)
 
@@ -759,10 +783,13 @@ class Navigator:
         return Step(STOP)
 
     def _planning(self, obs: Observation, dt: float) -> Step:
-        if self._reached(obs):
-            return self._finish(True, Cause.REACHED, self._reached_words(obs))
         if self._plan_pending or obs.now < self._retry_at or obs.pose is None:
             return Step(STOP)
+        arrival = self._arrival(obs)
+        if arrival == "done":
+            return self._finish(True, Cause.REACHED, self._reached_words(obs))
+        if arrival == "refine":
+            self._begin_refine(obs)
         self._plan_pending = True
         self.plans += 1
         self._to_viewpoint = self._advance_watch = None
@@ -819,8 +846,12 @@ class Navigator:
             self._set(Phase.PLANNING, "replanning after backing off")
             return Step(STOP)
         if cmd.done:
-            if self._reached(obs):
+            arrival = self._arrival(obs)
+            if arrival == "done":
                 return self._finish(True, Cause.REACHED, self._reached_words(obs))
+            if arrival == "refine":
+                self._set(Phase.PLANNING, "at the end of the path")
+                return Step(STOP)
             if self._advance_watch is not None:
                 self._advance_watch = None
                 self._round_exploration(obs, "at the end of a watched advance")
@@ -842,8 +873,12 @@ class Navigator:
         ex.faced_centroids.clear()
         if cmd is None and ex.final:
             self._explore = None
-            if self._reached(obs):
+            arrival = self._arrival(obs)
+            if arrival == "done":
                 return self._finish(True, Cause.REACHED, self._reached_words(obs) + " after a watched final turn")
+            if arrival == "refine":
+                self._set(Phase.PLANNING, f"after the final turn to the goal heading ({ex.summary()})")
+                return Step(STOP)
             self._set(Phase.PLANNING, f"replanning after the final turn to the goal heading ({ex.summary()})")
             return Step(STOP)
         if cmd is None:
@@ -999,7 +1034,8 @@ class Navigator:
         if t.associated < w[0]:
             return True
         a, lin = self.cfg.floor_anticipate, self.cfg.anticipate_linear
-        if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a, lin):
+        if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a,
+                            lin or self.cfg.features_linear):
             return True
         return last is not None and falls_under(t.associated, last[1], w[0], a, lin)
 
@@ -1061,6 +1097,7 @@ class Navigator:
                           max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
                           self.cfg.floor_anticipate, final=final, feature_floor=self.cfg.feature_floor,
                           linear=self.cfg.anticipate_linear, return_fcfg=back, slow=self.cfg.anticipate_slow,
+                          features_linear=self.cfg.anticipate_linear or self.cfg.features_linear,
                           choose=self._exploring_turn if self.cfg.turn_memory_radius > 0 and not final else None)
         ex.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         return ex
@@ -1321,6 +1358,41 @@ class Navigator:
             return False
         return not g.has_theta or abs(wrap(obs.pose.pose[2] - g.theta)) <= g.tolerance_theta
 
+    def _arrival(self, obs: Observation) -> str:
+        """"done" when the goal is reached: within its tolerances, and within tolerance_xy - goal_refine of its
+        position unless the refining plans are used up; "refine" when it is within its tolerances but not that near
+        and a refining plan is left (see NavConfig.goal_refine); "" when it is not reached."""
+        if not self._reached(obs):
+            return ""
+        if self.cfg.goal_refine <= 0 or self._refines >= self.cfg.goal_refine_attempts:
+            return "done"
+        return "done" if self._goal_distance(obs) <= self.goal.tolerance_xy - self.cfg.goal_refine else "refine"
+
+    def _begin_refine(self, obs: Observation) -> None:
+        """The next plan request is a refining one (the caller is about to ask it)."""
+        self._refines += 1
+        self._refining = True
+        self._viewpoint = None
+        self.reason = (f"{self.reason}: the goal is within its tolerances but {self._goal_distance(obs):.3f} m from "
+                       f"it; planning once more to get within {self.goal.tolerance_xy - self.cfg.goal_refine:.3f} m")
+
+    def _refine_result(self, res: PlanResult, obs: Observation) -> bool:
+        """The answer to a refining plan request: True when it ended the mission (reached, as it was: the plan does
+        not bring the robot within tolerance_xy - goal_refine of the goal, or failed); False: handled as any plan
+        (a path that does; the follower drives it and the mission ends at its end)."""
+        g, tight = self.goal, self.goal.tolerance_xy - self.cfg.goal_refine
+        if res.status is PlanStatus.OK and res.reaches_goal and res.path:
+            end = res.path[-1]
+            if _dist((end.x, end.y), (g.x, g.y)) <= tight + 1e-9 \
+                    and (not g.has_theta or abs(wrap(end.theta - g.theta)) <= g.tolerance_theta):
+                return False
+        if not self._reached(obs):
+            return False
+        words = (f"the plan to get nearer it ends as far from it" if res.status in (PlanStatus.OK, PlanStatus.PARTIAL)
+                 else f"no plan to get nearer it: {res.status.value}")
+        self._finish(True, Cause.REACHED, f"{self._reached_words(obs)} ({words})")
+        return True
+
     def _reached_words(self, obs: Observation) -> str:
         p = obs.pose.pose
         return (f"goal reached: {self._goal_distance(obs):.3f} m"
@@ -1378,7 +1450,8 @@ class _Exploration:
     def __init__(self, start: Pose2, targets: list[tuple[float, tuple[float, float]]], floor: int, now: float,
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
                  anticipate: float = 0.0, final: bool = False, feature_floor: int = 0, linear: bool = False,
-                 return_fcfg: FollowerConfig | None = None, slow: float = 0.0, choose=None):
+                 return_fcfg: FollowerConfig | None = None, slow: float = 0.0, choose=None,
+                 features_linear: bool | None = None):
         # choose(pose, target) -> signed turn toward the target, or None to leave it out (turn_memory_radius);
         # None: the short way round
         self.choose = choose
@@ -1392,6 +1465,7 @@ class _Exploration:
         # completes the robot stays there (no rotating back); a floor stop rotates back as usual
         self.final = final
         self.anticipate, self.linear = anticipate, linear
+        self.features_linear = linear if features_linear is None else features_linear  # the features' rule
         self._last_count: tuple[float, int] | None = None  # (stamp, associated) of the last new tracking frame
         self.feature_floor = feature_floor
         self._last_features: tuple[float, int] | None = None  # (stamp, features) of the last frame looked at
@@ -1530,7 +1604,7 @@ class _Exploration:
         last = self._last_features
         if last is None or last[0] < t.stamp:
             self._last_features = (t.stamp, t.features)
-        return features_failing(t, last, self.feature_floor, self.anticipate, self.linear)
+        return features_failing(t, last, self.feature_floor, self.anticipate, self.features_linear)
 
     def _next_under_floor(self, t: TrackingInfo) -> bool:
         """Whether the count falls so that the next frame would be under the floor (`falls_under`)."""

@@ -109,6 +109,11 @@ class TrialConfig:
 
         level = MapperSettings.model_fields["level_pose"].default
         d["level_pose"] = next((bool(v) for svc, k, v in self.settings if (svc, k) == ("mapper", "level_pose")), level)
+        from executive.node import ExecutiveSettings  # a goal reached on its tolerance's edge is planned for again
+
+        refine = ExecutiveSettings.model_fields["goal_refine"].default
+        d["goal_refine"] = next((float(v) for svc, k, v in self.settings if (svc, k) == ("executive", "goal_refine")),
+                                refine)
         return d
 
 

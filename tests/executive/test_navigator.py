@@ -1142,3 +1142,65 @@ def test_look_back_every_looks_back_along_the_way_though_frontiers_are_in_sight(
         assert places[:2] == [2, 4] and all(abs(e[1][0] - round(e[1][0])) < 0.15 for e in back), places
     else:
         assert not back
+
+
+def _edge_then(second):
+    """A planner whose first path ends 0.13 m short of the goal (on its tolerance's edge: the goal's own cells were
+    unexplored), reaching it; later requests are answered by `second`."""
+    calls = {"n": 0}
+
+    def planner(world, start, goal):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            return PlanResult(PlanStatus.OK, tft(start, goal.x - 0.13, goal.y, goal.theta), True)
+        return second(world, start, goal)
+
+    return planner, calls
+
+
+def test_a_goal_reached_on_its_tolerance_edge_is_planned_for_once_more_and_approached():
+    planner, calls = _edge_then(direct)
+    w = World(planner)
+    nav = Navigator(Goal(2.0, 0.0, 0.0, has_theta=True))
+    out = w.run(nav)
+    assert out.success and out.cause is Cause.REACHED, out
+    assert calls["n"] == 2 and math.hypot(w.pose[0] - 2.0, w.pose[1]) < 0.05
+    # off: the mission ends where the first path did
+    planner, calls = _edge_then(direct)
+    w = World(planner)
+    out = w.run(Navigator(Goal(2.0, 0.0, 0.0, has_theta=True), NavConfig(goal_refine=0.0)))
+    assert out.success and calls["n"] == 1 and math.hypot(w.pose[0] - 2.0, w.pose[1]) == pytest.approx(0.13, abs=0.02)
+
+
+@pytest.mark.parametrize("second,words", [
+    (lambda w, s, g: PlanResult(PlanStatus.NO_VALID_PATH, message="unknown"), "no plan to get nearer it: no_valid_path"),
+    (lambda w, s, g: PlanResult(PlanStatus.OK, [Waypoint(*s, Motion.START)], True), "ends as far from it"),
+])
+def test_a_refining_plan_that_gets_no_nearer_ends_the_mission_as_reached_where_it_stands(second, words):
+    planner, calls = _edge_then(second)
+    w = World(planner)
+    nav = Navigator(Goal(2.0, 0.0, 0.0, has_theta=True))
+    out = w.run(nav)
+    assert out.success and out.cause is Cause.REACHED and words in out.reason, out.reason
+    assert calls["n"] == 2 and nav.proximity_explorations == 0
+    assert math.hypot(w.pose[0] - 2.0, w.pose[1]) == pytest.approx(0.13, abs=0.02)
+
+
+# paper_env1 seed 1 looking back onto the plain outer wall 1 m away (features per frame; the next one was LOST with
+# 28 features and 23 associated while 245-580 were associated a few frames before)
+_LOOK_BACK_FEATURES = [900, 886, 855, 820, 776, 720, 661, 600, 552, 513, 463, 433, 377, 329, 246, 171, 88]
+
+
+@pytest.mark.parametrize("features_linear,stop_at", [(True, 171), (False, 88)])
+def test_features_linear_stops_a_turn_onto_a_plain_wall_a_frame_earlier_and_leaves_the_count_to_the_ratio_rule(
+        features_linear, stop_at):
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(features_linear=features_linear))
+    obs = Observation(0.0, PoseEstimate((0.0, 0.0, 0.0), 0.0, 0.0, False), TrackingInfo(Tracking.OK, 300, 0.0, 900))
+    ex = nav._exploration(obs, (0.0, 0.0, 0.0), [(1.0, None)], 100)
+    assert ex.features_linear is features_linear and ex.linear is False  # the associated count: the ratio rule
+    stopped = None
+    for k, f in enumerate(_LOOK_BACK_FEATURES):
+        if ex._featureless(TrackingInfo(Tracking.OK, 300, float(k + 1), f)):
+            stopped = f
+            break
+    assert stopped == stop_at

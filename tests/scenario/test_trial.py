@@ -73,9 +73,10 @@ def test_json_lines_one_per_trial_then_the_summary(cli_run):
     params = s["parameters"]
     for k in ("lambda", "alpha_max_deg", "lost_threshold", "proximity_floor", "exploration_radius", "tolerance_xy",
               "tolerance_theta", "frontier_as_obstacles", "resolution", "camera_width", "camera_height",
-              "camera_rate", "mam", "level_pose"):
+              "camera_rate", "mam", "level_pose", "goal_refine"):
         assert k in params, k
     assert params["level_pose"] is True  # the mapper's default
+    assert params["goal_refine"] == 0.05  # the executive's default
     assert (params["camera_width"], params["camera_height"], params["camera_rate"]) == (320, 240, 10.0)
     assert "[2/2] near constrained seed" in p.stderr  # progress as it goes, saying which world and mode
     # --log-level info: the services' records, each with its trial's seed and simulated time
