@@ -147,13 +147,16 @@ class NavConfig:
     # stalled in the corridor instead; paper_env1 2/16 (seeds 0-15; without it 7/16 of those): 0, 3, 9, 11, 14 went
     # from success to no_progress, 6 to time_limit, 2 to tracking_lost; 1 and 4 from failures to success.
     anticipate_linear: bool = False
-    # ... the linear rule for the ORB features only (feature_floor, below), whatever anticipate_linear says: the
-    # features do not dip turning into an unseen textured view (the associated count does, until the keyframe), so
-    # a linear fall of the features is a plain wall coming into view, and the stop that takes a frame to act must
-    # begin a frame earlier (paper_env1 seed 1, looking back onto the plain outer wall 1 m away at 0.3 rad/s:
-    # features 433 -> 377 -> 329 -> 246 -> 171 -> 88 -> 28, LOST; the ratio rule stopped at 88, the linear one stops
-    # at 171; seed 13: 446 -> 376 -> 297 -> 232 -> 163 -> 94 -> 30, stopped at 94, the linear rule at 163).
-    features_linear: bool = False
+    # ... and the ORB features (feature_floor, below) by the linear rule projected this many frames ahead
+    # (count + lead * (count - last) under feature_floor), whatever anticipate_linear says: the features do not dip
+    # turning into an unseen textured view (the associated count does, until the keyframe), so a steady fall of the
+    # features is a plain wall coming into view; and a stop acts one to two frames late (the next frame's command,
+    # then the wheels slowing: 1.6-2.0 degrees more at 0.3 rad/s). Traces (features per frame, the last LOST):
+    # paper_env1 seed 1 looking back onto the plain outer wall 1 m away, 433 377 329 246 171 88 28: the ratio
+    # rule stops at 88, lead 1 at 171, lead 2 at 246; seed 3, 459 397 323 264 196 111 51 31: ratio and lead 1 at 111
+    # (two frames more: LOST), lead 2 at 196; paper_env2 seed 2 turning onto the plain south wall, 308 268 200 119
+    # 33: ratio and lead 1 at 119, lead 2 at 200. 0: off (the ratio rule, or anticipate_linear's one frame).
+    features_lead: int = 0
     # A watched turn (exploring, looking back, the final turn) goes on at this fraction of its speed while the linear
     # rule (above) says the next frame would be under the floor, on the associated count or the features, and the
     # rule in force does not stop it yet: it still turns as far, but a frame turns less, so the stop that acts a
@@ -755,7 +758,7 @@ class Navigator:
             return True
         a, lin = self.cfg.floor_anticipate, self.cfg.anticipate_linear
         if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a,
-                            lin or self.cfg.features_linear):
+                            lin or self.cfg.features_lead > 0, max(1, self.cfg.features_lead)):
             return True
         return last is not None and last[0] < t.stamp and falls_under(t.associated, last[1], w[0], a, lin)
 
@@ -1035,7 +1038,7 @@ class Navigator:
             return True
         a, lin = self.cfg.floor_anticipate, self.cfg.anticipate_linear
         if features_failing(t, None if last is None else (last[0], last[2]), self.cfg.feature_floor, a,
-                            lin or self.cfg.features_linear):
+                            lin or self.cfg.features_lead > 0, max(1, self.cfg.features_lead)):
             return True
         return last is not None and falls_under(t.associated, last[1], w[0], a, lin)
 
@@ -1097,7 +1100,7 @@ class Navigator:
                           max(self.cfg.floor_wait_min, self.goal.min_map_points), self.cfg.floor_resume,
                           self.cfg.floor_anticipate, final=final, feature_floor=self.cfg.feature_floor,
                           linear=self.cfg.anticipate_linear, return_fcfg=back, slow=self.cfg.anticipate_slow,
-                          features_linear=self.cfg.anticipate_linear or self.cfg.features_linear,
+                          features_lead=self.cfg.features_lead,
                           choose=self._exploring_turn if self.cfg.turn_memory_radius > 0 and not final else None)
         ex.floor_stops = self._floor_stops  # shared: appended to as turns stop at the floor
         return ex
@@ -1451,7 +1454,7 @@ class _Exploration:
                  fcfg: FollowerConfig, wait: float = 0.0, wait_min: int = 0, resume: int = 0,
                  anticipate: float = 0.0, final: bool = False, feature_floor: int = 0, linear: bool = False,
                  return_fcfg: FollowerConfig | None = None, slow: float = 0.0, choose=None,
-                 features_linear: bool | None = None):
+                 features_lead: int = 0):
         # choose(pose, target) -> signed turn toward the target, or None to leave it out (turn_memory_radius);
         # None: the short way round
         self.choose = choose
@@ -1465,7 +1468,7 @@ class _Exploration:
         # completes the robot stays there (no rotating back); a floor stop rotates back as usual
         self.final = final
         self.anticipate, self.linear = anticipate, linear
-        self.features_linear = linear if features_linear is None else features_linear  # the features' rule
+        self.features_lead = features_lead  # frames the features' linear rule looks ahead (0: as the count's rule)
         self._last_count: tuple[float, int] | None = None  # (stamp, associated) of the last new tracking frame
         self.feature_floor = feature_floor
         self._last_features: tuple[float, int] | None = None  # (stamp, features) of the last frame looked at
@@ -1604,7 +1607,8 @@ class _Exploration:
         last = self._last_features
         if last is None or last[0] < t.stamp:
             self._last_features = (t.stamp, t.features)
-        return features_failing(t, last, self.feature_floor, self.anticipate, self.features_linear)
+        return features_failing(t, last, self.feature_floor, self.anticipate, self.linear or self.features_lead > 0,
+                                max(1, self.features_lead))
 
     def _next_under_floor(self, t: TrackingInfo) -> bool:
         """Whether the count falls so that the next frame would be under the floor (`falls_under`)."""
@@ -1625,19 +1629,20 @@ class _Exploration:
         self._turn_started = now
 
 
-def falls_under(count: int, last: int | None, floor: int, anticipate: float, linear: bool) -> bool:
+def falls_under(count: int, last: int | None, floor: int, anticipate: float, linear: bool, lead: int = 1) -> bool:
     """Whether a count that fell from `last` (the previous frame's) to `count` is under `floor` at the next frame
     if it falls alike: the same ratio (count * count / last; only for a fast fall, under `anticipate` of last) or,
-    `linear`, the same drop (2 count - last; for any fall). False when off (anticipate 0) or last is unknown."""
+    `linear`, the same drop (2 count - last; for any fall), or with `lead` the same drop `lead` times (the frame that
+    many ahead). False when off (anticipate 0) or last is unknown."""
     if anticipate <= 0 or last is None or last <= 0 or count >= last:
         return False
     if linear:
-        return 2 * count - last < floor
+        return count + lead * (count - last) < floor
     return count < anticipate * last and count * count / last < floor
 
 
 def features_failing(t: TrackingInfo, last: tuple[float, int] | None, floor: int, anticipate: float,
-                     linear: bool = False) -> bool:
+                     linear: bool = False, lead: int = 1) -> bool:
     """Whether a turn's frame `t` has fewer ORB features than `floor`, or they fall so that the next frame would be
     under it (`falls_under`; `last` = (stamp, features) of the last frame). False when off (floor 0) or the
     features are not known (-1)."""
@@ -1645,7 +1650,8 @@ def features_failing(t: TrackingInfo, last: tuple[float, int] | None, floor: int
         return False
     if t.features < floor:
         return True
-    return last is not None and last[0] < t.stamp and falls_under(t.features, last[1], floor, anticipate, linear)
+    return last is not None and last[0] < t.stamp and falls_under(t.features, last[1], floor, anticipate, linear,
+                                                                  lead)
 
 
 def _turn_path(pose: Pose2, turn: float, fcfg: FollowerConfig) -> PathFollower:

@@ -90,8 +90,9 @@ class ExecutiveSettings(ServiceSettings):
     watched_advance: float = Field(0.0, ge=0, description="a round with an optimistic route first drives up to "
                                    "this many m toward where it enters unexplored space, slowly, stopped at the "
                                    "map-point floor on the live count (0: off)")
-    features_linear: bool = Field(False, description="watched turns stop a frame early when the ORB features "
-                                  "fall linearly toward feature_floor (a plain wall coming into view)")
+    features_lead: int = Field(0, ge=0, le=5, description="watched turns stop when the ORB features, falling as "
+                               "they did from the last frame, would be under feature_floor this many frames ahead "
+                               "(a plain wall coming into view; 0: the ratio rule)")
     goal_refine: float = Field(0.05, ge=0, description="a goal reached within its tolerances but farther than "
                                "tolerance_xy minus this [m] from its position is planned for once more, to get "
                                "nearer (the robot's own pose is a few cm off; 0: off)")
@@ -196,7 +197,7 @@ class ExecutiveNode(Node):
                          route_first=s.route_first, blacklist_per_place=s.blacklist_per_place,
                          survey_stay=s.survey_stay, look_back_every=s.look_back_every,
                          route_viewpoint=s.route_viewpoint, watched_advance=s.watched_advance,
-                         goal_refine=s.goal_refine, features_linear=s.features_linear,
+                         goal_refine=s.goal_refine, features_lead=s.features_lead,
                          follower=fol)
 
     def counters(self) -> dict[str, int]:

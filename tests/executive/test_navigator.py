@@ -1186,20 +1186,27 @@ def test_a_refining_plan_that_gets_no_nearer_ends_the_mission_as_reached_where_i
     assert math.hypot(w.pose[0] - 2.0, w.pose[1]) == pytest.approx(0.13, abs=0.02)
 
 
-# paper_env1 seed 1 looking back onto the plain outer wall 1 m away (features per frame; the next one was LOST with
-# 28 features and 23 associated while 245-580 were associated a few frames before)
+# features per frame of watched turns onto plain walls in the trials (the frame after the last was LOST): paper_env1
+# seed 1 looking back onto the plain outer wall 1 m away, seed 3 an exploring turn; paper_env2 seed 2 onto the south wall
 _LOOK_BACK_FEATURES = [900, 886, 855, 820, 776, 720, 661, 600, 552, 513, 463, 433, 377, 329, 246, 171, 88]
+_SEED3_FEATURES = [628, 604, 551, 521, 459, 397, 323, 264, 196, 111, 51]
+_ENV2_SEED2_FEATURES = [581, 615, 570, 540, 502, 408, 343, 308, 268, 200, 119]
 
 
-@pytest.mark.parametrize("features_linear,stop_at", [(True, 171), (False, 88)])
-def test_features_linear_stops_a_turn_onto_a_plain_wall_a_frame_earlier_and_leaves_the_count_to_the_ratio_rule(
-        features_linear, stop_at):
-    nav = Navigator(Goal(1.0, 3.0), NavConfig(features_linear=features_linear))
+@pytest.mark.parametrize("trace,lead,stop_at", [
+    (_LOOK_BACK_FEATURES, 0, 88), (_LOOK_BACK_FEATURES, 1, 171), (_LOOK_BACK_FEATURES, 2, 246),
+    (_SEED3_FEATURES, 0, 111), (_SEED3_FEATURES, 1, 111), (_SEED3_FEATURES, 2, 196),
+    (_ENV2_SEED2_FEATURES, 0, 119), (_ENV2_SEED2_FEATURES, 1, 119), (_ENV2_SEED2_FEATURES, 2, 200),
+    (_SLOW_DECAY, 2, 125),  # a slow decay: two frames of it ahead of the floor (the ratio rule: 91)
+])
+def test_features_lead_stops_a_turn_onto_a_plain_wall_frames_earlier_and_leaves_the_count_to_the_ratio_rule(
+        trace, lead, stop_at):
+    nav = Navigator(Goal(1.0, 3.0), NavConfig(features_lead=lead))
     obs = Observation(0.0, PoseEstimate((0.0, 0.0, 0.0), 0.0, 0.0, False), TrackingInfo(Tracking.OK, 300, 0.0, 900))
     ex = nav._exploration(obs, (0.0, 0.0, 0.0), [(1.0, None)], 100)
-    assert ex.features_linear is features_linear and ex.linear is False  # the associated count: the ratio rule
+    assert ex.features_lead == lead and ex.linear is False  # the associated count: the ratio rule
     stopped = None
-    for k, f in enumerate(_LOOK_BACK_FEATURES):
+    for k, f in enumerate(trace):
         if ex._featureless(TrackingInfo(Tracking.OK, 300, float(k + 1), f)):
             stopped = f
             break

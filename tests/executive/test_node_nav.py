@@ -176,10 +176,10 @@ def test_no_planner_fails_the_mission_with_a_clear_reason(tmp_path):
 
 
 def test_the_round_probes_settings_reach_the_navigator(tmp_path):
-    r = NavRig(tmp_path, route_viewpoint=2.0, watched_advance=0.75, goal_refine=0.0)
+    r = NavRig(tmp_path, route_viewpoint=2.0, watched_advance=0.75, goal_refine=0.0, features_lead=2)
     try:
         cfg = r.node._nav_config()
-        assert (cfg.route_viewpoint, cfg.watched_advance, cfg.goal_refine) == (2.0, 0.75, 0.0)
+        assert (cfg.route_viewpoint, cfg.watched_advance, cfg.goal_refine, cfg.features_lead) == (2.0, 0.75, 0.0, 2)
     finally:
         r.close()
     with pytest.raises(ValueError, match="watched_advance"):
