@@ -156,7 +156,7 @@ class NavConfig:
     # rule stops at 88, lead 1 at 171, lead 2 at 246; seed 3, 459 397 323 264 196 111 51 31: ratio and lead 1 at 111
     # (two frames more: LOST), lead 2 at 196; paper_env2 seed 2 turning onto the plain south wall, 308 268 200 119
     # 33: ratio and lead 1 at 119, lead 2 at 200. 0: off (the ratio rule, or anticipate_linear's one frame).
-    features_lead: int = 0
+    features_lead: int = 2
     # A watched turn (exploring, looking back, the final turn) goes on at this fraction of its speed while the linear
     # rule (above) says the next frame would be under the floor, on the associated count or the features, and the
     # rule in force does not stop it yet: it still turns as far, but a frame turns less, so the stop that acts a

@@ -90,7 +90,7 @@ class ExecutiveSettings(ServiceSettings):
     watched_advance: float = Field(0.0, ge=0, description="a round with an optimistic route first drives up to "
                                    "this many m toward where it enters unexplored space, slowly, stopped at the "
                                    "map-point floor on the live count (0: off)")
-    features_lead: int = Field(0, ge=0, le=5, description="watched turns stop when the ORB features, falling as "
+    features_lead: int = Field(2, ge=0, le=5, description="watched turns stop when the ORB features, falling as "
                                "they did from the last frame, would be under feature_floor this many frames ahead "
                                "(a plain wall coming into view; 0: the ratio rule)")
     goal_refine: float = Field(0.05, ge=0, description="a goal reached within its tolerances but farther than "

@@ -105,15 +105,16 @@ class TrialConfig:
                     "ratio_forget": PlannerSettings.model_fields["mam_ratio_forget"].default,
                     "forget_prior": [m.forget_prior_found, m.forget_prior_visible],
                     "occlusion": PlannerSettings.model_fields["occlusion"].default}  # the trial does not set it
-        from mapper.node import MapperSettings  # the mapper levels the VSLAM pose (its default) unless --set says not
+        # settings of the services' own that shape the outcome, as the trial has them (its --set, else the default)
+        from executive.node import ExecutiveSettings
+        from mapper.node import MapperSettings
 
-        level = MapperSettings.model_fields["level_pose"].default
-        d["level_pose"] = next((bool(v) for svc, k, v in self.settings if (svc, k) == ("mapper", "level_pose")), level)
-        from executive.node import ExecutiveSettings  # a goal reached on its tolerance's edge is planned for again
-
-        refine = ExecutiveSettings.model_fields["goal_refine"].default
-        d["goal_refine"] = next((float(v) for svc, k, v in self.settings if (svc, k) == ("executive", "goal_refine")),
-                                refine)
+        given = {(svc, k): v for svc, k, v in self.settings}
+        for svc, cls, name in (("mapper", MapperSettings, "level_pose"), ("executive", ExecutiveSettings, "goal_refine"),
+                               ("executive", ExecutiveSettings, "features_lead"),
+                               ("executive", ExecutiveSettings, "route_backtrack")):
+            default = cls.model_fields[name].default
+            d[name] = type(default)(given.get((svc, name), default))
         return d
 
 

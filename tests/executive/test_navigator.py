@@ -1010,12 +1010,13 @@ def test_features_not_known_or_floor_off_never_stop_a_turn():
 def test_a_turn_the_linear_rule_warns_of_goes_on_slower_as_far_as_before():
     """A frontier at +90 degrees; past +30 degrees the features fall by 40 a degree (34 a control step): the linear
     rule warns at about 134 (134 - 34 = 100), the ratio rule does not (a fall to 0.8 of the last), and the floor (100)
-    stops the turn. With anticipate_slow the turn goes on at half speed from the warning to the stop."""
+    stops the turn. With anticipate_slow the turn goes on at half speed from the warning to the stop (the features'
+    own rule, features_lead, off: it would stop the turn at the warning)."""
     stops = {}
     for s in (0.0, 0.5):
         w = World(_one_partial_path_then_nothing(), frontiers=[Frontier((1.0, 1.0), (1.0, 0.6))])
         w.features = lambda p: max(0, int(600 - 40 * (math.degrees(wrap(p[2])) - 30.0)))  # noqa: E731
-        nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, anticipate_slow=s))
+        nav = Navigator(Goal(1.0, 3.0), NavConfig(no_progress_iterations=1, anticipate_slow=s, features_lead=0))
         w.run(nav)
         out = [e for e in w.log if e[4] is Phase.EXPLORING and e[3] > 0]
         stops[s] = max(e[1][2] for e in w.log)

@@ -73,7 +73,7 @@ def test_json_lines_one_per_trial_then_the_summary(cli_run):
     params = s["parameters"]
     for k in ("lambda", "alpha_max_deg", "lost_threshold", "proximity_floor", "exploration_radius", "tolerance_xy",
               "tolerance_theta", "frontier_as_obstacles", "resolution", "camera_width", "camera_height",
-              "camera_rate", "mam", "level_pose", "goal_refine"):
+              "camera_rate", "mam", "level_pose", "goal_refine", "features_lead", "route_backtrack"):
         assert k in params, k
     assert params["level_pose"] is True  # the mapper's default
     assert params["goal_refine"] == 0.05  # the executive's default
