@@ -156,6 +156,9 @@ class NavConfig:
     # rule stops at 88, lead 1 at 171, lead 2 at 246; seed 3, 459 397 323 264 196 111 51 31: ratio and lead 1 at 111
     # (two frames more: LOST), lead 2 at 196; paper_env2 seed 2 turning onto the plain south wall, 308 268 200 119
     # 33: ratio and lead 1 at 119, lead 2 at 200. 0: off (the ratio rule, or anticipate_linear's one frame).
+    # Measured on one machine (issue 12, bench-nav's seeds 0-19, constrained, with goal_refine), 2 against 0 (make
+    # bench-nav at d12a149 the same day): paper_env1 16/20 (tracking_lost 3, goal_missed 1; path ratio 1.22) against
+    # 8/20; paper_env2, with route_backtrack 0.25: see route_backtrack.
     features_lead: int = 2
     # A watched turn (exploring, looking back, the final turn) goes on at this fraction of its speed while the linear
     # rule (above) says the next frame would be under the floor, on the associated count or the features, and the
@@ -308,8 +311,14 @@ class NavConfig:
     # got to the corridor's east end below the doorway (6.0-6.1 m from the goal) and lost tracking there; seed 0
     # went west to the unexplored corridor end behind the start instead (the optimistic route's way round while
     # that end is unknown) and ended NO_PROGRESS. paper_env1 9/20 as without it (path ratio 1.22 against 1.28;
-    # seed 7 success -> time_limit, seed 12 tracking_lost -> success, 16 of 20 trials unchanged).
-    route_backtrack: float = 0.0
+    # seed 7 success -> time_limit, seed 12 tracking_lost -> success, 16 of 20 trials unchanged). That was with the
+    # features' ratio rule, whose late stops lost tracking at the corridor's east end. With features_lead 2 (2026-12-25,
+    # one machine, bench-nav's seeds 0-19, constrained): paper_env2 5/20 (seeds 7, 10, 11, 15, 17, 15.2-18.8 m in
+    # 175-240 s; no_progress 9, tracking_lost 4, time_limit 2) against make bench-nav's 0/20 at d12a149 (the ratio
+    # rule, off); one traced trial without it (seed 2) got through the doorway into room B at 213 s and the next plan's
+    # partial path, 0.2 m nearer the goal in straight line, led 3.3 m back into the corridor. paper_env1 the same 16/20
+    # with it as without it. On by default since.
+    route_backtrack: float = 0.25
     # ... and when the optimistic route too ends where a round ended, the round ends where the robot is (paper_env2
     # seed 0 with 8a26653 shuttled 6 times between (1.6, 0.4) and (4.5, 0.65), 28.9 m in 240 s)
     no_shuttle: bool = True

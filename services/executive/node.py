@@ -98,7 +98,7 @@ class ExecutiveSettings(ServiceSettings):
                                "nearer (the robot's own pose is a few cm off; 0: off)")
     progress_along_route: bool = Field(False, description="a round also gets closer when it is closer along the "
                                        "planner's optimistic route (besides in straight line)")
-    route_backtrack: float = Field(0.0, ge=0, description="a partial path whose end is farther from the goal "
+    route_backtrack: float = Field(0.25, ge=0, description="a partial path whose end is farther from the goal "
                                    "along the planner's optimistic route than its start by more than this [m] is "
                                    "asked for again as the optimistic route (0: off)")
     look_around_both_ways: bool = Field(True, description="with no frontier in sight, a later round from a place "
