@@ -1400,7 +1400,7 @@ class Navigator:
                 return False
         if not self._reached(obs):
             return False
-        words = (f"the plan to get nearer it ends as far from it" if res.status in (PlanStatus.OK, PlanStatus.PARTIAL)
+        words = ("the plan to get nearer it ends as far from it" if res.status in (PlanStatus.OK, PlanStatus.PARTIAL)
                  else f"no plan to get nearer it: {res.status.value}")
         self._finish(True, Cause.REACHED, f"{self._reached_words(obs)} ({words})")
         return True
