@@ -53,6 +53,9 @@ def default_state_dir() -> Path:
     return Path(base) / "robotstack" / "executive"
 
 
+_NAV = NavConfig()  # the navigator's settings that the service exposes take their defaults from it
+
+
 class ExecutiveSettings(ServiceSettings):
     service: str = "executive"
     state_dir: Path = Field(default_factory=default_state_dir,
@@ -65,13 +68,19 @@ class ExecutiveSettings(ServiceSettings):
     min_map_points: int = Field(60, ge=0, description="default feature threshold lambda of a goal (0: off)")
     control_period: float = Field(0.05, gt=0, le=0.2, description="control loop period [s] of robot time")
     time_limit: float = Field(600.0, gt=0, description="default time limit of a mission [s] of robot time")
-    proximity_floor: int = Field(100, ge=0, description="proximity exploration stops below this many associated points")
-    exploration_radius: float = Field(1.5, gt=0, description="r: frontier clusters closer than this are faced [m]")
-    no_progress_iterations: int = Field(8, ge=1, description="rounds without getting closer before NO_PROGRESS")
-    pose_timeout: float = Field(30.0, gt=0, description="no trusted VSLAM pose this long after a start: NO_POSE [s]")
-    tracking_timeout: float = Field(1.5, gt=0, description="no tracking report this long while moving: stop [s]")
-    max_recoveries: int = Field(3, ge=0, description="tracking losses recovered from per mission")
-    retrace_distance: float = Field(0.6, ge=0, description="recovery drives back at most this far [m]")
+    proximity_floor: int = Field(_NAV.proximity_floor, ge=0,
+                                 description="proximity exploration stops below this many associated points")
+    exploration_radius: float = Field(_NAV.exploration_radius, gt=0,
+                                      description="r: frontier clusters closer than this are faced [m]")
+    no_progress_iterations: int = Field(_NAV.no_progress_iterations, ge=1,
+                                        description="rounds without getting closer before NO_PROGRESS")
+    pose_timeout: float = Field(_NAV.pose_timeout, gt=0,
+                                description="no trusted VSLAM pose this long after a start: NO_POSE [s]")
+    tracking_timeout: float = Field(_NAV.tracking_timeout, gt=0,
+                                    description="no tracking report this long while moving: stop [s]")
+    max_recoveries: int = Field(_NAV.max_recoveries, ge=0, description="tracking losses recovered from per mission")
+    retrace_distance: float = Field(_NAV.retrace_distance, ge=0,
+                                    description="recovery drives back at most this far [m]")
     max_linear: float = Field(0.0, ge=0, description="speed limit [m/s]; 0: the robot description's")
     max_angular: float = Field(0.0, ge=0, description="yaw rate limit [rad/s]; 0: the robot description's")
     turn_speed: float = Field(0.6, gt=0, description="cruising yaw rate of turns in place [rad/s]")
@@ -79,54 +88,76 @@ class ExecutiveSettings(ServiceSettings):
     plan_time_budget: float = Field(0.0, ge=0, description="planning time per request [s] (0: the planner's default)")
     plan_iterations: int = Field(0, ge=0, description="RRT* iterations per request (deterministic runs); 0: time")
     plan_timeout: float = Field(15.0, gt=0, description="wait this long for the planner's reply [s]")
-    blacklist_radius: float = Field(0.3, gt=0, description="frontier blacklist radius [m]")
-    route_progress: bool = Field(False, description="progress and partial-path ends judged along the planner's "
+    blacklist_radius: float = Field(_NAV.blacklist_radius, gt=0, description="frontier blacklist radius [m]")
+    route_progress: bool = Field(_NAV.route_progress,
+                                 description="progress and partial-path ends judged along the planner's "
                                  "optimistic route, not in straight line (off until benched: issue 12)")
-    route_exploring: bool = Field(False, description="exploring turns face first where the optimistic route "
+    route_exploring: bool = Field(_NAV.route_exploring,
+                                  description="exploring turns face first where the optimistic route "
                                   "enters unexplored space (off until benched: issue 12)")
-    route_viewpoint: float = Field(0.0, ge=0, description="a round whose optimistic route enters unexplored space "
+    route_viewpoint: float = Field(_NAV.route_viewpoint, ge=0,
+                                   description="a round whose optimistic route enters unexplored space "
                                    "out of sight within 1.5 m first drives (planned) to a place within this many m of "
                                    "the entry that sees it, and faces it there; once per entry (0: off)")
-    watched_advance: float = Field(0.0, ge=0, description="a round with an optimistic route first drives up to "
+    watched_advance: float = Field(_NAV.watched_advance, ge=0,
+                                   description="a round with an optimistic route first drives up to "
                                    "this many m toward where it enters unexplored space, slowly, stopped at the "
                                    "map-point floor on the live count (0: off)")
-    features_lead: int = Field(2, ge=0, le=5, description="watched turns stop when the ORB features, falling as "
+    features_lead: int = Field(_NAV.features_lead, ge=0, le=5,
+                               description="watched turns stop when the ORB features, falling as "
                                "they did from the last frame, would be under feature_floor this many frames ahead "
                                "(a plain wall coming into view; 0: the ratio rule)")
-    goal_refine: float = Field(0.05, ge=0, description="a goal reached within its tolerances but farther than "
+    goal_refine: float = Field(_NAV.goal_refine, ge=0,
+                               description="a goal reached within its tolerances but farther than "
                                "tolerance_xy minus this [m] from its position is planned for once more, to get "
                                "nearer (the robot's own pose is a few cm off; 0: off)")
-    progress_along_route: bool = Field(False, description="a round also gets closer when it is closer along the "
+    progress_along_route: bool = Field(_NAV.progress_along_route,
+                                       description="a round also gets closer when it is closer along the "
                                        "planner's optimistic route (besides in straight line)")
-    route_backtrack: float = Field(0.25, ge=0, description="a partial path whose end is farther from the goal "
+    route_backtrack: float = Field(_NAV.route_backtrack, ge=0,
+                                   description="a partial path whose end is farther from the goal "
                                    "along the planner's optimistic route than its start by more than this [m] is "
                                    "asked for again as the optimistic route (0: off)")
-    look_around_both_ways: bool = Field(True, description="with no frontier in sight, a later round from a place "
+    look_around_both_ways: bool = Field(_NAV.look_around_both_ways,
+                                        description="with no frontier in sight, a later round from a place "
                                         "that looked back once looks back the other way round")
-    turn_memory_radius: float = Field(0.0, ge=0, description="exploring turns judged against the floor stops as "
+    turn_memory_radius: float = Field(_NAV.turn_memory_radius, ge=0,
+                                      description="exploring turns judged against the floor stops as "
                                       "each begins, taking the other way round when the short way passes one from "
                                       "about there, and preferring a way past no stop made within this radius [m] "
                                       "(0: off)")
-    blacklist_per_place: bool = Field(False, description="frontier clusters faced blacklist_attempts times from "
+    blacklist_per_place: bool = Field(_NAV.blacklist_per_place,
+                                      description="frontier clusters faced blacklist_attempts times from "
                                       "about one place are left out from there only, not blacklisted everywhere")
-    survey_stay: bool = Field(False, description="a look-back from the start that completes stays facing back "
+    survey_stay: bool = Field(_NAV.survey_stay,
+                              description="a look-back from the start that completes stays facing back "
                               "(no rotating back)")
-    look_back_every: float = Field(0.0, ge=0, description="a round ending this far [m] of driving after the last "
+    look_back_every: float = Field(_NAV.look_back_every, ge=0,
+                                   description="a round ending this far [m] of driving after the last "
                                    "look-back looks back (half a turn, watched) before facing frontiers (0: off)")
-    route_first: bool = Field(False, description="every plan asks for the optimistic route (toward the known "
+    route_first: bool = Field(_NAV.route_first,
+                              description="every plan asks for the optimistic route (toward the known "
                               "place nearest the goal along routes through unexplored space), not the straight "
                               "line first")
-    survey_at_start: bool = Field(False, description="look back from the start (half a turn, watched, and back) "
+    survey_at_start: bool = Field(_NAV.survey_at_start,
+                                  description="look back from the start (half a turn, watched, and back) "
                                   "before the first plan")
-    exploration_turn_speed: float = Field(0.3, gt=0, description="yaw rate of watched turns (exploring, looking "
+    exploration_turn_speed: float = Field(_NAV.exploration_turn_speed, gt=0,
+                                          description="yaw rate of watched turns (exploring, looking "
                                           "back, the final turn) [rad/s]")
-    return_turn_speed: float = Field(0.6, ge=0, description="yaw rate of an exploring or looking-back turn's "
+    return_turn_speed: float = Field(_NAV.return_turn_speed, ge=0,
+                                     description="yaw rate of an exploring or looking-back turn's "
                                      "rotation back [rad/s], at most turn_speed; 0: the exploring turn speed")
-    anticipate_linear: bool = Field(False, description="a watched turn stops a frame early when the same drop once "
+    anticipate_linear: bool = Field(_NAV.anticipate_linear,
+                                    description="a watched turn stops a frame early when the same drop once "
                                     "more would be under the floor (not the same ratio; off: measured worse, issue 12)")
-    anticipate_slow: float = Field(0.0, ge=0, le=1, description="a watched turn goes on at this fraction of its "
+    anticipate_slow: float = Field(_NAV.anticipate_slow, ge=0, le=1,
+                                   description="a watched turn goes on at this fraction of its "
                                    "speed while the same drop once more would be under the floor (0: off)")
 
+
+
+_SHARED = tuple(n for n in ExecutiveSettings.model_fields if n in NavConfig.__dataclass_fields__)
 
 class ExecutiveNode(Node):
     name = "executive"
@@ -183,21 +214,8 @@ class ExecutiveNode(Node):
         fol = FollowerConfig.from_robot(self.robot, turn_speed=s.turn_speed,
                                         **({"max_linear": s.max_linear} if s.max_linear else {}),
                                         **({"max_angular": s.max_angular} if s.max_angular else {}))
-        return NavConfig(proximity_floor=s.proximity_floor, exploration_radius=s.exploration_radius,
-                         time_limit=s.time_limit, no_progress_iterations=s.no_progress_iterations,
-                         pose_timeout=s.pose_timeout, tracking_timeout=s.tracking_timeout,
-                         well_tracked_points=s.proximity_floor, max_recoveries=s.max_recoveries,
-                         retrace_distance=s.retrace_distance, blocked_radius=self.robot.footprint.radius,
-                         blacklist_radius=s.blacklist_radius, route_progress=s.route_progress,
-                         route_exploring=s.route_exploring, progress_along_route=s.progress_along_route,
-                         route_backtrack=s.route_backtrack, turn_memory_radius=s.turn_memory_radius,
-                         exploration_turn_speed=s.exploration_turn_speed, return_turn_speed=s.return_turn_speed,
-                         anticipate_linear=s.anticipate_linear, anticipate_slow=s.anticipate_slow,
-                         look_around_both_ways=s.look_around_both_ways, survey_at_start=s.survey_at_start,
-                         route_first=s.route_first, blacklist_per_place=s.blacklist_per_place,
-                         survey_stay=s.survey_stay, look_back_every=s.look_back_every,
-                         route_viewpoint=s.route_viewpoint, watched_advance=s.watched_advance,
-                         goal_refine=s.goal_refine, features_lead=s.features_lead,
+        shared = {name: getattr(s, name) for name in _SHARED}  # the settings NavConfig has by the same name
+        return NavConfig(**shared, well_tracked_points=s.proximity_floor, blocked_radius=self.robot.footprint.radius,
                          follower=fol)
 
     def counters(self) -> dict[str, int]:
